@@ -1,0 +1,157 @@
+"""Response metrics of a simulation, in the layout of ``metrics.json``.
+
+Every value is SI; "max" is the maximum absolute value over 0 <= t <= T and
+"rms" is ``sqrt(1/T int y^2 dt)``.
+"""
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from . import comfort
+from .road import ISO8608Road
+from .scenario import Scenario
+from .simulate import Simulation, simulate
+from .stationary import stationary_rms
+from .vehicle import VehicleModel
+
+#: Signals the metrics need (the simulator computes only these for batches).
+METRIC_SIGNALS = ("seat_acc", "seat_disp", "body_acc", "body_disp",
+                  "seat_defl", "susp_defl", "tire_defl", "tire_force")
+
+#: Units of the flattened metrics, ``section_field``.
+METRIC_UNITS = {
+    "seat_acc_max": "m/s^2", "seat_acc_rms": "m/s^2", "seat_disp_max": "m",
+    "seat_disp_rms": "m", "seat_wrms": "m/s^2", "seat_vdv": "m/s^1.75",
+    "seat_mtvv": "m/s^2", "seat_crest_factor": "-", "seat_comfort": "label",
+    "body_acc_max": "m/s^2", "body_acc_rms": "m/s^2", "body_disp_max": "m",
+    "body_disp_rms": "m", "body_wrms": "m/s^2",
+    "seat_suspension_defl_max": "m", "seat_suspension_defl_rms": "m",
+    "suspension_defl_max": "m", "suspension_defl_rms": "m",
+    "tire_defl_max": "m", "tire_defl_rms": "m", "tire_load_max": "N",
+    "tire_load_rms": "N", "tire_load_ratio_max": "-",
+    "stationary_seat_wrms": "m/s^2", "stationary_seat_acc_rms": "m/s^2",
+    "stationary_seat_defl_rms": "m", "stationary_susp_defl_rms": "m",
+    "stationary_tire_load_rms": "N",
+}
+
+
+def _mx(y: np.ndarray) -> np.ndarray:
+    return np.abs(y).max(axis=-1)
+
+
+def batch_metrics(sim: Simulation) -> dict[str, np.ndarray]:
+    """Flattened metrics (``section_field``) of every design, as arrays (N,).
+
+    Does not include the comfort label or the stationary values.
+    """
+    s, dt = sim.signals, sim.scenario.dt
+    aw = s["seat_wacc"]
+    out = {
+        "seat_acc_max": _mx(s["seat_acc"]), "seat_acc_rms": comfort.rms(s["seat_acc"], dt),
+        "seat_disp_max": _mx(s["seat_disp"]), "seat_disp_rms": comfort.rms(s["seat_disp"], dt),
+        "seat_wrms": comfort.rms(aw, dt), "seat_vdv": comfort.vdv(aw, dt),
+        "seat_mtvv": comfort.mtvv(aw, dt), "seat_crest_factor": comfort.crest_factor(aw, dt),
+        "body_acc_max": _mx(s["body_acc"]), "body_acc_rms": comfort.rms(s["body_acc"], dt),
+        "body_disp_max": _mx(s["body_disp"]), "body_disp_rms": comfort.rms(s["body_disp"], dt),
+        "body_wrms": comfort.rms(s["body_wacc"], dt),
+        "seat_suspension_defl_max": _mx(s["seat_defl"]),
+        "seat_suspension_defl_rms": comfort.rms(s["seat_defl"], dt),
+        "suspension_defl_max": _mx(s["susp_defl"]),
+        "suspension_defl_rms": comfort.rms(s["susp_defl"], dt),
+        "tire_defl_max": _mx(s["tire_defl"]), "tire_defl_rms": comfort.rms(s["tire_defl"], dt),
+        "tire_load_max": _mx(s["tire_force"]), "tire_load_rms": comfort.rms(s["tire_force"], dt),
+    }
+    out["tire_load_ratio_max"] = out["tire_load_max"] / sim.static_load
+    return out
+
+
+def stationary_metrics(model: VehicleModel, params: Mapping[str, Any] | None,
+                       scenario: Scenario) -> dict[str, np.ndarray] | None:
+    """``stationary_*`` metrics for an ISO 8608 road, else None."""
+    road = scenario.make_road()
+    if not isinstance(road, ISO8608Road):
+        return None
+    st = stationary_rms(model, params, road.road_class, scenario.speed)
+    keys = ("seat_wrms", "seat_acc_rms", "seat_defl_rms", "susp_defl_rms", "tire_load_rms")
+    return {f"stationary_{k}": st[k] for k in keys}
+
+
+def evaluate(model: VehicleModel, params: Mapping[str, Any] | None, scenario: Scenario,
+             stationary: bool = True, road_samples: np.ndarray | None = None,
+             chunk: int = 512) -> dict[str, np.ndarray]:
+    """Flattened metrics of many designs on one scenario, in batches.
+
+    Parameters
+    ----------
+    model, params, scenario
+        As :func:`models.simulate.simulate`; array parameters give N designs.
+    stationary : bool
+        Add the ``stationary_*`` values on ISO 8608 roads.
+    road_samples : ndarray, optional
+        Precomputed road samples to share.
+    chunk : int
+        Designs per simulation batch (bounds memory).
+
+    Returns
+    -------
+    dict of ndarray (N,)
+    """
+    p = model.params(params)
+    nd = max([np.size(v) for v in p.values()] + [1])
+    full = {k: np.broadcast_to(np.asarray(v, float), (nd,)) for k, v in p.items()}
+    u = scenario.road_samples() if road_samples is None else road_samples
+    parts: list[dict] = []
+    for lo in range(0, nd, chunk):
+        sub = {k: v[lo:lo + chunk] for k, v in full.items()}
+        parts.append(batch_metrics(simulate(model, sub, scenario, METRIC_SIGNALS, u)))
+    out = {k: np.concatenate([pt[k] for pt in parts]) for k in parts[0]}
+    if stationary:
+        st = stationary_metrics(model, full, scenario)
+        if st:
+            out.update(st)
+    return out
+
+
+def _f(x) -> float | None:
+    v = float(x)
+    return v if np.isfinite(v) else None
+
+
+def metrics_document(sim: Simulation, index: int = 0) -> dict:
+    """The nested ``metrics.json`` sections for one design of ``sim``.
+
+    Sections ``seat``, ``body``, ``seat_suspension``, ``suspension``,
+    ``tire`` and, on ISO 8608 roads, ``stationary``; non-finite values are
+    written as null.
+    """
+    flat = {k: v[index] for k, v in batch_metrics(sim).items()}
+    seat = comfort.summary(sim.signals["seat_wacc"][index], sim.scenario.dt)
+    doc = {
+        "seat": {"acc_max": _f(flat["seat_acc_max"]), "acc_rms": _f(flat["seat_acc_rms"]),
+                 "disp_max": _f(flat["seat_disp_max"]), "disp_rms": _f(flat["seat_disp_rms"]),
+                 **{k: (_f(v) if isinstance(v, (float, int)) else v) for k, v in seat.items()}},
+        "body": {k: _f(flat[f"body_{k}"]) for k in ("acc_max", "acc_rms", "disp_max", "disp_rms", "wrms")},
+        "seat_suspension": {k: _f(flat[f"seat_suspension_{k}"]) for k in ("defl_max", "defl_rms")},
+        "suspension": {k: _f(flat[f"suspension_{k}"]) for k in ("defl_max", "defl_rms")},
+        "tire": {k: _f(flat[f"tire_{k}"]) for k in
+                 ("defl_max", "defl_rms", "load_max", "load_rms", "load_ratio_max")},
+    }
+    doc["tire"]["static_load"] = float(sim.static_load[index])
+    params = {k: float(np.broadcast_to(v, (sim.n_designs,))[index]) for k, v in sim.params.items()}
+    st = stationary_metrics(sim.model, params, sim.scenario)
+    if st:
+        doc["stationary"] = {k.removeprefix("stationary_"): _f(v[0]) for k, v in st.items()}
+    return doc
+
+
+def flatten(doc: Mapping[str, Any]) -> dict[str, Any]:
+    """``metrics.json`` sections flattened to ``section_field`` keys."""
+    out: dict[str, Any] = {}
+    for section, fields in doc.items():
+        if isinstance(fields, Mapping):
+            for k, v in fields.items():
+                out[f"{section}_{k}"] = v
+    return out

@@ -1,0 +1,276 @@
+"""Road profiles: ISO 8608 random roads and deterministic inputs.
+
+A road is a height ``z(x)`` (m) along the travelled distance ``x`` (m);
+:meth:`Road.height` evaluates it, and :func:`parse` reads the CLI's road spec.
+
+Road specs
+----------
+``iso8608:C``            ISO 8608 class A-H random road; options
+                         ``iso8608:C,nmin=0.011,nmax=2.83,dn=0.001``
+                         (band limits and spacing in cycles/m).
+``bump:h=0.05,l=0.5``    circular hump (arc) of height ``h`` (m) and chord
+                         length ``l`` (m), starting at x = 0.
+``step:h=0.05``          step of height ``h`` (m) at x = 0.
+``sine:a=0.01,wl=5``     ``a sin(2 pi x / wl)`` for x >= 0, amplitude ``a``
+                         (m), wavelength ``wl`` (m); flat before.
+``csv:PATH``             measured profile, columns ``x`` (m, increasing) and
+                         ``z`` (m), linearly interpolated; the car starts at
+                         the first ``x``.
+
+Before x = 0 a deterministic road is flat at its height at x = 0 (so the
+car waits settled on it); an ISO 8608 road continues its random profile.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+#: ISO 8608 geometric-mean Gd(n0) per class (m^3), at n0 = 0.1 cycles/m.
+ISO8608_GD0: dict[str, float] = {
+    c: 16e-6 * 4 ** i for i, c in enumerate("ABCDEFGH")
+}
+N0 = 0.1  # cycles/m
+
+
+class RoadError(ValueError):
+    """A road spec or profile is malformed."""
+
+
+@dataclass(frozen=True)
+class Road:
+    """Base class: a road height profile ``z(x)``."""
+
+    spec: str
+
+    def height(self, x: np.ndarray) -> np.ndarray:
+        """Road height (m) at distances ``x`` (m)."""
+        raise NotImplementedError
+
+    def sample(self, x0: float, dx: float, count: int) -> np.ndarray:
+        """Heights (m) on the uniform grid ``x0 + dx k``, k = 0..count-1."""
+        return self.height(x0 + dx * np.arange(count))
+
+    @property
+    def length(self) -> float:
+        """Usable length (m) from x = 0; ``inf`` for unbounded roads."""
+        return math.inf
+
+    @property
+    def random(self) -> bool:
+        """True for a stationary random (ISO 8608) road."""
+        return False
+
+
+@dataclass(frozen=True)
+class ISO8608Road(Road):
+    """ISO 8608 random road by harmonic superposition.
+
+    ``z(x) = sum_i sqrt(2 Gd(n_i) dn) cos(2 pi n_i x + phi_i)`` with
+    ``Gd(n) = Gd(n0) (n/n0)^-2`` over ``nmin..nmax`` in steps ``dn`` and
+    phases uniform on [0, 2 pi) from ``numpy.random.default_rng(seed)``.
+    The profile repeats every ``1/dn`` metres.
+    """
+
+    road_class: str = "C"
+    seed: int = 1
+    nmin: float = 0.011
+    nmax: float = 2.83
+    dn: float = 0.001
+    _harmonics: tuple = field(default=(), repr=False, compare=False)
+
+    @property
+    def gd0(self) -> float:
+        """Gd(n0) of the class (m^3)."""
+        return ISO8608_GD0[self.road_class]
+
+    @property
+    def random(self) -> bool:
+        return True
+
+    def harmonics(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Spatial frequencies (cycles/m), amplitudes (m) and phases (rad)."""
+        count = int(math.floor((self.nmax - self.nmin) / self.dn + 1e-9)) + 1
+        n = self.nmin + self.dn * np.arange(count)
+        amp = np.sqrt(2.0 * self.gd0 * (n / N0) ** -2.0 * self.dn)
+        phase = np.random.default_rng(self.seed).uniform(0.0, 2.0 * math.pi, count)
+        return n, amp, phase
+
+    def height(self, x: np.ndarray) -> np.ndarray:
+        n, amp, phase = self.harmonics()
+        x = np.asarray(x, dtype=float)
+        out = np.empty(x.shape)
+        flat, res = x.reshape(-1), out.reshape(-1)
+        block = 512  # bounds the temporary (block x harmonics) array
+        for i in range(0, flat.size, block):
+            arg = 2.0 * math.pi * np.outer(flat[i:i + block], n) + phase
+            res[i:i + block] = np.cos(arg) @ amp
+        return out
+
+    def sample(self, x0: float, dx: float, count: int) -> np.ndarray:
+        """Heights (m) on the uniform grid ``x0 + dx k``, k = 0..count-1.
+
+        The same sum as :meth:`height`, evaluated with a chirp z-transform
+        (FFT-based, differs from the direct sum by ~1e-12 m).
+        """
+        from scipy.signal import czt
+
+        n, amp, phase = self.harmonics()
+        c = amp * np.exp(1j * (phase + 2.0 * math.pi * n * x0))
+        w = np.exp(2j * math.pi * self.dn * dx)
+        k = np.arange(count)
+        return np.real(np.exp(2j * math.pi * self.nmin * dx * k) * czt(c, count, w=w, a=1.0))
+
+    def velocity_psd(self, speed: float) -> float:
+        """One-sided PSD of road vertical velocity, ((m/s)^2/Hz), at ``speed`` (m/s).
+
+        ``4 pi^2 n0^2 Gd(n0) V``: white noise for ``Gd ~ n^-2``.
+        """
+        return 4.0 * math.pi ** 2 * N0 ** 2 * self.gd0 * speed
+
+
+@dataclass(frozen=True)
+class BumpRoad(Road):
+    """Circular hump: an arc of height ``h`` (m) over chord ``l`` (m) from x = 0."""
+
+    h: float = 0.05
+    l: float = 0.5
+
+    def height(self, x):
+        x = np.asarray(x, dtype=float)
+        r = (self.l ** 2 / 4 + self.h ** 2) / (2 * self.h)
+        inside = (x >= 0) & (x <= self.l)
+        arc = np.sqrt(np.maximum(r ** 2 - (x - self.l / 2) ** 2, 0.0)) - (r - self.h)
+        return np.where(inside, np.maximum(arc, 0.0), 0.0)
+
+
+@dataclass(frozen=True)
+class StepRoad(Road):
+    """Step of height ``h`` (m) at x = 0."""
+
+    h: float = 0.05
+
+    def height(self, x):
+        return np.where(np.asarray(x, dtype=float) >= 0, self.h, 0.0)
+
+
+@dataclass(frozen=True)
+class SineRoad(Road):
+    """``a sin(2 pi x / wl)`` for x >= 0 (m); flat before."""
+
+    a: float = 0.01
+    wl: float = 5.0
+
+    def height(self, x):
+        x = np.asarray(x, dtype=float)
+        return np.where(x >= 0, self.a * np.sin(2 * math.pi * x / self.wl), 0.0)
+
+
+@dataclass(frozen=True)
+class ProfileRoad(Road):
+    """Measured profile: heights ``z`` (m) at increasing distances ``x`` (m)."""
+
+    x: tuple = ()
+    z: tuple = ()
+
+    @property
+    def length(self) -> float:
+        return float(self.x[-1] - self.x[0])
+
+    def height(self, x):
+        xs = np.asarray(self.x)
+        return np.interp(np.asarray(x, dtype=float) + xs[0], xs, np.asarray(self.z))
+
+
+def _fields(text: str, spec: str, allowed: dict[str, type]) -> dict:
+    out: dict = {}
+    if not text:
+        return out
+    for item in text.split(","):
+        key, sep, value = item.partition("=")
+        key = key.strip()
+        if not sep or key not in allowed:
+            raise RoadError(f"road '{spec}': unknown field '{item}' (fields: {', '.join(allowed)})")
+        try:
+            val = allowed[key](value)
+        except ValueError:
+            raise RoadError(f"road '{spec}': field {key} must be a number, got '{value}'") from None
+        if not math.isfinite(val):
+            raise RoadError(f"road '{spec}': field {key} must be finite")
+        out[key] = val
+    return out
+
+
+def _positive(spec: str, **vals: float) -> None:
+    for k, v in vals.items():
+        if not v > 0:
+            raise RoadError(f"road '{spec}': {k} must be > 0, got {v:g}")
+
+
+def read_profile(path: str, spec: str) -> ProfileRoad:
+    """Read a measured road CSV with columns ``x`` (m) and ``z`` (m)."""
+    import pandas as pd
+
+    p = Path(path)
+    if not p.is_file():
+        raise RoadError(f"road '{spec}': no such file {path}")
+    try:
+        df = pd.read_csv(p)
+    except Exception as exc:  # pandas raises several types for malformed CSV
+        raise RoadError(f"road '{spec}': cannot read CSV: {exc}".splitlines()[0]) from None
+    missing = [c for c in ("x", "z") if c not in df.columns]
+    if missing:
+        raise RoadError(f"road '{spec}': CSV lacks column(s) {', '.join(missing)} (needs x, z in m)")
+    try:
+        x = df["x"].to_numpy(dtype=float)
+        z = df["z"].to_numpy(dtype=float)
+    except ValueError:
+        raise RoadError(f"road '{spec}': columns x and z must be numeric") from None
+    if x.size < 2 or not (np.all(np.isfinite(x)) and np.all(np.isfinite(z))):
+        raise RoadError(f"road '{spec}': needs at least 2 finite rows of x, z")
+    if np.any(np.diff(x) <= 0):
+        raise RoadError(f"road '{spec}': column x must be strictly increasing")
+    return ProfileRoad(spec=spec, x=tuple(x), z=tuple(z))
+
+
+def parse(spec: str, seed: int = 1) -> Road:
+    """Build a road from a spec string (see the module docstring).
+
+    Raises
+    ------
+    RoadError
+        For an unknown kind, class or field, or a bad value.
+    """
+    kind, _, rest = spec.strip().partition(":")
+    kind = kind.lower()
+    if kind == "iso8608":
+        cls, _, opts = rest.partition(",")
+        cls = cls.strip().upper()
+        if cls not in ISO8608_GD0:
+            raise RoadError(f"road '{spec}': unknown ISO 8608 class '{cls}' (A-H)")
+        f = _fields(opts, spec, {"nmin": float, "nmax": float, "dn": float})
+        road = ISO8608Road(spec=spec, road_class=cls, seed=int(seed), **f)
+        _positive(spec, nmin=road.nmin, dn=road.dn)
+        if road.nmax <= road.nmin:
+            raise RoadError(f"road '{spec}': nmax must exceed nmin")
+        return road
+    if kind == "bump":
+        f = _fields(rest, spec, {"h": float, "l": float})
+        road = BumpRoad(spec=spec, **f)
+        _positive(spec, h=road.h, l=road.l)
+        return road
+    if kind == "step":
+        f = _fields(rest, spec, {"h": float})
+        return StepRoad(spec=spec, **f)
+    if kind == "sine":
+        f = _fields(rest, spec, {"a": float, "wl": float})
+        road = SineRoad(spec=spec, **f)
+        _positive(spec, wl=road.wl)
+        return road
+    if kind == "csv":
+        if not rest:
+            raise RoadError("road 'csv:': give a path, csv:PATH")
+        return read_profile(rest, spec)
+    raise RoadError(f"unknown road kind '{kind}' in '{spec}' (iso8608, bump, step, sine, csv)")

@@ -1,0 +1,97 @@
+"""Driving scenario: road, speed, duration, seed and time grid."""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .road import Road, RoadError, parse
+
+
+class ScenarioError(ValueError):
+    """A scenario field is out of range."""
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """What the car drives over, and how the time axis is sampled.
+
+    Attributes
+    ----------
+    road : str
+        Road spec (see :mod:`models.road`). Default: the paper's random road,
+        taken as ISO 8608 class C.
+    speed_kmh : float
+        Forward speed (km/h), > 0.
+    duration_s : float
+        Evaluated duration (s), > 0.
+    seed : int
+        Random-road phase seed.
+    dt : float
+        Sample step (s) of the exact discretisation and of all outputs.
+    lead_in_s : float
+        Lead-in (s) simulated before t = 0 and discarded, so that a random
+        road shows no start transient: the car starts at rest, settled at the
+        road height at t = -lead_in_s, and the ISO 2631 filter starts at rest
+        there too. Metrics cover 0 <= t <= duration_s only.
+    """
+
+    road: str = "iso8608:C"
+    speed_kmh: float = 40.0
+    duration_s: float = 4.0
+    seed: int = 1
+    dt: float = 0.001
+    lead_in_s: float = 2.0
+
+    def __post_init__(self) -> None:
+        for name in ("speed_kmh", "duration_s", "dt"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ScenarioError(f"{name} must be a finite number > 0, got {v!r}")
+        if not (math.isfinite(self.lead_in_s) and self.lead_in_s >= 0):
+            raise ScenarioError(f"lead_in_s must be >= 0, got {self.lead_in_s!r}")
+        if self.dt > self.duration_s / 10:
+            raise ScenarioError(f"dt={self.dt:g} s is too coarse for duration_s={self.duration_s:g} s")
+        if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
+            raise ScenarioError(f"seed must be a whole number >= 0, got {self.seed!r}")
+
+    @property
+    def speed(self) -> float:
+        """Forward speed (m/s)."""
+        return self.speed_kmh / 3.6
+
+    @property
+    def steps(self) -> int:
+        """Number of steps from t = 0 to t = duration_s."""
+        return int(round(self.duration_s / self.dt))
+
+    @property
+    def lead_steps(self) -> int:
+        """Number of lead-in steps before t = 0."""
+        return int(round(self.lead_in_s / self.dt))
+
+    def make_road(self) -> Road:
+        """The road object; raises :class:`models.road.RoadError` on a bad spec."""
+        road = parse(self.road, self.seed)
+        need = self.speed * self.duration_s
+        if road.length < need:
+            raise RoadError(
+                f"road '{self.road}' is {road.length:g} m long but {self.speed_kmh:g} km/h "
+                f"for {self.duration_s:g} s needs {need:g} m"
+            )
+        return road
+
+    def grid(self) -> np.ndarray:
+        """Time (s) of every sample, lead-in included: ``-lead_in_s .. duration_s``."""
+        return self.dt * np.arange(-self.lead_steps, self.steps + 1)
+
+    def road_samples(self, road: Road | None = None) -> np.ndarray:
+        """Road height (m) at every sample of :meth:`grid`."""
+        road = road or self.make_road()
+        n = self.lead_steps + self.steps + 1
+        return road.sample(-self.lead_steps * self.dt * self.speed, self.dt * self.speed, n)
+
+    def to_dict(self) -> dict:
+        """All fields, for provenance records."""
+        return asdict(self)

@@ -1,0 +1,214 @@
+"""Exact time stepping of the linear quarter-car models, many designs at once.
+
+For fixed parameters the models are linear and time-invariant, so each step
+is the exact solution for a road height that is linear between samples
+(first-order hold): no integration error beyond that hold.
+
+Method. A tyre damper ``bt`` feeds road *velocity* into the state equation;
+the shifted state ``xi = x - B1 xr`` removes it (``xi' = A xi + (A B1 + B0) xr``).
+The system is then diagonalised per design, ``A = V diag(lam) V^-1``, and
+every mode follows the scalar recurrence
+``eta[k+1] = exp(lam h) eta[k] + beta (g1 u[k] + g2 (u[k+1] - u[k]))``,
+vectorised over designs and modes. Designs whose eigenvectors are
+ill-conditioned (near-defective, e.g. an undamped seat with k1 = 0) fall back
+to the matrix-exponential form of the same first-order hold.
+"""
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy.linalg import expm
+
+from . import weighting
+from .scenario import Scenario
+from .vehicle import OUTPUTS, StateSpace, VehicleModel
+
+COND_LIMIT = 1e8
+BLOCK = 128  # time steps per block of the modal recurrence
+CHUNK = 256  # designs per batch: bounds memory at about 100 MB per batch
+
+
+@dataclass
+class Simulation:
+    """Simulated response of N designs on one scenario.
+
+    Attributes
+    ----------
+    t : ndarray, shape (T,)
+        Time (s), 0 .. duration.
+    road : ndarray, shape (T,)
+        Road height under the tyre (m).
+    signals : dict of ndarray, each (N, T)
+        Outputs named as :data:`models.vehicle.OUTPUTS`, plus ``seat_wacc`` and
+        ``body_wacc``: the ISO 2631-1 Wk-weighted seat and body accelerations
+        (m/s^2).
+    params : dict
+        Parameter values used (scalars or (N,) arrays).
+    """
+
+    t: np.ndarray
+    road: np.ndarray
+    signals: dict[str, np.ndarray]
+    params: dict[str, Any]
+    model: VehicleModel
+    scenario: Scenario
+    static_load: np.ndarray = field(default=None)
+
+    @property
+    def n_designs(self) -> int:
+        """Number of designs N."""
+        return next(iter(self.signals.values())).shape[0]
+
+
+def _foh_gains(lam: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """exp(lam h), and the hold integrals g1 = int_0^h e^(lam s) ds,
+    g2 = int_0^h e^(lam (h - s)) s/h ds, with series near lam = 0."""
+    z = lam * h
+    phi = np.exp(z)
+    small = np.abs(z) < 1e-4
+    zs = np.where(small, 1.0, z)
+    g1 = np.where(small, h * (1 + z / 2 + z ** 2 / 6), (phi - 1) / zs * h)
+    g2 = np.where(small, h * (0.5 + z / 6 + z ** 2 / 24), (phi - 1 - zs) / zs ** 2 * h)
+    return phi, g1, g2
+
+
+def _modal(a, bz, cz, xi0, u, h):
+    """Modal propagation. Returns outputs (N, ny, T) and which designs it served."""
+    lam, v = np.linalg.eig(a)
+    with np.errstate(all="ignore"):
+        cond = np.linalg.cond(v)
+    ok = np.isfinite(cond) & (cond < COND_LIMIT)
+    y = np.full((a.shape[0], cz.shape[1], u.size), np.nan)
+    if not ok.any():
+        return y, ok
+    lam, v = lam[ok], v[ok]
+    vinv = np.linalg.inv(v)
+    beta = np.einsum("nij,nj->ni", vinv, bz[ok])
+    eta = np.einsum("nij,nj->ni", vinv, xi0[ok].astype(complex))
+    phi, g1, g2 = _foh_gains(lam, h)
+    p, r = beta * (g1 - g2), beta * g2
+    cv = np.matmul(cz[ok], v)  # (N, ny, n)
+    cr, ci = np.ascontiguousarray(cv.real), np.ascontiguousarray(cv.imag)
+    yk = np.empty((lam.shape[0], cz.shape[1], u.size))
+    # Time blocks keep the modal history in cache; big temporaries cost page faults.
+    hist = np.empty((BLOCK,) + eta.shape, dtype=complex)
+    hist[0] = eta
+    k0 = 0
+    while k0 < u.size:
+        nb = min(BLOCK, u.size - k0)
+        if k0:
+            hist[0] = phi * eta + p * u[k0 - 1] + r * u[k0]
+        force = u[k0:k0 + nb - 1, None, None] * p + u[k0 + 1:k0 + nb, None, None] * r
+        for j in range(nb - 1):
+            np.multiply(phi, hist[j], out=hist[j + 1])
+            hist[j + 1] += force[j]
+        eta = hist[nb - 1].copy()
+        hb = hist[:nb].transpose(1, 2, 0)
+        yk[:, :, k0:k0 + nb] = np.matmul(cr, hb.real) - np.matmul(ci, hb.imag)
+        k0 += nb
+    y[ok] = yk
+    return y, ok
+
+
+def _dense(a, bz, cz, xi0, u, h):
+    """First-order-hold step by matrix exponential (fallback path)."""
+    nd, n, _ = a.shape
+    m = np.zeros((nd, n + 2, n + 2))
+    m[:, :n, :n] = a * h
+    m[:, :n, n] = bz * h
+    m[:, n, n + 1] = 1.0
+    e = expm(m)
+    phi, g1, g2 = e[:, :n, :n], e[:, :n, n], e[:, :n, n + 1]
+    x = xi0.copy()
+    hist = np.empty((u.size, nd, n))
+    hist[0] = x
+    for k in range(u.size - 1):
+        x = np.einsum("nij,nj->ni", phi, x) + g1 * u[k] + g2 * (u[k + 1] - u[k])
+        hist[k + 1] = x
+    return np.einsum("nij,tnj->nit", cz, hist)
+
+
+def propagate(ss: StateSpace, u: np.ndarray, dt: float, x0: np.ndarray) -> np.ndarray:
+    """Outputs of ``ss`` for road samples ``u`` from initial state ``x0``.
+
+    Parameters
+    ----------
+    ss : StateSpace
+        Batched model matrices.
+    u : ndarray, shape (T,)
+        Road height (m) at each sample, linear in between.
+    dt : float
+        Sample step (s).
+    x0 : ndarray, shape (N, n)
+        State at the first sample.
+
+    Returns
+    -------
+    ndarray, shape (N, ny, T)
+        Every output of ``ss`` at every sample; the road-velocity feedthrough
+        ``D1`` uses the sampled road slope (``numpy.gradient``).
+    """
+    nd = ss.A.shape[0]
+    y = np.empty((nd, ss.C.shape[1], u.size))
+    slope = np.gradient(u, dt) if np.any(ss.D1) else None
+    for lo in range(0, nd, CHUNK):
+        sl = slice(lo, lo + CHUNK)
+        a, b1, c = ss.A[sl], ss.B1[sl], ss.C[sl]
+        bz = np.einsum("nij,nj->ni", a, b1) + ss.B0[sl]
+        xi0 = x0[sl] - b1 * u[0]
+        yc, ok = _modal(a, bz, c, xi0, u, dt)
+        if not ok.all():
+            bad = ~ok
+            yc[bad] = _dense(a[bad], bz[bad], c[bad], xi0[bad], u, dt)
+        yc += (np.einsum("nij,nj->ni", c, b1) + ss.D0[sl])[:, :, None] * u
+        if slope is not None:
+            yc += ss.D1[sl][:, :, None] * slope
+        y[sl] = yc
+    return y
+
+
+def simulate(model: VehicleModel, params: Mapping[str, Any] | None = None,
+             scenario: Scenario | None = None, outputs: tuple[str, ...] = OUTPUTS,
+             road_samples: np.ndarray | None = None) -> Simulation:
+    """Simulate one or many designs over a scenario.
+
+    Parameters
+    ----------
+    model : VehicleModel
+        ``SEAT3`` or ``QC2``.
+    params : mapping, optional
+        Overrides of the nominal parameters (SI); an entry may be an array of
+        N values to simulate N designs at once.
+    scenario : Scenario, optional
+        Road, speed, duration and sampling; default the paper's.
+    outputs : tuple of str
+        Which signals to compute (all by default).
+    road_samples : ndarray, optional
+        Precomputed :meth:`Scenario.road_samples`, to share across batches.
+
+    Returns
+    -------
+    Simulation
+        Signals for 0 <= t <= duration; the lead-in is discarded. The car
+        starts at rest, settled at the road height at t = -lead_in_s.
+    """
+    scenario = scenario or Scenario()
+    p = model.params(params)
+    u = scenario.road_samples() if road_samples is None else road_samples
+    want = tuple(dict.fromkeys(outputs + ("seat_acc", "body_acc")))
+    ss = model.matrices(p, want)
+    nd = ss.A.shape[0]
+    n = model.ndof
+    x0 = np.zeros((nd, model.nstates))
+    x0[:, :n] = u[0]  # every mass at the road height, at rest
+    y = propagate(ss, u, scenario.dt, x0)
+    lead = scenario.lead_steps
+    sig = {name: y[:, i, lead:] for i, name in enumerate(want) if name in outputs}
+    sig["seat_wacc"] = weighting.apply(y[:, ss.row("seat_acc")], scenario.dt, "wk")[:, lead:]
+    sig["body_wacc"] = weighting.apply(y[:, ss.row("body_acc")], scenario.dt, "wk")[:, lead:]
+    t = scenario.grid()[lead:]
+    return Simulation(t=t, road=u[lead:], signals=sig, params=p, model=model, scenario=scenario,
+                      static_load=np.broadcast_to(model.static_wheel_load(p), (nd,)).astype(float))

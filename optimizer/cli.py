@@ -1,0 +1,82 @@
+"""The ``qcar`` command line: simulate, comfort, optimize, pareto, study.
+
+Bad input is one line on stderr and exit status 2; an internal failure is
+one line and exit status 1. No traceback is shown unless ``QCAR_DEBUG=1``.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+
+from .errors import INPUT_ERRORS, SolverFailure
+
+COMMANDS = {
+    "simulate": "simulate a design over a road; write timeseries.csv, metrics.json, plots",
+    "comfort": "ISO 2631-1 metrics of a measured acceleration record (CSV)",
+    "optimize": "tune b1, b2, k1, k2 for comfort under rattle-space and road-holding limits",
+    "pareto": "trade-off front of comfort against one constraint (epsilon-constraint)",
+    "study": "run a study file (TOML): variations, grids, samples, optimisations",
+}
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with a one-line error and exit status 2."""
+
+    def error(self, message: str) -> None:  # noqa: D102
+        sys.stderr.write(f"{self.prog}: error: {message}\n")
+        sys.exit(2)
+
+
+def build_parser() -> Parser:
+    """The full ``qcar`` parser; each command's options come from its module."""
+    parser = Parser(prog="qcar", description="Quarter-car suspension ride-comfort design tool. "
+                                             "All quantities are SI unless an option says otherwise.")
+    from . import __version__
+
+    parser.add_argument("--version", action="version", version=f"qcar {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
+    sub.required = True
+    for name, help_text in COMMANDS.items():
+        mod = importlib.import_module(f"optimizer.commands.{name}")
+        p = sub.add_parser(name, help=help_text, description=getattr(mod, "DESCRIPTION", help_text))
+        mod.add_arguments(p)
+        p.set_defaults(_run=mod.run)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``qcar`` console script; returns the exit status."""
+    args = build_parser().parse_args(argv)
+    debug = os.environ.get("QCAR_DEBUG") == "1"
+    try:
+        return int(args._run(args) or 0)
+    except INPUT_ERRORS as exc:
+        if debug:
+            raise
+        sys.stderr.write(f"qcar {args.command}: error: {_one_line(exc)}\n")
+        return 2
+    except SolverFailure as exc:
+        if debug:
+            raise
+        sys.stderr.write(f"qcar {args.command}: {_one_line(exc)}\n")
+        return 1
+    except KeyboardInterrupt:
+        sys.stderr.write(f"qcar {args.command}: interrupted\n")
+        return 130
+    except Exception as exc:  # an internal failure: still one clear line
+        if debug:
+            raise
+        sys.stderr.write(f"qcar {args.command}: internal error: {type(exc).__name__}: "
+                         f"{_one_line(exc)} (set QCAR_DEBUG=1 for a traceback)\n")
+        return 1
+
+
+def _one_line(exc: BaseException) -> str:
+    text = str(exc).strip() or type(exc).__name__
+    return " ".join(text.split())
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""One module per ``qcar`` command: ``add_arguments(parser)`` and ``run(args)``."""

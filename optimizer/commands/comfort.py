@@ -1,0 +1,94 @@
+"""``qcar comfort``: ISO 2631-1 metrics of a measured acceleration record."""
+from __future__ import annotations
+
+import argparse
+import json
+
+from ..errors import UsageError
+
+DESCRIPTION = (
+    "ISO 2631-1 metrics of a measured acceleration record: a CSV with time column t (s) and an "
+    "acceleration column (m/s^2), uniformly sampled. Prints a_w (m/s^2), VDV (m/s^1.75), "
+    "MTVV (m/s^2), crest factor and the Annex C comfort label."
+)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Options of ``qcar comfort``."""
+    p.add_argument("file", metavar="FILE.csv", help="CSV with column t (s) and acceleration (m/s^2)")
+    p.add_argument("--column", metavar="NAME", default=None,
+                   help="acceleration column (default: the first column after t)")
+    p.add_argument("--weighting", choices=("wk", "wd"), default="wk",
+                   help="wk: vertical, seated (default); wd: horizontal")
+    p.add_argument("--json", action="store_true", help="print the metrics as JSON")
+
+
+def read_record(path: str, column: str | None):
+    """Time step (s), acceleration samples (m/s^2) and the column name."""
+    from pathlib import Path
+
+    import numpy as np
+    import pandas as pd
+
+    if not Path(path).is_file():
+        raise UsageError(f"no such file: {path}")
+    try:
+        df = pd.read_csv(path)
+    except Exception as exc:  # pandas raises several types for malformed CSV
+        raise UsageError(f"cannot read {path} as CSV: {str(exc).splitlines()[0]}") from None
+    if "t" not in df.columns:
+        raise UsageError(f"{path} has no time column 't' (columns: {', '.join(map(str, df.columns))})")
+    others = [c for c in df.columns if c != "t"]
+    if column is None:
+        if not others:
+            raise UsageError(f"{path} has no acceleration column after 't'")
+        column = others[0]
+    elif column not in df.columns:
+        raise UsageError(f"{path} has no column '{column}' (columns: {', '.join(map(str, df.columns))})")
+    try:
+        t = df["t"].to_numpy(dtype=float)
+        a = df[column].to_numpy(dtype=float)
+    except ValueError:
+        raise UsageError(f"columns t and {column} of {path} must be numeric") from None
+    if t.size < 3:
+        raise UsageError(f"{path} needs at least 3 samples")
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(a))):
+        raise UsageError(f"{path}: t and {column} must be finite numbers (found NaN or inf)")
+    steps = np.diff(t)
+    dt = float(np.mean(steps))
+    if dt <= 0 or np.max(np.abs(steps - dt)) > 1e-6 * dt + 1e-12:
+        raise UsageError(f"{path}: time step is not uniform (min {steps.min():g} s, max {steps.max():g} s)")
+    return dt, a, column
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``qcar comfort``."""
+    from models import comfort, weighting
+
+    dt, acc, column = read_record(args.file, args.column)
+    if 1.0 / dt < 2 * 100.0:
+        note = f"sample rate {1 / dt:g} Hz is below 200 Hz: the 100 Hz band limit is not resolved"
+    else:
+        note = None
+    aw = weighting.apply(acc, dt, args.weighting)
+    res = comfort.summary(aw, dt)
+    res = {"column": column, "weighting": args.weighting, "dt": dt, "duration": dt * (acc.size - 1),
+           "unweighted_rms": float(comfort.rms(acc, dt)), **res}
+    if note:
+        res["sampling_note"] = note
+    if args.json:
+        from ..output import clean
+
+        print(json.dumps(clean(res), indent=2))
+        return 0
+    print(f"{args.file}: column {column}, {acc.size} samples at {1 / dt:g} Hz, "
+          f"weighting {args.weighting.upper()}")
+    for key, unit in (("wrms", "m/s^2"), ("vdv", "m/s^1.75"), ("mtvv", "m/s^2"),
+                      ("crest_factor", "-"), ("unweighted_rms", "m/s^2")):
+        v = res[key]
+        print(f"  {key:<16s} {'n/a' if v is None else f'{v:.5g}':>10s} {unit}")
+    print(f"  {'comfort':<16s} {res['comfort']}")
+    for k in ("note", "sampling_note"):
+        if k in res:
+            print(f"  note: {res[k]}")
+    return 0

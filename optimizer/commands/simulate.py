@@ -1,0 +1,118 @@
+"""``qcar simulate``: one design over one road."""
+from __future__ import annotations
+
+import argparse
+
+from ..options import add_model, add_scenario
+
+DESCRIPTION = (
+    "Simulate the quarter car over a road with the exact LTI time stepper. Writes "
+    "DIR/timeseries.csv (SI columns: t s, road m, *_disp m, *_vel m/s, *_acc m/s^2, seat_wacc "
+    "m/s^2 (ISO 2631-1 Wk), seat_defl = x1-x2 m, susp_defl = x2-x3 m, tire_defl = x3-xr m, "
+    "tire_force N (dynamic)), DIR/metrics.json and PNG plots."
+)
+
+#: Column order of ``timeseries.csv``.
+COLUMNS = ("t", "road", "seat_disp", "seat_vel", "seat_acc", "seat_wacc",
+           "body_disp", "body_vel", "body_acc", "body_wacc",
+           "wheel_disp", "wheel_vel", "wheel_acc",
+           "seat_defl", "susp_defl", "tire_defl", "tire_force")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Options of ``qcar simulate``."""
+    add_scenario(p)
+    add_model(p)
+    p.add_argument("--out", metavar="DIR", default=None,
+                   help="output folder (default: a new folder under results/)")
+
+
+def timeseries_frame(sim, index: int = 0):
+    """The ``timeseries.csv`` table of design ``index`` as a DataFrame."""
+    import pandas as pd
+
+    cols = {"t": sim.t, "road": sim.road}
+    for c in COLUMNS[2:]:
+        cols[c] = sim.signals[c][index]
+    return pd.DataFrame(cols, columns=list(COLUMNS))
+
+
+def write_csv(df, path) -> None:
+    """CSV with 10 significant digits, written atomically."""
+    from ..output import write_atomic
+
+    write_atomic(path, lambda p: df.to_csv(p, index=False, float_format="%.10g"))
+
+
+def record(model, params, scenario) -> dict:
+    """The provenance block every result file carries."""
+    from ..output import versions
+
+    return {"model": model.name, "scenario": scenario.to_dict(),
+            "parameters": {k: float(v) for k, v in params.items()}, "versions": versions()}
+
+
+def write_plots(out, sim, label_suffix: str = "") -> None:
+    """The paper's figures: road, seat displacement and acceleration, tyre deflection."""
+    from .. import plots
+
+    t, i = sim.t, 0
+    plots.time_series(out.path("road_profile.png"), t, [("road", sim.road * 1e3)],
+                      "road height (mm)", f"Road profile: {sim.scenario.road}")
+    plots.time_series(out.path("seat_displacement.png"), t,
+                      [("seat", sim.signals["seat_disp"][i] * 1e3)],
+                      "seat displacement (mm)", "Passenger seat displacement")
+    plots.stacked(out.path("seat_response.png"), t, [
+        ("seat acceleration (m/s²)", [("unweighted", sim.signals["seat_acc"][i]),
+                                      ("Wk-weighted", sim.signals["seat_wacc"][i])]),
+        ("seat displacement (mm)", [("seat", sim.signals["seat_disp"][i] * 1e3)]),
+    ], "Passenger seat response")
+    plots.time_series(out.path("tire_deflection.png"), t,
+                      [("tyre", sim.signals["tire_defl"][i] * 1e3)],
+                      "tyre deflection (mm)", "Tyre deflection")
+
+
+def summary_table(doc: dict) -> str:
+    """A short human-readable table of the main metrics."""
+    rows = [
+        ("seat weighted rms a_w", doc["seat"]["wrms"], "m/s^2"),
+        ("seat VDV", doc["seat"]["vdv"], "m/s^1.75"),
+        ("seat acceleration max", doc["seat"]["acc_max"], "m/s^2"),
+        ("seat acceleration rms", doc["seat"]["acc_rms"], "m/s^2"),
+        ("seat displacement max", doc["seat"]["disp_max"], "m"),
+        ("suspension deflection max", doc["suspension"]["defl_max"], "m"),
+        ("seat deflection max", doc["seat_suspension"]["defl_max"], "m"),
+        ("tyre load ratio max", doc["tire"]["load_ratio_max"], "-"),
+    ]
+    if "stationary" in doc:
+        rows.append(("stationary seat a_w", doc["stationary"]["seat_wrms"], "m/s^2"))
+    lines = [f"  {name:<28s} {val:>12.5g} {unit}" for name, val, unit in rows]
+    lines.append(f"  {'ISO 2631-1 comfort':<28s} {doc['seat']['comfort']}")
+    if "note" in doc["seat"]:
+        lines.append(f"  note: {doc['seat']['note']}")
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``qcar simulate``."""
+    from models.metrics import metrics_document
+    from models.simulate import simulate
+
+    from ..options import model_and_params, scenario_from
+    from ..output import OutputDir, default_out, write_json
+
+    scenario = scenario_from(args)
+    model, params = model_and_params(args)
+    sim = simulate(model, params, scenario)
+    doc = metrics_document(sim)
+    doc.update(record(model, params, scenario))
+    out_dir = args.out or default_out("simulate")
+    with OutputDir(out_dir) as out:
+        write_csv(timeseries_frame(sim), out.path("timeseries.csv"))
+        write_json(out.path("metrics.json"), doc)
+        write_plots(out, sim)
+        target = out.commit()
+    print(f"{model.title}, {scenario.road} at {scenario.speed_kmh:g} km/h for {scenario.duration_s:g} s")
+    print(summary_table(doc))
+    print(f"wrote {target}/timeseries.csv, metrics.json and plots")
+    return 0

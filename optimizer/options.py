@@ -1,0 +1,87 @@
+"""Command-line options shared by the qcar commands, and their parsing."""
+from __future__ import annotations
+
+import argparse
+import math
+from typing import Any
+
+from models.scenario import Scenario
+from models.vehicle import VehicleModel, get_model
+
+from .errors import UsageError
+
+SCENARIO_DEFAULTS = Scenario()
+
+
+def add_scenario(parser: argparse.ArgumentParser) -> None:
+    """``--road --speed --duration --seed --dt --lead-in``."""
+    g = parser.add_argument_group("scenario (default: the paper's, 40 km/h for 4 s on ISO 8608 class C)")
+    g.add_argument("--road", metavar="SPEC", default=None,
+                   help="road: iso8608:C | bump:h=M,l=M | step:h=M | sine:a=M,wl=M | csv:PATH "
+                        "(heights and lengths in m; default iso8608:C)")
+    g.add_argument("--speed", metavar="KMH", type=float, default=None,
+                   help="forward speed in km/h (default 40)")
+    g.add_argument("--duration", metavar="S", type=float, default=None,
+                   help="evaluated duration in s (default 4)")
+    g.add_argument("--seed", metavar="N", type=int, default=None,
+                   help="random-road phase seed (default 1)")
+    g.add_argument("--dt", metavar="S", type=float, default=None,
+                   help="sample step in s (default 0.001)")
+    g.add_argument("--lead-in", metavar="S", type=float, default=None, dest="lead_in",
+                   help="settling lead-in before t = 0 in s, discarded (default 2)")
+
+
+def scenario_from(args: argparse.Namespace, base: dict[str, Any] | None = None) -> Scenario:
+    """A validated :class:`Scenario` from CLI options over ``base`` fields."""
+    fields = dict(base or {})
+    for opt, name in (("road", "road"), ("speed", "speed_kmh"), ("duration", "duration_s"),
+                      ("seed", "seed"), ("dt", "dt"), ("lead_in", "lead_in_s")):
+        v = getattr(args, opt, None)
+        if v is not None:
+            fields[name] = v
+    for name in ("speed_kmh", "duration_s", "dt", "lead_in_s"):
+        if name in fields and isinstance(fields[name], (int, float)) and not math.isfinite(fields[name]):
+            raise UsageError(f"{name} must be finite")
+    sc = Scenario(**fields)
+    sc.make_road()  # validate the road spec now, before any work
+    return sc
+
+
+def add_model(parser: argparse.ArgumentParser, with_set: bool = True) -> None:
+    """``--model`` and ``--set NAME=VALUE``."""
+    parser.add_argument("--model", choices=("seat3", "qc2"), default="seat3",
+                        help="seat3: 3-DOF car with passenger seat (default); qc2: 2-DOF car")
+    if with_set:
+        parser.add_argument("--set", metavar="NAME=VALUE", action="append", default=[],
+                            help="override a vehicle parameter, SI units: masses mp ms mu (kg), "
+                                 "stiffnesses k1 k2 kt (N/m), dampings b1 b2 bt (N s/m); repeatable")
+
+
+def parse_assignments(items: list[str], option: str) -> dict[str, str]:
+    """``["a=1", "b=2"]`` to ``{"a": "1", "b": "2"}``; one-line error otherwise."""
+    out: dict[str, str] = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip() or not value.strip():
+            raise UsageError(f"{option} expects NAME=VALUE, got '{item}'")
+        out[name.strip()] = value.strip()
+    return out
+
+
+def to_float(value: Any, what: str) -> float:
+    """A finite float, or a one-line :class:`UsageError` naming ``what``."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise UsageError(f"{what} must be a number, got '{value}'") from None
+    if not math.isfinite(v):
+        raise UsageError(f"{what} must be finite, got '{value}'")
+    return v
+
+
+def model_and_params(args: argparse.Namespace) -> tuple[VehicleModel, dict[str, float]]:
+    """The model and its validated parameters from ``--model`` and ``--set``."""
+    model = get_model(args.model)
+    sets = parse_assignments(getattr(args, "set", []) or [], "--set")
+    over = {k: to_float(v, f"parameter {k}") for k, v in sets.items()}
+    return model, model.params(over)
