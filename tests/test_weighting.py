@@ -1,0 +1,98 @@
+"""ISO 2631-1 frequency weightings against the standard's own numbers.
+
+References: ISO 2631-1:1997 Table 3 (weighting factors x 1000 at the one-third
+octave band centres) and the Annex A transfer functions, written here from the
+standard's formulas independently of models.weighting.
+"""
+import math
+import warnings
+
+import numpy as np
+import pytest
+from scipy import signal
+
+from models import weighting
+
+# ISO 2631-1:1997 Table 3, weighting factor x 1000 at nominal band centres (Hz).
+TABLE3_WK = {
+    0.5: 418, 0.63: 459, 0.8: 477, 1: 482, 1.25: 484, 1.6: 494, 2: 531, 2.5: 631,
+    3.15: 804, 4: 967, 5: 1039, 6.3: 1054, 8: 1036, 10: 988, 12.5: 902, 16: 768,
+    20: 636, 25: 513, 31.5: 405, 40: 314, 50: 246, 63: 186, 80: 132,
+}
+TABLE3_WD = {
+    0.5: 853, 0.8: 992, 1: 1011, 1.25: 1008, 1.6: 968, 2: 890, 2.5: 776, 3.15: 642,
+    4: 512, 5: 409, 6.3: 323, 8: 253, 16: 125, 31.5: 63.2, 63: 29.5,
+}
+
+
+@pytest.mark.parametrize("name,table", [("wk", TABLE3_WK), ("wd", TABLE3_WD)])
+def test_magnitude_matches_iso2631_table3(name, table):
+    f = np.array(list(table), dtype=float)
+    ref = np.array(list(table.values()), dtype=float) / 1000.0
+    rel = np.abs(weighting.magnitude(f, name) / ref - 1.0)
+    worst = int(np.argmax(rel))
+    assert rel.max() < 0.005, f"{name} at {f[worst]} Hz off by {100 * rel[worst]:.3f} %"
+
+
+def iso_annex_a(f, name):
+    """Complex H(j 2 pi f) written directly from ISO 2631-1 Annex A."""
+    s = 2j * math.pi * np.asarray(f, dtype=float)
+    w = {k: 2 * math.pi * v for k, v in
+         {"f1": 0.4, "f2": 100.0, "f3": 12.5, "f4": 12.5, "f5": 2.37, "f6": 3.35}.items()}
+    if name == "wd":
+        w["f3"] = w["f4"] = 2 * math.pi * 2.0
+    q1 = q2 = 1 / math.sqrt(2)
+    q4, q5, q6 = 0.63, 0.91, 0.91
+    hh = 1 / (1 + w["f1"] / (q1 * s) + (w["f1"] / s) ** 2)
+    hl = 1 / (1 + s / (q2 * w["f2"]) + (s / w["f2"]) ** 2)
+    ht = (1 + s / w["f3"]) / (1 + s / (q4 * w["f4"]) + (s / w["f4"]) ** 2)
+    h = hh * hl * ht
+    if name == "wk":
+        h = h * ((1 + s / (q5 * w["f5"]) + (s / w["f5"]) ** 2)
+                 / (1 + s / (q6 * w["f6"]) + (s / w["f6"]) ** 2) * (w["f5"] / w["f6"]) ** 2)
+    return h
+
+
+@pytest.mark.parametrize("name", ["wk", "wd"])
+def test_statespace_cascade_has_the_annex_a_response(name):
+    a, b, c, d = weighting.statespace(name)
+    f = np.logspace(-1.5, 2.5, 200)
+    s = 2j * math.pi * f
+    eye = np.eye(a.shape[0])
+    h_ss = np.array([c @ np.linalg.solve(si * eye - a, b) + d for si in s])
+    ref = iso_annex_a(f, name)
+    assert np.max(np.abs(h_ss - ref) / np.abs(ref)) < 1e-9
+    assert np.allclose(weighting.magnitude(f, name), np.abs(ref), rtol=1e-10, atol=0)
+
+
+@pytest.mark.parametrize("name", ["wk", "wd"])
+def test_statespace_is_well_scaled(name):
+    a, _, _, _ = weighting.statespace(name)
+    assert np.abs(a).max() < 1e3
+    # for contrast, the companion form of the same (multiplied-out) transfer function:
+    # about 7e12 for Wk (8th order) and 4e8 for Wd (6th order)
+    a_, b_, c_, d_ = weighting.statespace(name)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", signal.BadCoefficients)
+        num, den = signal.ss2tf(a_, b_[:, None], c_[None, :], np.atleast_2d(d_))
+        comp = signal.tf2ss(num[0], den)[0]
+    assert np.abs(comp).max() > {"wk": 1e12, "wd": 1e8}[name]
+
+
+@pytest.mark.parametrize("name,f", [("wk", 1.0), ("wk", 5.0), ("wk", 20.0), ("wd", 2.0)])
+def test_discrete_filter_steady_state_gain(name, f):
+    dt = 0.001
+    t = np.arange(0.0, 30.0 + dt / 2, dt)
+    y = weighting.apply(np.sin(2 * math.pi * f * t), dt, name)
+    # least-squares amplitude over the last 10 s (an integer number of periods)
+    keep = t >= 20.0
+    basis = np.column_stack([np.sin(2 * math.pi * f * t[keep]), np.cos(2 * math.pi * f * t[keep])])
+    coef, *_ = np.linalg.lstsq(basis, y[keep], rcond=None)
+    amp = math.hypot(*coef)
+    ref = abs(iso_annex_a(f, name))
+    assert amp == pytest.approx(ref, rel=0.005)
+
+
+def test_unknown_weighting_is_rejected():
+    with pytest.raises(ValueError, match="wx"):
+        weighting.magnitude(1.0, "wx")
