@@ -68,9 +68,15 @@ class Road:
 class ISO8608Road(Road):
     """ISO 8608 random road by harmonic superposition.
 
-    ``z(x) = sum_i sqrt(2 Gd(n_i) dn) cos(2 pi n_i x + phi_i)`` with
-    ``Gd(n) = Gd(n0) (n/n0)^-2`` over ``nmin..nmax`` in steps ``dn`` and
-    phases uniform on [0, 2 pi) from ``numpy.random.default_rng(seed)``.
+    ``z(x) = sum_i sqrt(2 Gd_i dn_i) cos(2 pi n_i x + phi_i)`` with
+    ``Gd(n) = Gd(n0) (n/n0)^-2``, harmonics ``n_i`` over ``nmin..nmax`` in
+    steps ``dn`` and phases uniform on [0, 2 pi) from
+    ``numpy.random.default_rng(seed)``. Harmonic ``i`` carries the exact
+    integral ``Gd_i dn_i`` of ``Gd`` over its cell (midpoints between
+    harmonics, clipped to the band; the two end cells are half cells), so
+    the profile's variance equals the integral of ``Gd`` over
+    ``nmin..nmax`` exactly. (The plain ``Gd(n_i) dn`` puts a full cell at
+    each band edge: 4.7 % too much variance for the default band.)
     The profile repeats every ``1/dn`` metres.
     """
 
@@ -94,7 +100,10 @@ class ISO8608Road(Road):
         """Spatial frequencies (cycles/m), amplitudes (m) and phases (rad)."""
         count = int(math.floor((self.nmax - self.nmin) / self.dn + 1e-9)) + 1
         n = self.nmin + self.dn * np.arange(count)
-        amp = np.sqrt(2.0 * self.gd0 * (n / N0) ** -2.0 * self.dn)
+        # cell edges: midpoints between harmonics, the band limits at the ends
+        edges = np.concatenate([[self.nmin], n[:-1] + 0.5 * self.dn, [self.nmax]])
+        power = self.gd0 * N0 ** 2 * (1.0 / edges[:-1] - 1.0 / edges[1:])  # int Gd dn per cell
+        amp = np.sqrt(2.0 * power)
         phase = np.random.default_rng(self.seed).uniform(0.0, 2.0 * math.pi, count)
         return n, amp, phase
 
