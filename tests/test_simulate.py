@@ -1,0 +1,153 @@
+"""The exact LTI time stepper against independent references.
+
+* scipy.integrate.solve_ivp on an ODE written here by hand from the paper's
+  equations (1)-(3), with the physical sign on the tyre term of (3):
+  mu x3'' - k2 (x2 - x3) - b2 (x2' - x3') + kt (x3 - xr) + bt (x3' - xr') = 0
+  (the paper prints - kt (x3 - xr), which is unstable);
+* the step response's final value and the analytic DC gain -C A^-1 B + D;
+* batched designs against single runs.
+"""
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from models import QC2, SEAT3, Scenario, simulate
+
+
+def paper_rhs(p, seat):
+    """Right-hand side of eqs. (1)-(3) (corrected), states [x, x']; xr, xr' given."""
+    def rhs(x, xr, vr):
+        if seat:
+            x1, x2, x3, v1, v2, v3 = x
+            f1 = p["k1"] * (x1 - x2) + p["b1"] * (v1 - v2)
+        else:
+            x2, x3, v2, v3 = x
+            f1 = 0.0
+        f2 = p["k2"] * (x2 - x3) + p["b2"] * (v2 - v3)
+        ft = p["kt"] * (x3 - xr) + p["bt"] * (v3 - vr)
+        a2 = (f1 - f2) / p["ms"]          # eq. (2): ms x2'' - k1(x1-x2) - b1(..) + k2(x2-x3) + b2(..) = 0
+        a3 = (f2 - ft) / p["mu"]          # eq. (3), corrected sign on kt
+        if seat:
+            a1 = -f1 / p["mp"]            # eq. (1): mp x1'' + b1(x1'-x2') + k1(x1-x2) = 0
+            return [v1, v2, v3, a1, a2, a3]
+        return [v2, v3, a2, a3]
+    return rhs
+
+
+def reference(model, overrides, scenario):
+    """solve_ivp through the simulator's own (piecewise-linear) road samples.
+
+    The road is linear between samples, so the ODE is smooth between the
+    samples where the slope changes; integrate piece by piece between those
+    kinks so the error control never straddles one.
+    """
+    p = {**model.nominal, **overrides}
+    seat = model is SEAT3
+    rhs = paper_rhs(p, seat)
+    t = scenario.grid()
+    u = scenario.road_samples()
+    slope = np.diff(u) / np.diff(t)
+    kinks = np.flatnonzero(np.abs(np.diff(slope)) > 1e-12 * max(1.0, np.abs(slope).max())) + 1
+    breaks = np.unique(np.concatenate([[0], kinks, [t.size - 1]]))
+    ndof = 3 if seat else 2
+    x = np.zeros(2 * ndof)
+    x[:ndof] = u[0]  # settled on the road, at rest (the simulator's documented start)
+    states = np.empty((t.size, 2 * ndof))
+    states[0] = x
+    for i0, i1 in zip(breaks[:-1], breaks[1:]):
+        k = slice(i0, i1 + 1)
+        s = slope[i0]  # constant on [t[i0], t[i1]]
+
+        def f(tt, xx, i0=i0, s=s):
+            return rhs(xx, u[i0] + s * (tt - t[i0]), s)
+
+        sol = solve_ivp(f, (t[i0], t[i1]), x, method="DOP853", t_eval=t[k],
+                        rtol=1e-11, atol=1e-14)
+        assert sol.success
+        states[k] = sol.y.T
+        x = sol.y[:, -1]
+    acc = np.array([rhs(states[j], u[j], 0.0) for j in range(t.size)])[:, ndof:]
+    lead = scenario.lead_steps
+    names = ("seat", "body", "wheel") if seat else ("body", "wheel")
+    out = {f"{n}_disp": states[lead:, i] for i, n in enumerate(names)}
+    out["seat_acc"] = acc[lead:, 0]  # no direct feed from the road: continuous even with bt > 0
+    if not seat:
+        out["seat_disp"] = out["body_disp"]
+    return out
+
+
+BUMP = Scenario(road="bump:h=0.05,l=0.5", speed_kmh=40.0, duration_s=2.5, dt=0.001, lead_in_s=0.2)
+
+
+@pytest.mark.parametrize("model,overrides", [
+    (SEAT3, {}),
+    (QC2, {}),
+    (SEAT3, {"bt": 300.0}),
+    (QC2, {"bt": 300.0, "b2": 900.0}),
+])
+def test_stepper_matches_solve_ivp_on_a_bump(model, overrides):
+    sim = simulate(model, overrides, BUMP)
+    ref = reference(model, overrides, BUMP)
+    for name in ("seat_disp", "body_disp", "wheel_disp", "seat_acc"):
+        y = sim.signals[name][0]
+        peak = np.abs(ref[name]).max()
+        assert peak > 1e-3, name  # the bump really moved it
+        err = np.abs(y - ref[name]).max() / peak
+        assert err < 1e-6, f"{model.name} {overrides} {name}: {err:.2e}"
+
+
+def test_step_response_settles_to_the_road_height():
+    h = 0.05
+    sc = Scenario(road=f"step:h={h}", speed_kmh=40.0, duration_s=20.0, dt=0.002, lead_in_s=0.1)
+    for model, over in ((SEAT3, {}), (SEAT3, {"bt": 200.0}), (QC2, {})):
+        sim = simulate(model, over, sc)
+        end = {k: v[0, -1] for k, v in sim.signals.items()}
+        for k in ("seat_disp", "body_disp", "wheel_disp"):
+            assert end[k] == pytest.approx(h, abs=1e-6 * h), k
+        for k in ("seat_defl", "susp_defl", "tire_defl"):
+            assert abs(end[k]) < 1e-6 * h, k
+        assert abs(end["tire_force"]) < 1e-6 * h * over.get("kt", 190000.0)
+        # it did move: the overshoot is real
+        assert sim.signals["body_disp"][0].max() > 1.05 * h
+
+
+def test_dc_gain_from_state_space_matches_statics():
+    # at rest on a lifted road every mass is lifted by the same amount: -C A^-1 B0 + D0
+    for model in (SEAT3, QC2):
+        ss = model.matrices({"bt": 100.0})
+        a, b0, c, d0 = ss.A[0], ss.B0[0], ss.C[0], ss.D0[0]
+        dc = -c @ np.linalg.solve(a, b0) + d0
+        gain = dict(zip(ss.outputs, dc))
+        for k in ("seat_disp", "body_disp", "wheel_disp"):
+            assert gain[k] == pytest.approx(1.0, abs=1e-12)
+        for k in ("seat_vel", "body_vel", "wheel_vel", "seat_acc", "body_acc", "wheel_acc",
+                  "seat_defl", "susp_defl", "tire_defl", "tire_force"):
+            assert abs(gain[k]) < 1e-9, k
+
+
+def test_batched_designs_equal_single_runs():
+    sc = Scenario(road="iso8608:C", speed_kmh=60.0, duration_s=1.5, dt=0.001, lead_in_s=0.5, seed=4)
+    designs = {"b2": np.array([600.0, 1550.0, 3000.0, 1200.0, 2000.0]),
+               "k2": np.array([15000.0, 24000.0, 40000.0, 20000.0, 30000.0]),
+               "bt": np.array([0.0, 0.0, 150.0, 0.0, 50.0]),
+               # 4th design: no seat spring or damper -> defective A, the expm fallback path
+               "k1": np.array([8550.0, 8550.0, 5000.0, 0.0, 12000.0]),
+               "b1": np.array([850.0, 850.0, 400.0, 0.0, 1200.0])}
+    batch = simulate(SEAT3, designs, sc)
+    assert batch.n_designs == 5
+    for i in range(5):
+        one = simulate(SEAT3, {k: float(v[i]) for k, v in designs.items()}, sc)
+        for name, y in one.signals.items():
+            scale = max(np.abs(y).max(), 1e-30)
+            assert np.abs(batch.signals[name][i] - y[0]).max() <= 1e-12 * scale, (i, name)
+
+
+def test_defective_design_still_matches_solve_ivp():
+    # k1 = b1 = 0: the seat is a free mass (double eigenvalue 0, no eigenbasis)
+    over = {"k1": 0.0, "b1": 0.0}
+    sim = simulate(SEAT3, over, BUMP)
+    ref = reference(SEAT3, over, BUMP)
+    for name in ("body_disp", "wheel_disp"):
+        peak = np.abs(ref[name]).max()
+        assert np.abs(sim.signals[name][0] - ref[name]).max() / peak < 1e-6, name
+    assert np.abs(sim.signals["seat_disp"][0]).max() < 1e-12  # nothing holds the seat
