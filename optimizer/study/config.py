@@ -1,0 +1,446 @@
+"""Study files (TOML): reading, validation and expansion into cases.
+
+Everything the user wrote is checked here, before any case runs and before
+anything is written: unknown keys (with the nearest valid key suggested),
+types, ranges, kinds, models, parameters and roads. Errors are
+:class:`optimizer.errors.UsageError` naming the file.
+"""
+from __future__ import annotations
+
+import difflib
+import itertools
+import math
+import re
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from models.parameters import ParameterError
+from models.road import RoadError
+from models.scenario import Scenario, ScenarioError
+from models.vehicle import MODELS
+
+from ..errors import UsageError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+#: Study kinds run by this version; ``pareto`` is reserved for issue 5.
+KINDS = ("variation", "grid", "sample", "optimize")
+RESERVED_KINDS = {"pareto": "the pareto kind is reserved and not available yet (issue 5)"}
+
+#: Scenario fields, their defaults and units (as :class:`models.scenario.Scenario`).
+SCENARIO_FIELDS = ("road", "speed_kmh", "duration_s", "seed", "dt", "lead_in_s")
+SCENARIO_UNITS = {"road": "", "speed_kmh": "km/h", "duration_s": "s", "seed": "-",
+                  "dt": "s", "lead_in_s": "s"}
+
+#: Top-level keys, and the kinds each is valid for (None: every kind).
+TOP_KEYS: dict[str, tuple[str, ...] | None] = {
+    "name": None, "kind": None, "model": None, "description": None,
+    "scenario": None, "parameters": None, "batch": None,
+    "vary": ("variation", "grid", "optimize"),
+    "reference": ("variation",),
+    "n": ("sample",), "method": ("sample",), "seed": ("sample",), "ranges": ("sample",),
+    "optimize": ("optimize",),
+}
+VARY_KEYS = ("name", "values")
+OPTIMIZE_KEYS = ("objective", "design", "bounds", "limits", "method")
+SAMPLE_METHODS = ("lhs", "random")
+REFERENCES = ("paper",)
+
+#: Designs per vectorised batch (one task); part of the study, so results never
+#: depend on --jobs or on the scheduler.
+DEFAULT_BATCH = 250
+MAX_CASES = 1_000_000
+
+
+@dataclass
+class Case:
+    """One run: the varied fields' values and the full inputs."""
+
+    case_id: int
+    fields: dict[str, Any]
+    params: dict[str, float]
+    scenario: dict[str, Any]
+    label: str = ""
+
+
+@dataclass
+class Study:
+    """A validated study, every default filled in."""
+
+    path: Path
+    name: str
+    kind: str
+    model: str
+    description: str
+    scenario: dict[str, Any]
+    parameters: dict[str, float]
+    overrides: dict[str, float]
+    vary: list[dict[str, Any]]
+    sample: dict[str, Any] | None
+    optimize: dict[str, Any] | None
+    batch: int
+    reference: str | None
+    fields: tuple[str, ...]
+    cases: list[Case] = field(default_factory=list)
+
+    def resolved(self) -> dict[str, Any]:
+        """The study as recorded in ``study.json`` (what a rerun needs)."""
+        doc: dict[str, Any] = {"name": self.name, "kind": self.kind, "model": self.model,
+                               "description": self.description, "scenario": dict(self.scenario),
+                               "parameters": dict(self.parameters), "batch": self.batch}
+        if self.kind in ("variation", "grid", "optimize"):
+            doc["vary"] = [dict(v) for v in self.vary]
+        if self.sample is not None:
+            doc["sample"] = dict(self.sample)
+        if self.optimize is not None:
+            doc["optimize"] = dict(self.optimize)
+        if self.reference is not None:
+            doc["reference"] = self.reference
+        doc["fields"] = list(self.fields)
+        doc["n_cases"] = len(self.cases)
+        return doc
+
+
+def _suggest(key: str, valid) -> str:
+    close = difflib.get_close_matches(str(key), list(valid), n=1, cutoff=0.5)
+    return f" (did you mean '{close[0]}'?)" if close else f" (valid: {', '.join(valid)})"
+
+
+class _Ctx:
+    def __init__(self, path: Path) -> None:
+        self.path = path
+
+    def fail(self, msg: str) -> UsageError:
+        return UsageError(f"{self.path}: {msg}")
+
+    def keys(self, table: dict, valid, where: str) -> None:
+        for k in table:
+            if k not in valid:
+                raise self.fail(f"unknown key '{k}' in {where}{_suggest(k, valid)}")
+
+    def table(self, value: Any, where: str) -> dict:
+        if not isinstance(value, dict):
+            raise self.fail(f"{where} must be a table, got {_tname(value)}")
+        return value
+
+    def string(self, value: Any, where: str) -> str:
+        if not isinstance(value, str):
+            raise self.fail(f"{where} must be a string, got {_tname(value)} {value!r}")
+        return value
+
+    def integer(self, value: Any, where: str, lo: int = 0) -> int:
+        if not isinstance(value, int) or isinstance(value, bool):
+            raise self.fail(f"{where} must be a whole number, got {_tname(value)} {value!r}")
+        if value < lo:
+            raise self.fail(f"{where} must be >= {lo}, got {value}")
+        return value
+
+    def number(self, value: Any, where: str) -> float:
+        if not isinstance(value, (int, float)) or isinstance(value, bool):
+            raise self.fail(f"{where} must be a number, got {_tname(value)} {value!r}")
+        if not math.isfinite(value):
+            raise self.fail(f"{where} must be finite, got {value!r}")
+        return float(value)
+
+
+def _tname(v: Any) -> str:
+    return {str: "a string", bool: "a boolean", int: "an integer", float: "a number",
+            list: "a list", dict: "a table"}.get(type(v), type(v).__name__)
+
+
+def _field_value(ctx: _Ctx, name: str, value: Any, where: str) -> Any:
+    """Type-check one value of a vehicle parameter or scenario field."""
+    if name == "road":
+        return ctx.string(value, where)
+    if name == "seed":
+        return ctx.integer(value, where)
+    return ctx.number(value, where)
+
+
+def read_toml(path: Path) -> dict:
+    """Parse the TOML file; a missing or malformed file is a :class:`UsageError`."""
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        raise UsageError(f"{path}: no such study file") from None
+    except OSError as exc:
+        raise UsageError(f"{path}: cannot read: {exc.strerror}") from None
+    try:
+        return tomllib.loads(data.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise UsageError(f"{path}: not UTF-8 text") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise UsageError(f"{path}: invalid TOML: {exc}") from None
+
+
+def load_study(path: str | Path) -> Study:
+    """Read, validate and expand a study file into its cases."""
+    path = Path(path)
+    raw = read_toml(path)
+    ctx = _Ctx(path)
+    ctx.keys(raw, TOP_KEYS, "the top level")
+
+    if "kind" not in raw:
+        raise ctx.fail(f"missing key 'kind' ({' | '.join(KINDS)})")
+    kind = ctx.string(raw["kind"], "kind")
+    if kind in RESERVED_KINDS:
+        raise ctx.fail(RESERVED_KINDS[kind])
+    if kind not in KINDS:
+        raise ctx.fail(f"unknown kind '{kind}'{_suggest(kind, KINDS)}")
+    for k, kinds in TOP_KEYS.items():
+        if k in raw and kinds is not None and kind not in kinds:
+            raise ctx.fail(f"key '{k}' is not valid for kind = \"{kind}\" "
+                           f"(only for {', '.join(kinds)})")
+
+    name = ctx.string(raw.get("name", path.stem), "name")
+    if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9._-]*", name):
+        raise ctx.fail(f"name '{name}' must be letters, digits, '.', '_' or '-' (it names a folder)")
+    description = ctx.string(raw.get("description", ""), "description")
+    model_name = ctx.string(raw.get("model", "seat3"), "model")
+    if model_name not in MODELS:
+        raise ctx.fail(f"unknown model '{model_name}'{_suggest(model_name, MODELS)}")
+    model = MODELS[model_name]
+    batch = ctx.integer(raw.get("batch", DEFAULT_BATCH), "batch", lo=1)
+    known_fields = tuple(model.parameters) + SCENARIO_FIELDS
+
+    # [scenario]
+    sc_raw = ctx.table(raw.get("scenario", {}), "[scenario]")
+    ctx.keys(sc_raw, SCENARIO_FIELDS, "[scenario]")
+    sc_fields = {k: _field_value(ctx, k, v, f"scenario.{k}") for k, v in sc_raw.items()}
+    base_scenario = _scenario(ctx, sc_fields, "[scenario]").to_dict()
+
+    # [parameters]
+    p_raw = ctx.table(raw.get("parameters", {}), "[parameters]")
+    for k in p_raw:
+        if k not in model.parameters:
+            raise ctx.fail(f"unknown key '{k}' in [parameters]: not a {model_name} vehicle parameter"
+                           f"{_suggest(k, model.parameters)}")
+    overrides = {k: ctx.number(v, f"parameters.{k}") for k, v in p_raw.items()}
+    base_params = _params(ctx, model, overrides, "[parameters]")
+
+    base = {**base_params, **base_scenario}
+    vary: list[dict[str, Any]] = []
+    sample = None
+    optimize = None
+
+    if kind in ("variation", "grid", "optimize"):
+        vary = _vary(ctx, raw.get("vary"), known_fields, model, kind)
+    if kind == "sample":
+        sample = _sample(ctx, raw, known_fields, model)
+    if kind == "optimize":
+        optimize = _optimize(ctx, raw.get("optimize", {}), model)
+    reference = None
+    if "reference" in raw:
+        reference = ctx.string(raw["reference"], "reference")
+        if reference not in REFERENCES:
+            raise ctx.fail(f"unknown reference '{reference}'{_suggest(reference, REFERENCES)}")
+
+    fields = tuple(v["name"] for v in vary) if sample is None else tuple(sample["ranges"])
+    if kind == "variation":
+        designs = _variation_designs(vary, base)
+    elif kind == "sample":
+        designs = _sample_designs(sample)
+    else:
+        designs = _grid_designs(vary)
+
+    cases = []
+    checked: set = set()
+    for i, (label, values) in enumerate(designs):
+        params = dict(base_params)
+        scenario = dict(base_scenario)
+        for k, v in values.items():
+            (scenario if k in SCENARIO_FIELDS else params)[k] = v
+        key = tuple(scenario[k] for k in SCENARIO_FIELDS)
+        if key not in checked:
+            _scenario(ctx, scenario, f"case {i} ({_show(values)})")
+            checked.add(key)
+        full = {k: (values[k] if k in values else base[k]) for k in fields}
+        cases.append(Case(i, full, params, scenario, label))
+    return Study(path=path, name=name, kind=kind, model=model_name, description=description,
+                 scenario=base_scenario, parameters=base_params, overrides=overrides, vary=vary,
+                 sample=sample, optimize=optimize, batch=batch, reference=reference,
+                 fields=fields, cases=cases)
+
+
+def _show(values: dict) -> str:
+    return ", ".join(f"{k}={v}" for k, v in values.items()) or "base case"
+
+
+def _scenario(ctx: _Ctx, fields: dict, where: str) -> Scenario:
+    try:
+        sc = Scenario(**fields)
+        sc.make_road()
+    except (ScenarioError, RoadError) as exc:
+        raise ctx.fail(f"{where}: {exc}") from None
+    return sc
+
+
+def _params(ctx: _Ctx, model, values: dict, where: str) -> dict[str, float]:
+    try:
+        p = model.params(values)
+    except ParameterError as exc:
+        raise ctx.fail(f"{where}: {exc}") from None
+    return {k: float(v) for k, v in p.items()}
+
+
+def _check_field(ctx: _Ctx, name: Any, known: tuple, model, where: str) -> str:
+    name = ctx.string(name, f"{where} name")
+    if name not in known:
+        raise ctx.fail(f"{where}: unknown field '{name}': not a {model.name} vehicle parameter "
+                       f"or a scenario field{_suggest(name, known)}")
+    return name
+
+
+def _check_values(ctx: _Ctx, model, name: str, values: list, where: str) -> None:
+    """Validate the range of every value of a parameter or scenario field."""
+    if name in SCENARIO_FIELDS:
+        return  # each case's scenario is built (and its road parsed) while expanding
+    for v in values:
+        _params(ctx, model, {name: v}, where)
+
+
+def _vary(ctx: _Ctx, raw: Any, known: tuple, model, kind: str) -> list[dict[str, Any]]:
+    if raw is None:
+        if kind == "optimize":
+            return []
+        raise ctx.fail(f"a {kind} study needs at least one [[vary]] table with name and values")
+    if not isinstance(raw, list) or not all(isinstance(t, dict) for t in raw):
+        raise ctx.fail("vary must be an array of tables: [[vary]] name = \"...\" values = [...]")
+    if not raw and kind != "optimize":
+        raise ctx.fail(f"a {kind} study needs at least one [[vary]] table")
+    out, seen = [], set()
+    for i, t in enumerate(raw, 1):
+        where = f"[[vary]] #{i}"
+        ctx.keys(t, VARY_KEYS, where)
+        for k in VARY_KEYS:
+            if k not in t:
+                raise ctx.fail(f"{where}: missing key '{k}'")
+        name = _check_field(ctx, t["name"], known, model, where)
+        if name in seen:
+            raise ctx.fail(f"{where}: field '{name}' is varied twice")
+        seen.add(name)
+        vals = t["values"]
+        if not isinstance(vals, list):
+            raise ctx.fail(f"{where} ({name}): values must be a list, got {_tname(vals)}")
+        if not vals:
+            raise ctx.fail(f"{where} ({name}): values is empty; give at least one value")
+        vals = [_field_value(ctx, name, v, f"{where} ({name}) value") for v in vals]
+        vals = list(dict.fromkeys(vals))  # drop repeats, keep the order
+        _check_values(ctx, model, name, vals, f"{where} ({name})")
+        out.append({"name": name, "values": vals})
+    return out
+
+
+def _sample(ctx: _Ctx, raw: dict, known: tuple, model) -> dict[str, Any]:
+    if "n" not in raw:
+        raise ctx.fail("a sample study needs n, the number of designs")
+    n = ctx.integer(raw["n"], "n", lo=1)
+    if n > MAX_CASES:
+        raise ctx.fail(f"n = {n} is more than {MAX_CASES} designs")
+    method = ctx.string(raw.get("method", "lhs"), "method")
+    if method not in SAMPLE_METHODS:
+        raise ctx.fail(f"unknown method '{method}'{_suggest(method, SAMPLE_METHODS)}")
+    seed = ctx.integer(raw.get("seed", 0), "seed")
+    if "ranges" not in raw:
+        raise ctx.fail("a sample study needs [ranges] with name = [lo, hi] for each sampled field")
+    rng_raw = ctx.table(raw["ranges"], "[ranges]")
+    if not rng_raw:
+        raise ctx.fail("[ranges] is empty; give name = [lo, hi] for each sampled field")
+    ranges: dict[str, list] = {}
+    for k, v in rng_raw.items():
+        where = f"[ranges] {k}"
+        if k not in known:
+            raise ctx.fail(f"unknown key '{k}' in [ranges]: not a {model.name} vehicle parameter "
+                           f"or a scenario field{_suggest(k, known)}")
+        if k == "road":
+            raise ctx.fail(f"{where}: the road is not numeric; vary road classes in a grid study")
+        if not isinstance(v, list) or len(v) != 2:
+            raise ctx.fail(f"{where} must be [lo, hi], got {v!r}")
+        lo, hi = (_field_value(ctx, k, x, where) for x in v)
+        if not lo <= hi if k == "seed" else not lo < hi:
+            raise ctx.fail(f"{where}: lo must be below hi, got [{lo}, {hi}]")
+        _check_values(ctx, model, k, [lo, hi], where)
+        ranges[k] = [lo, hi]
+    return {"n": n, "method": method, "seed": seed, "ranges": ranges}
+
+
+def _optimize(ctx: _Ctx, raw: Any, model) -> dict[str, Any]:
+    raw = ctx.table(raw, "[optimize]")
+    ctx.keys(raw, OPTIMIZE_KEYS, "[optimize]")
+    tunable = {"seat3": ("b1", "b2", "k1", "k2"), "qc2": ("b2", "k2")}[model.name]
+    objective = ctx.string(raw.get("objective", "wrms"), "optimize.objective")
+    try:
+        from ..objectives import OBJECTIVES
+    except ImportError:  # pragma: no cover - the optimizer checks it then
+        OBJECTIVES = None
+    if OBJECTIVES is not None and objective not in OBJECTIVES:
+        raise ctx.fail(f"unknown objective '{objective}'{_suggest(objective, OBJECTIVES)}")
+    design = raw.get("design", list(tunable))
+    if not isinstance(design, list) or not design:
+        raise ctx.fail("optimize.design must be a non-empty list of parameter names")
+    for d in design:
+        d = ctx.string(d, "optimize.design entry")
+        if d not in tunable:
+            raise ctx.fail(f"optimize.design: '{d}' is not tunable for {model.name}"
+                           f"{_suggest(d, tunable)}")
+    if len(set(design)) != len(design):
+        raise ctx.fail("optimize.design lists a parameter twice")
+    bounds: dict[str, list[float]] = {}
+    for k, v in ctx.table(raw.get("bounds", {}), "[optimize.bounds]").items():
+        if k not in design:
+            raise ctx.fail(f"unknown key '{k}' in [optimize.bounds]: not in design{_suggest(k, design)}")
+        if not isinstance(v, list) or len(v) != 2:
+            raise ctx.fail(f"optimize.bounds.{k} must be [lo, hi], got {v!r}")
+        lo, hi = (ctx.number(x, f"optimize.bounds.{k}") for x in v)
+        if not 0 <= lo < hi:
+            raise ctx.fail(f"optimize.bounds.{k}: need 0 <= lo < hi, got [{lo:g}, {hi:g}]")
+        bounds[k] = [lo, hi]
+    limits = {k: ctx.number(v, f"optimize.limits.{k}")
+              for k, v in ctx.table(raw.get("limits", {}), "[optimize.limits]").items()}
+    method = ctx.string(raw.get("method", "collocation"), "optimize.method")
+    return {"objective": objective, "design": list(design), "bounds": bounds, "limits": limits,
+            "method": method}
+
+
+def _variation_designs(vary: list[dict], base: dict) -> list[tuple[str, dict]]:
+    """The base case, then one field at a time (values equal to the base are the base case)."""
+    out: list[tuple[str, dict]] = [("nominal", {})]
+    for v in vary:
+        for x in v["values"]:
+            if x != base[v["name"]]:
+                out.append((v["name"], {v["name"]: x}))
+    return out
+
+
+def _grid_designs(vary: list[dict]) -> list[tuple[str, dict]]:
+    names = [v["name"] for v in vary]
+    return [("", dict(zip(names, combo))) for combo in itertools.product(*(v["values"] for v in vary))]
+
+
+def _sample_designs(sample: dict) -> list[tuple[str, dict]]:
+    names = list(sample["ranges"])
+    n, d = sample["n"], len(names)
+    if sample["method"] == "lhs":
+        from scipy.stats import qmc
+
+        try:
+            u = qmc.LatinHypercube(d=d, rng=np.random.default_rng(sample["seed"])).random(n)
+        except TypeError:  # scipy < 1.15
+            u = qmc.LatinHypercube(d=d, seed=np.random.default_rng(sample["seed"])).random(n)
+    else:
+        u = np.random.default_rng(sample["seed"]).random((n, d))
+    cols = {}
+    for j, k in enumerate(names):
+        lo, hi = sample["ranges"][k]
+        if k == "seed":
+            cols[k] = [int(min(hi, lo + math.floor(x * (hi - lo + 1)))) for x in u[:, j]]
+        else:
+            cols[k] = (lo + u[:, j] * (hi - lo)).tolist()
+    return [("", {k: cols[k][i] for k in names}) for i in range(n)]

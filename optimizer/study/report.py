@@ -1,0 +1,206 @@
+"""Study outputs beyond cases.csv: plots, variation tables, the paper comparison."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+from models.metrics import METRIC_UNITS
+from models.parameters import DESCRIPTIONS, UNITS
+
+from . import paper
+from .config import SCENARIO_UNITS, Study
+from .runner import fmt
+
+#: Metrics shown in the plots (one panel each).
+PLOT_METRICS = ("seat_wrms", "seat_acc_max", "seat_acc_rms", "seat_disp_max",
+                "suspension_defl_max", "tire_load_ratio_max")
+#: The paper's table columns: seat acceleration max and r.m.s., displacement max and r.m.s.
+TABLE_METRICS = paper.COLUMNS
+SCENARIO_LABELS = {"road": "road", "speed_kmh": "speed", "duration_s": "duration",
+                   "seed": "road seed", "dt": "time step", "lead_in_s": "lead-in"}
+
+
+def field_label(name: str) -> str:
+    """Axis label of a varied field, with its unit."""
+    if name in UNITS:
+        return f"{DESCRIPTIONS[name]} {name} ({UNITS[name]})"
+    unit = SCENARIO_UNITS.get(name, "")
+    return f"{SCENARIO_LABELS.get(name, name)} ({unit})" if unit else SCENARIO_LABELS.get(name, name)
+
+
+def metric_label(name: str) -> str:
+    """Axis label of a metric column, with its unit."""
+    unit = METRIC_UNITS.get(name, "")
+    if name.startswith("opt_"):
+        unit = UNITS.get(name[4:], "")
+    return f"{name} ({unit})" if unit and unit != "label" else name
+
+
+def _num(s: str) -> float:
+    try:
+        return float(s)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def _field_rows(study: Study, rows: list[dict[str, str]], name: str) -> list[dict[str, str]]:
+    if study.kind == "variation":
+        return [r for r in rows if r["varied"] in ("nominal", name)]
+    return rows
+
+
+def plot_metrics(study: Study) -> tuple[str, ...]:
+    """The metrics plotted against each field."""
+    if study.kind == "optimize":
+        return ("objective_optimal", *(f"opt_{d}" for d in study.optimize["design"]),
+                "suspension_defl_max", "tire_load_ratio_max")
+    return PLOT_METRICS
+
+
+def write_plots(study: Study, rows: list[dict[str, str]], out: Path) -> list[str]:
+    """One PNG per varied field, a panel per key metric; returns the file names."""
+    from .. import plots
+    from ..output import write_atomic
+
+    plt = plots.plt
+    names = []
+    metrics = plot_metrics(study)
+    for name in study.fields:
+        sel = [r for r in _field_rows(study, rows, name) if not r.get("error")]
+        if not sel:
+            continue
+        categorical = name == "road"
+        xs_raw = [r[name] for r in sel]
+        if categorical:
+            cats = list(dict.fromkeys(xs_raw))
+            xs = [cats.index(x) for x in xs_raw]
+        else:
+            xs = [_num(x) for x in xs_raw]
+        ncol = 3 if len(metrics) > 4 else 2
+        nrow = math.ceil(len(metrics) / ncol)
+        fig, axes = plt.subplots(nrow, ncol, figsize=(4.0 * ncol, 2.9 * nrow), squeeze=False)
+        dense = (len(sel) > 60 or study.kind == "sample"
+                 or (study.kind != "variation" and len(study.fields) > 1))
+        for ax, m in zip(axes.flat, metrics):
+            ys = [_num(r.get(m)) for r in sel]
+            pairs = sorted((x, y) for x, y in zip(xs, ys) if math.isfinite(x))
+            if dense:
+                ax.plot([p[0] for p in pairs], [p[1] for p in pairs], ".", ms=2 if len(pairs) > 500 else 5,
+                        alpha=0.5 if len(pairs) > 500 else 0.9, rasterized=True)
+            else:
+                ax.plot([p[0] for p in pairs], [p[1] for p in pairs], "o-", ms=4, lw=1)
+            ax.set_xlabel(field_label(name), fontsize=8)
+            ax.set_ylabel(metric_label(m), fontsize=8)
+            ax.tick_params(labelsize=7)
+            ax.grid(True, alpha=0.3)
+            if categorical:
+                ax.set_xticks(range(len(cats)))
+                ax.set_xticklabels(cats, fontsize=7)
+        for ax in list(axes.flat)[len(metrics):]:
+            ax.set_visible(False)
+        fig.suptitle(f"{study.name}: metrics against {name}", fontsize=10)
+        fname = f"plot_{name}.png"
+        write_atomic(out / fname, lambda p, fig=fig: plots.save(fig, p))
+        names.append(fname)
+    return names
+
+
+def variation_tables(study: Study, rows: list[dict[str, str]]) -> dict[str, list[dict[str, Any]]]:
+    """Per varied field: rows Min / Nominal / Max (and any values between), paper layout.
+
+    With ``reference = "paper"`` and a field of the paper's Tables 1-3, each row
+    also carries the published value and the relative difference ours/paper - 1.
+    """
+    nominal = next((r for r in rows if r["varied"] == "nominal"), None)
+    tables = {}
+    for v in study.vary:
+        name = v["name"]
+        sel = [r for r in rows if r["varied"] == name]
+        if nominal is not None:
+            sel.append(nominal)
+        sel.sort(key=lambda r, f=name: r[f] if f == "road" else _num(r[f]))
+        ref = paper.TABLES.get(name) if study.reference == "paper" else None
+        use_ref = ref is not None and len(sel) == 3
+        out = []
+        for i, r in enumerate(sel):
+            is_nom = r is nominal
+            label = ("Nominal" if is_nom else "Min" if i == 0 else "Max" if i == len(sel) - 1
+                     else "")
+            row: dict[str, Any] = {"row": label, name: r[name]}
+            for m in TABLE_METRICS:
+                row[m] = r.get(m, "")
+            if use_ref and label in ref["rows"]:
+                for m, pv in zip(TABLE_METRICS, ref["rows"][label]):
+                    ours = _num(r.get(m))
+                    row[f"paper_{m}"] = fmt(pv)
+                    row[f"rel_diff_{m}"] = fmt(ours / pv - 1.0) if math.isfinite(ours) else ""
+            out.append(row)
+        tables[name] = out
+    return tables
+
+
+def write_tables(tables: dict[str, list[dict[str, Any]]], out: Path) -> list[str]:
+    """``table_<field>.csv`` per varied field (atomic)."""
+    from ..output import write_text
+    from .runner import CaseFile
+
+    names = []
+    for name, rows in tables.items():
+        cols = list(dict.fromkeys(k for r in rows for k in r))
+        text = CaseFile.text([cols] + [[str(r.get(c, "")) for c in cols] for r in rows])
+        fname = f"table_{name}.csv"
+        write_text(out / fname, text)
+        names.append(fname)
+    return names
+
+
+def format_tables(study: Study, tables: dict[str, list[dict[str, Any]]]) -> str:
+    """The variation tables as text, with the paper's values when referenced."""
+    lines = []
+    for name, rows in tables.items():
+        ref = paper.TABLES.get(name) if study.reference == "paper" else None
+        title = f"Variation of {field_label(name)}: passenger seat"
+        if ref and any("paper_seat_acc_max" in r for r in rows):
+            title += f" (paper Table {ref['table']}: {ref['title']})"
+        lines.append(title)
+        lines.append(f"  {'':8s} {name:>10s} | {'acc max':>9s} {'acc rms':>9s} | "
+                     f"{'disp max':>9s} {'disp rms':>9s}   (m/s^2, m)")
+        for r in rows:
+            vals = " ".join(f"{_num(r[m]):9.4g}" for m in TABLE_METRICS[:2])
+            vals2 = " ".join(f"{_num(r[m]):9.4g}" for m in TABLE_METRICS[2:])
+            lines.append(f"  {r['row']:8s} {r[name]:>10s} | {vals} | {vals2}")
+            if "paper_seat_acc_max" in r:
+                pv = [r[f"paper_{m}"] for m in TABLE_METRICS]
+                rd = [_num(r[f"rel_diff_{m}"]) for m in TABLE_METRICS]
+                lines.append(f"  {'  paper':8s} {'':>10s} | {_num(pv[0]):9.4g} {_num(pv[1]):9.4g} | "
+                             f"{_num(pv[2]):9.4g} {_num(pv[3]):9.4g}")
+                lines.append(f"  {'  diff':8s} {'':>10s} | "
+                             + " ".join(f"{x:+9.1%}" for x in rd[:2]) + " | "
+                             + " ".join(f"{x:+9.1%}" for x in rd[2:]))
+        lines.append("")
+    return "\n".join(lines)
+
+
+def notes(study: Study) -> list[str]:
+    """Caveats recorded in study.json and printed."""
+    out = []
+    if study.reference == "paper":
+        out += list(paper.NOTES)
+    if study.kind == "sample" and "seed" in study.fields:
+        out.append("Road seeds are sampled per case: statistics over the cases average over "
+                   "road realisations.")
+    return out
+
+
+def summary(study: Study, rows: list[dict[str, str]]) -> dict[str, Any]:
+    """Mean, min and max of the key metrics over the finished cases."""
+    out: dict[str, Any] = {}
+    keys = plot_metrics(study) + (("seat_wrms",) if study.kind == "optimize" else ())
+    for m in dict.fromkeys(keys):
+        vals = [_num(r.get(m)) for r in rows if not r.get("error")]
+        vals = [v for v in vals if math.isfinite(v)]
+        if vals:
+            out[m] = {"mean": sum(vals) / len(vals), "min": min(vals), "max": max(vals),
+                      "unit": METRIC_UNITS.get(m, UNITS.get(m.removeprefix("opt_"), ""))}
+    return out

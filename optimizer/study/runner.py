@@ -1,0 +1,371 @@
+"""Running a study: vectorised batches, local processes or Dask, resumable CSV.
+
+Cases that share a scenario are grouped, in case order, into batches of at
+most ``study.batch`` designs; one batch is one task and one call of
+:func:`models.metrics.evaluate` on arrays of parameters. The batches depend
+only on the study file, never on ``--jobs`` or the scheduler, so every way of
+running a study computes the same numbers.
+
+``cases.csv`` is appended (and flushed) as batches finish, so an interrupted
+run keeps every finished row; ``--resume`` reruns the batches that still have
+missing cases and writes only those rows. On completion the file is rewritten
+sorted by case id, with a fixed float format: the same file gives the same
+bytes.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import math
+import os
+import signal
+import sys
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import UsageError
+from .config import SCENARIO_FIELDS, Study
+
+#: metrics.json flattened (``section_field``), in its order; ``seat_note`` is left out.
+METRIC_COLUMNS = (
+    "seat_acc_max", "seat_acc_rms", "seat_disp_max", "seat_disp_rms", "seat_wrms", "seat_vdv",
+    "seat_mtvv", "seat_crest_factor", "seat_comfort",
+    "body_acc_max", "body_acc_rms", "body_disp_max", "body_disp_rms", "body_wrms",
+    "seat_suspension_defl_max", "seat_suspension_defl_rms",
+    "suspension_defl_max", "suspension_defl_rms",
+    "tire_defl_max", "tire_defl_rms", "tire_load_max", "tire_load_rms", "tire_load_ratio_max",
+    "tire_static_load",
+)
+STATIONARY_COLUMNS = ("stationary_seat_wrms", "stationary_seat_acc_rms", "stationary_seat_defl_rms",
+                      "stationary_susp_defl_rms", "stationary_tire_load_rms")
+FLOAT_FORMAT = "%.10g"
+
+
+def columns(study: Study) -> list[str]:
+    """The header of ``cases.csv`` for ``study``."""
+    cols = ["case_id"]
+    if study.kind == "variation":
+        cols.append("varied")
+    cols += list(study.fields)
+    if study.kind == "optimize":
+        opt = study.optimize
+        cols += ["status", "objective", "objective_nominal", "objective_optimal"]
+        cols += [f"opt_{d}" for d in opt["design"]]
+        cols += ["rel_error", "constraints_ok", "iterations"]
+    cols += list(METRIC_COLUMNS)
+    if any(c.scenario["road"].strip().lower().startswith("iso8608") for c in study.cases):
+        cols += list(STATIONARY_COLUMNS)
+    cols.append("error")
+    return cols
+
+
+def fmt(v: Any) -> str:
+    """One CSV cell: fixed float format, empty for None/NaN."""
+    if v is None:
+        return ""
+    if isinstance(v, (bool, np.bool_)):
+        return "true" if v else "false"
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):
+        v = float(v)
+        if math.isnan(v):
+            return ""
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return FLOAT_FORMAT % v
+    return " ".join(str(v).split())
+
+
+# --------------------------------------------------------------------------- tasks
+@dataclass
+class Task:
+    """One batch: cases sharing one scenario."""
+
+    index: int
+    kind: str
+    model: str
+    scenario: dict[str, Any]
+    case_ids: list[int]
+    params: list[dict[str, float]]
+    fields: list[dict[str, Any]]
+    labels: list[str]
+    optimize: dict[str, Any] | None = None
+
+
+def make_tasks(study: Study) -> list[Task]:
+    """Group cases by scenario (first-appearance order) and cut into batches."""
+    groups: dict[tuple, list] = {}
+    for c in study.cases:
+        groups.setdefault(tuple(c.scenario[k] for k in SCENARIO_FIELDS), []).append(c)
+    size = 1 if study.kind == "optimize" else study.batch
+    tasks: list[Task] = []
+    for cases in groups.values():
+        for lo in range(0, len(cases), size):
+            part = cases[lo:lo + size]
+            tasks.append(Task(len(tasks), study.kind, study.model, dict(part[0].scenario),
+                              [c.case_id for c in part], [c.params for c in part],
+                              [c.fields for c in part], [c.label for c in part], study.optimize))
+    return tasks
+
+
+def _metrics_rows(model, params: list[dict], scenario) -> list[dict[str, Any]]:
+    """Flattened metrics of many designs on one scenario, one vectorised call."""
+    from models import comfort
+    from models.metrics import evaluate
+
+    names = list(params[0])
+    arrays = {k: np.array([p[k] for p in params], float) for k in names}
+    m = evaluate(model, arrays, scenario)
+    static = np.broadcast_to(model.static_wheel_load(model.params(arrays)), (len(params),))
+    rows = []
+    for i in range(len(params)):
+        row = {k: float(v[i]) for k, v in m.items()}
+        row["seat_comfort"] = comfort.comfort_label(row["seat_wrms"])
+        row["tire_static_load"] = float(static[i])
+        rows.append(row)
+    return rows
+
+
+def _error_text(exc: BaseException) -> str:
+    return f"{type(exc).__name__}: {' '.join(str(exc).split())}"
+
+
+def run_task(task: Task) -> list[tuple[int, dict[str, Any]]]:
+    """Evaluate one batch; returns ``(case_id, values)`` per case, errors as values.
+
+    A batch that fails is retried case by case, so one bad case is one error row.
+    """
+    from models.scenario import Scenario
+    from models.vehicle import get_model
+
+    model = get_model(task.model)
+    scenario = Scenario(**task.scenario)
+    if task.kind == "optimize":
+        return [(cid, _optimize_case(model, p, scenario, task.optimize))
+                for cid, p in zip(task.case_ids, task.params)]
+    try:
+        rows = _metrics_rows(model, task.params, scenario)
+    except Exception:
+        rows = []
+        for p in task.params:
+            try:
+                rows.append(_metrics_rows(model, [p], scenario)[0])
+            except Exception as exc:
+                rows.append({"error": _error_text(exc)})
+    return list(zip(task.case_ids, rows))
+
+
+def _optimize_case(model, params: dict, scenario, opt: dict) -> dict[str, Any]:
+    try:
+        from .. import api
+
+        doc = api.optimize(model=model.name, parameters=params, scenario=scenario,
+                           objective=opt["objective"], design=tuple(opt["design"]),
+                           bounds=opt["bounds"] or None, limits=opt["limits"] or None,
+                           method=opt["method"])
+        row: dict[str, Any] = {"status": doc.get("status")}
+        obj = doc.get("objective") or {}
+        row.update(objective=obj.get("name"), objective_nominal=obj.get("nominal"),
+                   objective_optimal=obj.get("optimal"))
+        best = doc.get("parameters") or {}
+        for d in opt["design"]:
+            row[f"opt_{d}"] = best.get(d)
+        ver = doc.get("verification") or {}
+        row["rel_error"] = ver.get("rel_error")
+        row["constraints_ok"] = ver.get("constraints_ok")
+        row["iterations"] = (doc.get("solver") or {}).get("iterations")
+        if best and all(best.get(d) is not None for d in opt["design"]):
+            full = {**params, **{d: float(best[d]) for d in opt["design"]}}
+            row.update(_metrics_rows(model, [full], scenario)[0])
+        return row
+    except Exception as exc:
+        return {"error": _error_text(exc)}
+
+
+# --------------------------------------------------------------------------- CSV
+class CaseFile:
+    """``cases.csv``: appended as batches finish, finalised sorted by case id."""
+
+    def __init__(self, path: Path, header: list[str]) -> None:
+        self.path = Path(path)
+        self.header = header
+
+    def line(self, case_id: int, fields: dict, label: str, values: dict) -> list[str]:
+        """The cells of one row."""
+        row = {"case_id": case_id, "varied": label, **fields, **values}
+        return [fmt(row.get(c)) for c in self.header]
+
+    @staticmethod
+    def text(rows: Iterable[list[str]]) -> str:
+        buf = io.StringIO()
+        csv.writer(buf, lineterminator="\n").writerows(rows)
+        return buf.getvalue()
+
+    def read(self) -> dict[int, list[str]]:
+        """Complete rows already in the file (a torn last line is dropped)."""
+        if not self.path.is_file():
+            return {}
+        text = self.path.read_text()
+        if not text.endswith("\n"):
+            text = text[:text.rfind("\n") + 1]
+        lines = list(csv.reader(io.StringIO(text)))
+        if not lines:
+            return {}
+        if lines[0] != self.header:
+            raise UsageError(f"{self.path}: its columns are not this study's; "
+                             "use another --out or run without --resume")
+        done: dict[int, list[str]] = {}
+        for cells in lines[1:]:
+            if len(cells) != len(self.header):
+                continue
+            try:
+                cid = int(cells[0])
+            except ValueError:
+                continue
+            done.setdefault(cid, cells)
+        return done
+
+    def start(self, rows: dict[int, list[str]]) -> None:
+        """(Re)write the file atomically with the header and ``rows``."""
+        from ..output import write_text
+
+        write_text(self.path, self.text([self.header] + [rows[k] for k in sorted(rows)]))
+
+    def append(self, rows: list[list[str]]) -> None:
+        """Append finished rows and push them to the OS (they survive a kill)."""
+        with open(self.path, "a", newline="") as f:
+            f.write(self.text(rows))
+            f.flush()
+            os.fsync(f.fileno())
+
+
+# --------------------------------------------------------------------------- execution
+def _ignore_sigint() -> None:  # worker initialiser: Ctrl-C is handled by the parent
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+class Executor:
+    """Local processes (``--jobs``), in-process (one job) or a Dask cluster."""
+
+    def __init__(self, jobs: int | None = None, scheduler: str | None = None) -> None:
+        self.jobs = jobs or os.cpu_count() or 1
+        self.scheduler = scheduler
+        self.client = None
+        if scheduler:
+            try:
+                from distributed import Client
+            except ImportError:
+                raise UsageError("--scheduler needs Dask: pip install 'qcar[distributed]'") from None
+            try:
+                self.client = Client(scheduler, timeout="10s", set_as_default=False)
+            except Exception as exc:
+                raise UsageError(f"cannot connect to the Dask scheduler at {scheduler}: "
+                                 f"{' '.join(str(exc).split())}") from None
+
+    def describe(self) -> str:
+        if self.client is not None:
+            return f"dask scheduler {self.scheduler}"
+        return f"{self.jobs} local process(es)"
+
+    def run(self, tasks: list[Task], done: Callable[[Task, list | None, BaseException | None], None]):
+        """Run ``tasks``; call ``done(task, result, error)`` as each finishes."""
+        if not tasks:
+            return
+        if self.client is not None:
+            from distributed import as_completed
+
+            futures = {self.client.submit(run_task, t, pure=False): t for t in tasks}
+            try:
+                for fut in as_completed(futures):
+                    t = futures[fut]
+                    try:
+                        res = fut.result()
+                    except Exception as exc:  # a lost worker: the cases stay missing
+                        done(t, None, exc)
+                        continue
+                    done(t, res, None)
+            finally:
+                self.client.cancel(list(futures))
+            return
+        if self.jobs <= 1 or len(tasks) == 1:
+            for t in tasks:
+                done(t, run_task(t), None)
+            return
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
+        pool = ProcessPoolExecutor(max_workers=min(self.jobs, len(tasks)), mp_context=ctx,
+                                   initializer=_ignore_sigint)
+        try:
+            futures = {pool.submit(run_task, t): t for t in tasks}
+            for fut in as_completed(futures):
+                t = futures[fut]
+                try:
+                    res = fut.result()
+                except Exception as exc:  # a killed worker process: the cases stay missing
+                    done(t, None, exc)
+                    continue
+                done(t, res, None)
+        finally:
+            pool.shutdown(wait=False, cancel_futures=True)
+
+    def close(self) -> None:
+        if self.client is not None:
+            self.client.close()
+
+
+def run_cases(study: Study, out: Path, executor: Executor, resume: bool = False,
+              quiet: bool = False) -> dict[str, Any]:
+    """Run the study's missing cases into ``out/cases.csv``; returns counts."""
+    from tqdm import tqdm
+
+    header = columns(study)
+    cf = CaseFile(out / "cases.csv", header)
+    existing = cf.read() if resume else {}
+    valid = {c.case_id for c in study.cases}
+    existing = {k: v for k, v in existing.items() if k in valid}
+    cf.start(existing)  # drops a torn line; a fresh run starts from the header
+    tasks = make_tasks(study)
+    pending = [t for t in tasks if any(cid not in existing for cid in t.case_ids)]
+    todo = sum(1 for t in pending for cid in t.case_ids if cid not in existing)
+    by_id = {c.case_id: c for c in study.cases}
+    counts = {"cases": len(study.cases), "resumed": len(existing), "run": 0, "failed": 0, "lost": 0}
+    bar = tqdm(total=todo, desc=study.name, unit="case", file=sys.stderr, disable=quiet,
+               dynamic_ncols=True, smoothing=0.1)
+
+    def done(task: Task, result, error) -> None:
+        if result is None:
+            counts["lost"] += sum(1 for cid in task.case_ids if cid not in existing)
+            bar.write(f"qcar study: batch {task.index} lost ({_error_text(error)}); "
+                      "its cases are missing, run again with --resume", file=sys.stderr)
+            return
+        rows = []
+        for cid, values in result:
+            if cid in existing:
+                continue
+            c = by_id[cid]
+            rows.append(cf.line(cid, c.fields, c.label, values))
+            counts["run"] += 1
+            counts["failed"] += bool(values.get("error"))
+        cf.append(rows)
+        bar.update(len(rows))
+
+    try:
+        executor.run(pending, done)
+    finally:
+        bar.close()
+    return counts
+
+
+def finalise(study: Study, out: Path) -> list[dict[str, str]]:
+    """Rewrite ``cases.csv`` sorted by case id; return its rows as dicts of strings."""
+    cf = CaseFile(out / "cases.csv", columns(study))
+    rows = cf.read()
+    cf.start(rows)
+    return [dict(zip(cf.header, rows[k])) for k in sorted(rows)]
