@@ -1,0 +1,222 @@
+"""``qcar simulate`` and ``qcar comfort``: happy paths checked against the
+road definitions and ISO 2631-1 Table 3, error paths checked for the contract
+(exit status 2, one line on stderr, no traceback, nothing written).
+
+Most runs call the console entry point in-process (fast); a few go through a
+real subprocess so the exit status is the process's own.
+"""
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from optimizer.cli import main
+
+V = 40 / 3.6
+
+
+@pytest.fixture(autouse=True)
+def _no_debug(monkeypatch):
+    monkeypatch.delenv("QCAR_DEBUG", raising=False)
+
+
+def qcar(capsys, *args):
+    try:
+        code = main([str(a) for a in args])
+    except SystemExit as exc:  # argparse errors
+        code = exc.code
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def simulate_ok(capsys, out, *args):
+    code, stdout, err = qcar(capsys, "simulate", "--out", out, *args)
+    assert code == 0, err
+    ts = pd.read_csv(out / "timeseries.csv")
+    doc = json.loads((out / "metrics.json").read_text())
+    for png in ("road_profile.png", "seat_displacement.png", "seat_response.png", "tire_deflection.png"):
+        assert (out / png).stat().st_size > 1000, png
+    assert "wrote" in stdout
+    return ts, doc
+
+
+def test_simulate_bump(tmp_path, capsys):
+    ts, doc = simulate_ok(capsys, tmp_path / "o", "--road", "bump:h=0.05,l=0.5", "--duration", "2")
+    assert ts["t"].iloc[0] == 0.0 and ts["t"].iloc[-1] == pytest.approx(2.0)
+    assert ts["road"].max() == pytest.approx(0.05, abs=1e-4)
+    # the bump lasts l / V seconds
+    on = ts["t"][ts["road"] > 0]
+    assert on.max() - on.min() == pytest.approx(0.5 / V, abs=2e-3)
+    assert "stationary" not in doc
+    assert doc["model"] == "seat3"
+    assert doc["tire"]["load_ratio_max"] == pytest.approx(
+        doc["tire"]["load_max"] / (448 * 9.80665), rel=1e-9)
+    assert doc["seat"]["acc_max"] == pytest.approx(ts["seat_acc"].abs().max(), rel=1e-6)
+
+
+def test_simulate_step_and_sine(tmp_path, capsys):
+    ts, _ = simulate_ok(capsys, tmp_path / "s", "--road", "step:h=0.03", "--duration", "8")
+    assert np.all(ts["road"] == 0.03)  # step at x = 0 = t = 0
+    assert ts["body_disp"].iloc[-1] == pytest.approx(0.03, abs=1e-4)
+    ts, doc = simulate_ok(capsys, tmp_path / "w", "--road", "sine:a=0.01,wl=5", "--duration", "3")
+    assert np.allclose(ts["road"], 0.01 * np.sin(2 * math.pi * V * ts["t"] / 5), atol=1e-9)
+    assert doc["scenario"]["road"] == "sine:a=0.01,wl=5"
+
+
+def test_simulate_csv_road(tmp_path, capsys):
+    x = np.linspace(100.0, 130.0, 301)
+    z = 0.02 * np.sin(x) * np.exp(-((x - 110) / 5) ** 2)
+    prof = tmp_path / "in" / "road.csv"
+    prof.parent.mkdir()
+    pd.DataFrame({"x": x, "z": z}).to_csv(prof, index=False)
+    ts, _ = simulate_ok(capsys, tmp_path / "o", "--road", f"csv:{prof}", "--duration", "2")
+    # the car starts at the first x
+    assert np.allclose(ts["road"], np.interp(x[0] + V * ts["t"], x, z), atol=1e-12)
+
+
+def test_simulate_iso8608_and_qc2(tmp_path, capsys):
+    ts, doc = simulate_ok(capsys, tmp_path / "q", "--road", "iso8608:D", "--model", "qc2",
+                          "--duration", "2", "--set", "b2=2000")
+    assert doc["model"] == "qc2" and doc["parameters"]["b2"] == 2000.0
+    assert "mp" not in doc["parameters"]
+    assert np.all(ts["seat_defl"] == 0.0)
+    assert np.array_equal(ts["seat_disp"], ts["body_disp"])
+    assert np.allclose(ts["susp_defl"], ts["body_disp"] - ts["wheel_disp"], atol=1e-9)
+    assert np.allclose(ts["tire_defl"], ts["wheel_disp"] - ts["road"], atol=1e-9)
+    assert np.allclose(ts["tire_force"], 190000.0 * ts["tire_defl"], rtol=1e-6, atol=1e-6)
+    assert set(doc["stationary"]) >= {"seat_wrms", "seat_acc_rms", "seat_defl_rms",
+                                      "susp_defl_rms", "tire_load_rms"}
+
+
+def test_simulate_is_deterministic(tmp_path, capsys):
+    args = ("--road", "iso8608:C", "--seed", "9", "--duration", "1.5")
+    simulate_ok(capsys, tmp_path / "a", *args)
+    simulate_ok(capsys, tmp_path / "b", *args)
+    for name in ("timeseries.csv", "metrics.json"):
+        assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes(), name
+    simulate_ok(capsys, tmp_path / "c", "--road", "iso8608:C", "--seed", "10", "--duration", "1.5")
+    other = (tmp_path / "c" / "timeseries.csv").read_bytes()
+    assert (tmp_path / "a" / "timeseries.csv").read_bytes() != other
+
+
+def sine_csv(path, amp, f, columns=None, duration=30.0, dt=0.001):
+    t = np.arange(0.0, duration + dt / 2, dt)
+    cols = {"t": t}
+    cols.update(columns or {"acc": amp * np.sin(2 * math.pi * f * t)})
+    pd.DataFrame(cols).to_csv(path, index=False, float_format="%.12g")
+    return path
+
+
+# ISO 2631-1 Table 3 weighting factors (independent of the code)
+@pytest.mark.parametrize("weighting,f,factor", [("wk", 4.0, 0.967), ("wk", 1.0, 0.482),
+                                                ("wk", 12.5, 0.902), ("wd", 2.0, 0.890)])
+def test_comfort_of_a_sine_is_amplitude_over_root_two_times_table3(tmp_path, capsys, weighting, f, factor):
+    amp = 0.8
+    path = sine_csv(tmp_path / "acc.csv", amp, f)
+    code, out, err = qcar(capsys, "comfort", path, "--weighting", weighting, "--json")
+    assert code == 0, err
+    res = json.loads(out)
+    assert res["weighting"] == weighting and res["column"] == "acc"
+    assert res["dt"] == pytest.approx(0.001)
+    assert res["wrms"] == pytest.approx(amp / math.sqrt(2) * factor, rel=0.01)
+    assert res["unweighted_rms"] == pytest.approx(amp / math.sqrt(2), rel=1e-4)
+    assert res["crest_factor"] < 2.0 and "note" not in res
+
+
+def test_comfort_column_option_and_text_output(tmp_path, capsys):
+    t = np.arange(0.0, 20.0005, 0.001)
+    path = sine_csv(tmp_path / "two.csv", 0, 0, columns={
+        "lateral": 0.1 * np.sin(2 * math.pi * 1.0 * t),
+        "vertical": 2.0 * np.sin(2 * math.pi * 5.0 * t)}, duration=20.0)
+    code, out, _ = qcar(capsys, "comfort", path, "--json")
+    assert code == 0 and json.loads(out)["column"] == "lateral"  # default: first after t
+    code, out, _ = qcar(capsys, "comfort", path, "--column", "vertical", "--json")
+    res = json.loads(out)
+    assert res["column"] == "vertical"
+    assert res["wrms"] == pytest.approx(2.0 / math.sqrt(2) * 1.039, rel=0.01)
+    # Annex C: a_w = 1.47 lies above sqrt(1.25 * 1.6)
+    assert res["comfort"] == "very uncomfortable"
+    code, out, _ = qcar(capsys, "comfort", path, "--column", "vertical")
+    assert code == 0
+    assert "very uncomfortable" in out and "wrms" in out
+
+
+def bad_inputs(d):
+    d.mkdir()
+    t = np.arange(0, 2, 0.01)
+    pd.DataFrame({"time": t, "a": t}).to_csv(d / "not.csv", index=False)
+    pd.DataFrame({"t": t}).to_csv(d / "only_t.csv", index=False)
+    tt = t.copy()
+    tt[50:] += 0.003
+    pd.DataFrame({"t": tt, "a": t}).to_csv(d / "jitter.csv", index=False)
+    a = np.sin(t)
+    a[20] = np.nan
+    pd.DataFrame({"t": t, "a": a}).to_csv(d / "nan.csv", index=False)
+    pd.DataFrame({"t": t, "a": t}).to_csv(d / "good.csv", index=False)
+    pd.DataFrame({"d": t * 100, "z": t}).to_csv(d / "road_nox.csv", index=False)
+    pd.DataFrame({"x": -t * 100, "z": t}).to_csv(d / "road_dec.csv", index=False)
+    return d
+
+
+COMFORT_ERRORS = [  # file, extra options, a word the message must contain
+    ("not.csv", [], "'t'"), ("only_t.csv", [], "acceleration column"),
+    ("jitter.csv", [], "not uniform"), ("nan.csv", [], "NaN"),
+    ("good.csv", ["--column", "vertical"], "vertical"), ("missing.csv", [], "no such file"),
+    ("good.csv", ["--weighting", "wz"], "wz"),
+]
+
+
+@pytest.mark.parametrize("name,extra,word", COMFORT_ERRORS)
+def test_comfort_errors(tmp_path, capsys, name, extra, word):
+    d = bad_inputs(tmp_path / "in")
+    code, out, err = qcar(capsys, "comfort", d / name, *extra)
+    assert code == 2
+    assert len(err.strip().splitlines()) == 1, err
+    assert "Traceback" not in err and out == ""
+    assert word in err
+
+
+SIMULATE_ERRORS = [
+    (["--road", "csv:{d}/road_nox.csv"], "column(s) x"),
+    (["--road", "csv:{d}/road_dec.csv"], "increasing"),
+    (["--road", "csv:{d}/nothere.csv"], "no such file"), (["--road", "iso8608:J"], "class 'J'"),
+    (["--speed", "-40"], "speed"), (["--set", "mu=-45"], "mu"), (["--set", "kt=0"], "kt"),
+    (["--set", "b1=-1"], "b1"), (["--model", "qc3"], "qc3"),
+    (["--road", "sine:a=0.01,wl=0"], "wl"), (["--dt", "0.5"], "dt"), (["--seed", "-1"], "seed"),
+]
+
+
+@pytest.mark.parametrize("args,word", SIMULATE_ERRORS)
+def test_simulate_errors_write_nothing(tmp_path, capsys, args, word):
+    d = bad_inputs(tmp_path / "in")
+    work = tmp_path / "work"
+    work.mkdir()
+    code, out, err = qcar(capsys, "simulate", "--out", work / "out",
+                          *[a.format(d=d) for a in args])
+    assert code == 2
+    assert len(err.strip().splitlines()) == 1, err
+    assert "Traceback" not in err
+    assert word in err
+    assert list(work.iterdir()) == []  # no output folder, no staging leftovers
+
+
+def test_csv_road_too_short_for_the_drive(tmp_path, capsys):
+    d = bad_inputs(tmp_path / "in")
+    pd.DataFrame({"x": [0.0, 5.0], "z": [0.0, 0.0]}).to_csv(d / "short.csv", index=False)
+    code, _, err = qcar(capsys, "simulate", "--out", tmp_path / "o", "--road", f"csv:{d}/short.csv")
+    assert code == 2 and "long" in err and not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("args", [["comfort", "{d}/nan.csv"], ["simulate", "--set", "ms=-1"]])
+def test_errors_through_a_real_process(tmp_path, args):
+    d = bad_inputs(tmp_path / "in")
+    r = subprocess.run([sys.executable, "-m", "optimizer.cli", *[a.format(d=d) for a in args],
+                        *(["--out", str(tmp_path / "o")] if args[0] == "simulate" else [])],
+                       capture_output=True, text=True)
+    assert r.returncode == 2
+    assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
+    assert not (tmp_path / "o").exists()
