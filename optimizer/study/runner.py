@@ -202,6 +202,7 @@ class CaseFile:
 
     @staticmethod
     def text(rows: Iterable[list[str]]) -> str:
+        """CSV text of ``rows`` (``\\n`` line ends)."""
         buf = io.StringIO()
         csv.writer(buf, lineterminator="\n").writerows(rows)
         return buf.getvalue()
@@ -268,6 +269,7 @@ class Executor:
                                  f"{' '.join(str(exc).split())}") from None
 
     def describe(self) -> str:
+        """Where the work runs, for the progress line."""
         if self.client is not None:
             return f"dask scheduler {self.scheduler}"
         return f"{self.jobs} local process(es)"
@@ -316,6 +318,7 @@ class Executor:
             pool.shutdown(wait=False, cancel_futures=True)
 
     def close(self) -> None:
+        """Shut the Dask client down, if any."""
         if self.client is not None:
             self.client.close()
 

@@ -1,0 +1,55 @@
+"""Every public module, function, class and method of the packages has a docstring."""
+import importlib
+import inspect
+import pkgutil
+
+import pytest
+
+PACKAGES = ("models", "optimizer")
+
+
+def modules():
+    out = []
+    for pkg_name in PACKAGES:
+        pkg = importlib.import_module(pkg_name)
+        out.append(pkg_name)
+        for info in pkgutil.walk_packages(pkg.__path__, prefix=f"{pkg_name}."):
+            if not any(part.startswith("_") for part in info.name.split(".")):
+                out.append(info.name)
+    return sorted(out)
+
+
+def undocumented(mod):
+    missing = []
+    if not (mod.__doc__ or "").strip():
+        missing.append(mod.__name__)
+    for name, obj in vars(mod).items():
+        if name.startswith("_") or getattr(obj, "__module__", None) != mod.__name__:
+            continue
+        if not (inspect.isfunction(obj) or inspect.isclass(obj)):
+            continue
+        if not (inspect.getdoc(obj) or "").strip():
+            missing.append(f"{mod.__name__}.{name}")
+        if inspect.isclass(obj):
+            for attr, member in vars(obj).items():
+                if attr.startswith("_"):
+                    continue
+                if isinstance(member, (staticmethod, classmethod)):
+                    member = member.__func__
+                if not (inspect.isfunction(member) or isinstance(member, property)):
+                    continue
+                # an override may inherit the documented base method's docstring
+                if not (inspect.getdoc(getattr(obj, attr, member)) or "").strip():
+                    missing.append(f"{mod.__name__}.{name}.{attr}")
+    return missing
+
+
+def test_the_walk_finds_the_modules():
+    found = modules()
+    for name in ("models.weighting", "models.simulate", "optimizer.cli", "optimizer.commands.simulate"):
+        assert name in found
+
+
+@pytest.mark.parametrize("module", modules())
+def test_public_api_has_docstrings(module):
+    assert undocumented(importlib.import_module(module)) == []
