@@ -9,7 +9,9 @@ the shifted state ``xi = x - B1 xr`` removes it (``xi' = A xi + (A B1 + B0) xr``
 The system is then diagonalised per design, ``A = V diag(lam) V^-1``, and
 every mode follows the scalar recurrence
 ``eta[k+1] = exp(lam h) eta[k] + beta (g1 u[k] + g2 (u[k+1] - u[k]))``,
-vectorised over designs and modes. Designs whose eigenvectors are
+vectorised over designs and modes; of each complex-conjugate pair only one
+mode is propagated (its partner is its conjugate), and the outputs of a block
+of steps are one batched product with the modal history. Designs whose eigenvectors are
 ill-conditioned (near-defective, e.g. an undamped seat with k1 = 0) fall back
 to the matrix-exponential form of the same first-order hold.
 """
@@ -28,7 +30,8 @@ from .vehicle import OUTPUTS, StateSpace, VehicleModel
 
 COND_LIMIT = 1e8
 BLOCK = 128  # time steps per block of the modal recurrence
-CHUNK = 256  # designs per batch: bounds memory at about 100 MB per batch
+SUB = 256  # designs per modal sub-batch: a block's modal history (~3 MB) stays in cache
+CHUNK = 256  # designs per batch: bounds memory
 
 
 @dataclass
@@ -75,42 +78,101 @@ def _foh_gains(lam: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, np.nd
     return phi, g1, g2
 
 
-def _modal(a, bz, cz, xi0, u, h):
-    """Modal propagation. Returns outputs (N, ny, T) and which designs it served."""
+def _slots(lam, beta, eta, cv):
+    """Keep one mode of each complex-conjugate pair (weight 2) and the real modes (weight 1).
+
+    The dropped partner evolves as the conjugate of the kept one, so
+    ``Re(c v eta)`` summed over both is twice the kept mode's. Returns
+    ``(lam, beta, eta, cvw)`` with ``S = max`` slots per design (unused slots
+    are zero) and the weighted output coefficients ``cvw`` (N, ny, S).
+    """
+    keep = lam.imag >= 0
+    order = np.argsort(~keep, axis=1, kind="stable")
+    s = int(keep.sum(axis=1).max())
+    idx = order[:, :s]
+    used = np.take_along_axis(keep, idx, 1)
+    lam_s = np.take_along_axis(lam, idx, 1)
+    w = np.where(used, np.where(lam_s.imag > 0, 2.0, 1.0), 0.0)
+    beta = np.where(used, np.take_along_axis(beta, idx, 1), 0)
+    eta = np.where(used, np.take_along_axis(eta, idx, 1), 0)
+    lam_s = np.where(used, lam_s, 0)
+    cvw = np.take_along_axis(cv, idx[:, None, :], 2) * w[:, None, :]
+    return lam_s, beta, eta, cvw
+
+
+def _modal(a, bz, cz, xi0, u, h, d0, d1, slope, y, rows):
+    """Modal propagation of the well-conditioned designs into ``y[rows[i]]``.
+
+    ``y`` (N_all, ny, T) receives ``C xi + d0 u (+ d1 slope)`` for every design
+    the modal form serves; returns the mask of those designs.
+    """
     lam, v = np.linalg.eig(a)
     with np.errstate(all="ignore"):
         cond = np.linalg.cond(v)
     ok = np.isfinite(cond) & (cond < COND_LIMIT)
-    y = np.full((a.shape[0], cz.shape[1], u.size), np.nan)
     if not ok.any():
-        return y, ok
-    lam, v = lam[ok], v[ok]
+        return ok
+    sel = np.flatnonzero(ok)
+    for lo in range(0, sel.size, SUB):
+        ii = sel[lo:lo + SUB]
+        _modal_part(lam[ii], v[ii], bz[ii], cz[ii], xi0[ii], u, h, d0[ii],
+                    None if d1 is None else d1[ii], slope, y, rows[ii])
+    return ok
+
+
+def _modal_part(lam, v, bz, cz, xi0, u, h, d0, d1, slope, y, rows):
+    """One sub-batch of :func:`_modal`.
+
+    Each kept mode runs ``eta[k+1] = phi eta[k] + p u[k] + r u[k+1]``, computed
+    as ``zeta = eta - r u`` with ``zeta[k+1] = phi zeta[k] + (phi r + p) u[k]``;
+    the ``r u`` part joins the road feedthrough. The outputs of a time block are
+    one batched product of ``[coef | d0' | d1]`` with ``[Re zeta, Im zeta, u, slope]``
+    written straight into ``y`` (no full-size temporaries).
+    """
     vinv = np.linalg.inv(v)
-    beta = np.einsum("nij,nj->ni", vinv, bz[ok])
-    eta = np.einsum("nij,nj->ni", vinv, xi0[ok].astype(complex))
+    beta = np.einsum("nij,nj->ni", vinv, bz)
+    eta = np.einsum("nij,nj->ni", vinv, xi0.astype(complex))
+    cv = np.matmul(cz, v)  # (N, ny, n)
+    lam, beta, eta, cvw = _slots(lam, beta, eta, cv)
+    nd, ns = lam.shape
     phi, g1, g2 = _foh_gains(lam, h)
     p, r = beta * (g1 - g2), beta * g2
-    cv = np.matmul(cz[ok], v)  # (N, ny, n)
-    cr, ci = np.ascontiguousarray(cv.real), np.ascontiguousarray(cv.imag)
-    yk = np.empty((lam.shape[0], cz.shape[1], u.size))
-    # Time blocks keep the modal history in cache; big temporaries cost page faults.
-    hist = np.empty((BLOCK,) + eta.shape, dtype=complex)
-    hist[0] = eta
+    q = phi * r + p
+    zeta = eta - r * u[0]
+    extra = 1 if d1 is None else 2
+    ny = cz.shape[1]
+    coef = np.empty((nd, ny, 2 * ns + extra))
+    coef[:, :, 0:2 * ns:2] = cvw.real
+    coef[:, :, 1:2 * ns:2] = -cvw.imag
+    coef[:, :, 2 * ns] = d0 + np.einsum("nys,ns->ny", cvw, r).real
+    if d1 is not None:
+        coef[:, :, 2 * ns + 1] = d1
+    nt = u.size
+    blk = BLOCK
+    up = np.concatenate([u, np.full(blk, u[-1])])  # padded: the last block may overrun
+    hist = np.empty((blk, nd, 2 * ns + extra))
+    zc = np.empty((blk + 1, nd, ns), dtype=complex)  # complex modal states of a block
+    force = np.empty((blk, nd, ns), dtype=complex)
+    contiguous = bool(np.all(np.diff(rows) == 1))
     k0 = 0
-    while k0 < u.size:
-        nb = min(BLOCK, u.size - k0)
-        if k0:
-            hist[0] = phi * eta + p * u[k0 - 1] + r * u[k0]
-        force = u[k0:k0 + nb - 1, None, None] * p + u[k0 + 1:k0 + nb, None, None] * r
-        for j in range(nb - 1):
-            np.multiply(phi, hist[j], out=hist[j + 1])
-            hist[j + 1] += force[j]
-        eta = hist[nb - 1].copy()
+    while k0 < nt:
+        nb = min(blk, nt - k0)
+        np.multiply(up[k0:k0 + blk, None, None], q, out=force)
+        zc[0] = zeta
+        for j in range(nb):
+            np.multiply(phi, zc[j], out=zc[j + 1])
+            zc[j + 1] += force[j]
+        hist[:, :, :2 * ns] = zc[:blk].view(float).reshape(blk, nd, 2 * ns)
+        hist[:nb, :, 2 * ns] = u[k0:k0 + nb, None]
+        if d1 is not None:
+            hist[:nb, :, 2 * ns + 1] = slope[k0:k0 + nb, None]
         hb = hist[:nb].transpose(1, 2, 0)
-        yk[:, :, k0:k0 + nb] = np.matmul(cr, hb.real) - np.matmul(ci, hb.imag)
+        if contiguous:
+            np.matmul(coef, hb, out=y[rows[0]:rows[-1] + 1, :, k0:k0 + nb])
+        else:
+            y[rows, :, k0:k0 + nb] = np.matmul(coef, hb)
+        zeta = zc[nb].copy()
         k0 += nb
-    y[ok] = yk
-    return y, ok
 
 
 def _dense(a, bz, cz, xi0, u, h):
@@ -159,14 +221,17 @@ def propagate(ss: StateSpace, u: np.ndarray, dt: float, x0: np.ndarray) -> np.nd
         a, b1, c = ss.A[sl], ss.B1[sl], ss.C[sl]
         bz = np.einsum("nij,nj->ni", a, b1) + ss.B0[sl]
         xi0 = x0[sl] - b1 * u[0]
-        yc, ok = _modal(a, bz, c, xi0, u, dt)
+        d0 = np.einsum("nij,nj->ni", c, b1) + ss.D0[sl]
+        d1 = ss.D1[sl] if slope is not None else None
+        rows = np.arange(lo, lo + a.shape[0])
+        ok = _modal(a, bz, c, xi0, u, dt, d0, d1, slope, y, rows)
         if not ok.all():
             bad = ~ok
-            yc[bad] = _dense(a[bad], bz[bad], c[bad], xi0[bad], u, dt)
-        yc += (np.einsum("nij,nj->ni", c, b1) + ss.D0[sl])[:, :, None] * u
-        if slope is not None:
-            yc += ss.D1[sl][:, :, None] * slope
-        y[sl] = yc
+            yb = _dense(a[bad], bz[bad], c[bad], xi0[bad], u, dt)
+            yb += d0[bad][:, :, None] * u
+            if slope is not None:
+                yb += d1[bad][:, :, None] * slope
+            y[rows[bad]] = yb
     return y
 
 
