@@ -100,10 +100,17 @@ def write_plots(study: Study, rows: list[dict[str, str]], out: Path) -> list[str
         for ax in list(axes.flat)[len(metrics):]:
             ax.set_visible(False)
         fig.suptitle(f"{study.name}: metrics against {name}", fontsize=10)
+        fig.subplots_adjust(left=0.08, right=0.98, bottom=0.1, top=0.9, wspace=0.35, hspace=0.45)
         fname = f"plot_{name}.png"
-        write_atomic(out / fname, lambda p, fig=fig: plots.save(fig, p))
+        write_atomic(out / fname, lambda p, fig=fig: _save(plt, fig, p))
         names.append(fname)
     return names
+
+
+def _save(plt, fig, path: Path) -> None:
+    # fixed margins instead of tight_layout (which costs ~0.5 s per many-panel figure)
+    fig.savefig(path, format="png", dpi=100, metadata={"Software": None})
+    plt.close(fig)
 
 
 def variation_tables(study: Study, rows: list[dict[str, str]]) -> dict[str, list[dict[str, Any]]]:

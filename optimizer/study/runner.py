@@ -263,7 +263,7 @@ class Executor:
             except ImportError:
                 raise UsageError("--scheduler needs Dask: pip install 'qcar[distributed]'") from None
             try:
-                self.client = Client(scheduler, timeout="10s", set_as_default=False)
+                self.client = Client(scheduler, timeout="10s")
             except Exception as exc:
                 raise UsageError(f"cannot connect to the Dask scheduler at {scheduler}: "
                                  f"{' '.join(str(exc).split())}") from None
