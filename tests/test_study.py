@@ -285,3 +285,29 @@ def test_bad_study_file_is_one_line_exit_2_and_nothing_written(tmp_path, text, n
         assert n in lines[0], (n, lines[0])
     assert not out.exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad_study.toml"]
+
+
+def test_optimize_study_rows(tmp_path):
+    pytest.importorskip("optimizer.api")
+    f = write(tmp_path, """kind = "optimize"
+[scenario]
+duration_s = 1.0
+lead_in_s = 0.5
+[[vary]]
+name = "road"
+values = ["iso8608:B", "iso8608:D"]
+[optimize]
+objective = "wrms"
+design = ["b2", "k2"]
+""")
+    out = tmp_path / "o"
+    r = qcar("study", str(f), "--out", str(out), "--quiet", "--jobs", "1")
+    assert r.returncode == 0, r.stderr
+    rows = rows_of(out / "cases.csv")
+    assert [r["road"] for r in rows] == ["iso8608:B", "iso8608:D"]
+    for row in rows:
+        assert row["error"] == "", row["error"]
+        assert row["status"] in ("optimal", "infeasible", "failed")
+        assert float(row["opt_b2"]) > 0 and float(row["opt_k2"]) > 0
+        if row["status"] == "optimal":
+            assert float(row["objective_optimal"]) <= float(row["objective_nominal"]) * (1 + 1e-6)

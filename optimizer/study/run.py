@@ -47,6 +47,13 @@ def run_study(study: Study, out: str | Path | None = None, jobs: int | None = No
     out = Path(out) if out is not None else Path("results") / study.name
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {out} exists and is not a folder")
+    if study.kind == "optimize":
+        try:
+            from .. import api  # noqa: F401
+        except ImportError as exc:
+            from ..errors import SolverFailure
+
+            raise SolverFailure(f"optimize studies need optimizer.api, not available: {exc}") from None
     if resume:
         check_resume(study, out)
     executor = Executor(jobs, scheduler)  # connects to Dask before anything is written
