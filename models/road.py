@@ -53,6 +53,11 @@ class Road:
         """Heights (m) on the uniform grid ``x0 + dx k``, k = 0..count-1."""
         return self.height(x0 + dx * np.arange(count))
 
+    def slope(self, x: np.ndarray) -> np.ndarray:
+        """Road slope dz/dx (-) at ``x`` (m), by central difference over 1 mm."""
+        x = np.asarray(x, dtype=float)
+        return (self.height(x + 5e-4) - self.height(x - 5e-4)) / 1e-3
+
     @property
     def length(self) -> float:
         """Usable length (m) from x = 0; ``inf`` for unbounded roads."""
@@ -131,6 +136,13 @@ class ISO8608Road(Road):
         w = np.exp(2j * math.pi * self.dn * dx)
         k = np.arange(count)
         return np.real(np.exp(2j * math.pi * self.nmin * dx * k) * czt(c, count, w=w, a=1.0))
+
+    def slope(self, x: np.ndarray) -> np.ndarray:
+        """Exact slope dz/dx (-) of the harmonic sum at ``x`` (m)."""
+        n, amp, phase = self.harmonics()
+        x = np.asarray(x, dtype=float)
+        arg = 2.0 * math.pi * np.outer(x.reshape(-1), n) + phase
+        return (-(np.sin(arg) @ (2.0 * math.pi * n * amp))).reshape(x.shape)
 
     def velocity_psd(self, speed: float) -> float:
         """One-sided PSD of road vertical velocity, ((m/s)^2/Hz), at ``speed`` (m/s).

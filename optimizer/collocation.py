@@ -1,0 +1,382 @@
+"""Direct-collocation transcription of the design problem (CasADi + IPOPT).
+
+The horizon ``-lead_in .. T`` is cut into equal intervals; on each, the
+states (vehicle plus the Wk filter of the seat acceleration) are a
+polynomial through Radau points (degree 3 by default). One interval's
+defects, quadratures and path-constraint values form an SX Function that is
+``map``-ped over the grid, so building the NLP costs milliseconds.
+
+* The symbolic right-hand side is :meth:`models.vehicle.VehicleModel.rhs`,
+  the same definition that gives the simulator its matrices.
+* The Wk filter states are in the transcription, so the objective is the
+  ISO weighted r.m.s. itself, ``sqrt(1/T int a_w^2 dt)`` by Radau quadrature.
+* Peak constraints hold at every collocation point of 0 <= t <= T, as
+  ``value / limit`` in [-1, 1]; the limits are NLP *parameters*, so a
+  Pareto sweep changes them without rebuilding anything.
+* Design variables are scaled by their nominal values, states by the
+  nominal trajectory's peaks, defects by the same state scales, and the
+  objective by its nominal value.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+from scipy.sparse import csc_matrix
+from scipy.sparse.linalg import spsolve
+
+from models import weighting
+
+from .objectives import CONSTRAINTS, OBJECTIVES
+from .problem import DesignProblem
+
+IPOPT_OPTIONS = {
+    # Measured on this problem: MUMPS' default permuting scaling took 38 s, without it 0.9 s.
+    "ipopt.mumps_permuting_scaling": 0,
+    "ipopt.mumps_scaling": 0,
+    "ipopt.mumps_pivot_order": 0,  # AMD: measured 3.7 s against 5.1 s for the automatic choice
+    "ipopt.print_level": 0,
+    "ipopt.tol": 1e-8,
+    "ipopt.max_iter": 500,
+    "ipopt.sb": "yes",
+    "print_time": False,
+}
+
+
+@dataclass(frozen=True)
+class Grid:
+    """Collocation grid settings.
+
+    Attributes
+    ----------
+    intervals_per_s : float
+        Collocation intervals per second of simulated time (lead-in included).
+    degree : int
+        Radau polynomial degree (points per interval).
+    """
+
+    intervals_per_s: float = 150.0
+    degree: int = 3
+
+
+def radau_coefficients(d: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Radau points ``tau`` (with 0 first), derivative matrix ``C``, end weights
+    ``D`` and quadrature weights ``B`` of the Lagrange basis on [0, 1]."""
+    tau = np.append(0.0, ca.collocation_points(d, "radau"))
+    c = np.zeros((d + 1, d + 1))
+    dvec = np.zeros(d + 1)
+    b = np.zeros(d + 1)
+    for j in range(d + 1):
+        poly = np.poly1d([1.0])
+        for r in range(d + 1):
+            if r != j:
+                poly *= np.poly1d([1.0, -tau[r]]) / (tau[j] - tau[r])
+        dvec[j] = poly(1.0)
+        dp = np.polyder(poly)
+        for r in range(d + 1):
+            c[j, r] = dp(tau[r])
+        b[j] = np.polyint(poly)(1.0)
+    return tau, c, dvec, b
+
+
+@dataclass
+class Solution:
+    """Raw result of one NLP solve."""
+
+    success: bool
+    status: str
+    values: dict[str, float]         # design parameters (SI)
+    measures: dict[str, float]       # collocation values of objective terms and constraints
+    objective: float                 # weighted objective (collocation)
+    iterations: int
+    wall_s: float
+    w: np.ndarray = field(repr=False)
+    lam_x: np.ndarray = field(repr=False)
+    lam_g: np.ndarray = field(repr=False)
+    constraint_activity: dict[str, float] = field(default_factory=dict)
+
+
+class Transcription:
+    """The collocation NLP of a :class:`DesignProblem`, built once, solved many times."""
+
+    def __init__(self, problem: DesignProblem, grid: Grid | None = None) -> None:
+        t0 = time.perf_counter()
+        self.problem = problem
+        self.grid = grid or Grid()
+        sc = problem.scenario
+        d = self.grid.degree
+        self.h = 1.0 / self.grid.intervals_per_s
+        self.k_lead = int(round(sc.lead_in_s / self.h))
+        self.k_eval = int(round(sc.duration_s / self.h))
+        if (abs(self.k_lead * self.h - sc.lead_in_s) > 1e-9
+                or abs(self.k_eval * self.h - sc.duration_s) > 1e-9):
+            from .errors import UsageError
+
+            raise UsageError("duration and lead-in must be whole multiples of the collocation "
+                             f"step {self.h:g} s (see --grid-rate)")
+        self.k = self.k_lead + self.k_eval
+        tau, cmat, _, bq = radau_coefficients(d)
+        self.tau, self.bq = tau, bq
+        # Collocation times, interval-major: t[k, j] for j = 1..d
+        kk = np.arange(self.k)[:, None]
+        self.t = -sc.lead_in_s + (kk + tau[None, 1:]) * self.h
+        road = sc.make_road()
+        x = sc.speed * self.t.reshape(-1)
+        self.road_z = road.height(x).reshape(self.k, d)
+        self.road_v = (sc.speed * road.slope(x)).reshape(self.k, d)
+
+        model = problem.model
+        self.nv = model.nstates
+        af, bf, cf, df = weighting.statespace("wk")
+        self.nf = af.shape[0]
+        nx = self.nv + self.nf
+        self.nx = nx
+        # Design variables, scaled by nominal (or bound midpoint if nominal is 0)
+        self.scale_p = np.array([problem.base[n] or 0.5 * sum(problem.bounds[n]) for n in problem.design])
+        theta = ca.SX.sym("theta", len(problem.design))
+        p_sym = dict(problem.base)
+        for i, n in enumerate(problem.design):
+            p_sym[n] = theta[i] * self.scale_p[i]
+        static_load = float(model.static_wheel_load(problem.base))
+
+        xs = ca.SX.sym("x", nx)
+        xr, vr = ca.SX.sym("xr"), ca.SX.sym("vr")
+        xv = [xs[i] for i in range(self.nv)]
+        sig = model.signals(p_sym, xv, xr, vr)
+        dxv = model.rhs(p_sym, xv, xr, vr)
+        z = xs[self.nv:]
+        dz = ca.mtimes(ca.DM(af), z) + ca.DM(bf) * sig["seat_acc"]
+        sig = dict(sig)
+        sig["seat_wacc"] = ca.dot(ca.DM(cf), z) + df * sig["seat_acc"]
+        rhs = ca.vertcat(*dxv, dz)
+
+        self.obj_names = tuple(dict.fromkeys(n for n, _ in problem.objective))
+        self.peak_names = tuple(c for c in problem.limits if CONSTRAINTS[c].power == 0)
+        self.rms_names = tuple(c for c in problem.limits if CONSTRAINTS[c].power != 0)
+        quad_measures = [OBJECTIVES[n] for n in self.obj_names] + [CONSTRAINTS[c] for c in self.rms_names]
+
+        def value(m):
+            s = sig[m.signal]
+            return s / static_load if m.per_static_load else s
+
+        point = ca.Function("point", [xs, theta, xr, vr], [
+            rhs,
+            ca.vertcat(*[value(m) ** m.power for m in quad_measures]) if quad_measures else ca.SX(0, 1),
+            ca.vertcat(*[value(CONSTRAINTS[c]) for c in self.peak_names]) if self.peak_names else ca.SX(0, 1),
+        ])
+
+        # Nominal trajectory (linear in the states at fixed theta) gives the state scales.
+        self.x_init = np.zeros(nx)
+        self._point = point
+        self.scale_x = np.ones(nx)
+        self._build_interval(point, cmat, d, len(quad_measures))
+        theta_nom = np.array([problem.base[n] for n in problem.design]) / self.scale_p
+        theta_nom = np.clip(theta_nom, self.lbp, self.ubp)
+        x_nom = self._trajectory(theta_nom)
+        peaks = np.abs(x_nom).max(axis=1)
+        self.scale_x = np.where(peaks > 0, peaks, 1.0)
+        self._build_interval(point, cmat, d, len(quad_measures))
+        self._build_nlp(quad_measures)
+        self.w_nominal = self._initial_guess(theta_nom, x_nom)
+        self.build_s = time.perf_counter() - t0
+
+    def _initial_guess(self, theta: np.ndarray, x_phys: np.ndarray) -> np.ndarray:
+        """Decision vector of a design and its collocation trajectory (running integrals filled in)."""
+        k = self.k
+        xs = x_phys / self.scale_x[:, None]
+        w0 = self.pack(theta, xs, np.zeros((self.n_quad, k)))
+        _, quad, _ = self._quad_fn(w0)
+        quad = np.asarray(quad)
+        mask = np.zeros(k)
+        mask[self.k_lead:] = 1.0
+        acc = np.cumsum(quad * mask / self.aux_scale[:, None], axis=1)
+        return self.pack(theta, xs, acc)
+
+    @property
+    def lbp(self) -> np.ndarray:
+        """Lower bounds of the scaled design variables."""
+        return np.array([self.problem.bounds[n][0] for n in self.problem.design]) / self.scale_p
+
+    @property
+    def ubp(self) -> np.ndarray:
+        """Upper bounds of the scaled design variables."""
+        return np.array([self.problem.bounds[n][1] for n in self.problem.design]) / self.scale_p
+
+    def _build_interval(self, point, cmat, d, nq) -> None:
+        nx, np_ = self.nx, len(self.problem.design)
+        sx = ca.DM(self.scale_x)
+        x0 = ca.SX.sym("x0", nx)
+        xc = ca.SX.sym("xc", nx, d)
+        theta = ca.SX.sym("theta", np_)
+        u = ca.SX.sym("u", 2, d)
+        pts = [x0] + [xc[:, j] for j in range(d)]
+        defects, quad, path = [], 0, []
+        for j in range(1, d + 1):
+            f, q, g = point(pts[j] * sx, theta, u[0, j - 1], u[1, j - 1])
+            xp = sum(cmat[r, j] * pts[r] for r in range(d + 1))
+            defects.append(xp - self.h * f / sx)
+            quad = quad + self.bq[j] * self.h * q
+            path.append(g)
+        self.interval = ca.Function("interval", [x0, xc, theta, u],
+                                    [ca.horzcat(*defects), quad, ca.horzcat(*path)])
+        self.n_quad = nq
+
+    def _grid_call(self, theta, xall):
+        """Defects, quadratures and path values over the whole grid (symbolic)."""
+        d, k = self.grid.degree, self.k
+        xmat = ca.reshape(xall, self.nx, k * d)
+        starts = ca.horzcat(ca.DM(self.x_init / self.scale_x), xmat[:, [i * d + d - 1 for i in range(k - 1)]])
+        uall = ca.DM(np.vstack([self.road_z.reshape(1, -1), self.road_v.reshape(1, -1)]))
+        fmap = self.interval.map(k, "serial")
+        return fmap(starts, xmat, ca.repmat(theta, 1, k), uall)
+
+    def _trajectory(self, theta_val: np.ndarray) -> np.ndarray:
+        """Collocation states (nx, K*d) of a fixed design: one sparse linear solve."""
+        nxv = self.nx * self.k * self.grid.degree
+        xall = ca.MX.sym("X", nxv)
+        defects, _, _ = self._grid_call(ca.DM(theta_val), xall)
+        g = ca.vec(defects)
+        jac = ca.Function("defect_jacobian", [xall], [ca.jacobian(g, xall), g])
+        jm, g0 = jac(np.zeros(nxv))
+        jm = jm.tocsc() if hasattr(jm, "tocsc") else csc_matrix(jm.sparse())
+        sol = spsolve(jm, -np.asarray(g0).reshape(-1))
+        return (sol.reshape(self.k * self.grid.degree, self.nx).T) * self.scale_x[:, None]
+
+    def _build_nlp(self, quad_measures) -> None:
+        """The NLP, banded: every interval k carries its own block
+        ``[theta_k, A_k, X_k]`` of design copies (chained by theta_k = theta_k-1),
+        running integrals A_k and collocation states. Nothing couples all
+        intervals at once, so derivative colouring and MUMPS stay cheap."""
+        d, k = self.grid.degree, self.k
+        np_ = len(self.problem.design)
+        nq = self.n_quad
+        nob = len(self.obj_names)
+        nxc = self.nx * d
+        nb = np_ + nq + nxc
+        self.block = (np_, nq, nxc)
+        w = ca.MX.sym("w", nb * k)
+        wm = ca.reshape(w, nb, k)
+        theta, acc, xcols = wm[:np_, :], wm[np_:np_ + nq, :], wm[np_ + nq:, :]
+        npar = len(self.peak_names) + len(self.rms_names)
+        par = ca.MX.sym("limits", npar)
+        t_eval = self.problem.scenario.duration_s
+        nominal = self.problem.nominal
+        quad_names = self.obj_names + self.rms_names
+        scale = []
+        for n in quad_names:
+            m = OBJECTIVES[n] if n in OBJECTIVES else CONSTRAINTS[n]
+            ref = nominal[n] ** m.power * (t_eval if m.per_time else 1.0)
+            scale.append(ref if ref > 0 else 1.0)
+        self.aux_scale = np.array(scale)
+        xlast = xcols[(d - 1) * self.nx:, :]
+        starts = ca.horzcat(ca.DM(self.x_init / self.scale_x), xlast[:, :k - 1])
+        uall = ca.DM(np.vstack([self.road_z.reshape(1, -1), self.road_v.reshape(1, -1)]))
+        xmat = ca.reshape(xcols, self.nx, k * d)
+        defects, quad, path = self.interval.map(k, "serial")(starts, xmat, theta, uall)
+        self._quad_fn = ca.Function("grid_values", [w], [defects, quad, path])
+        mask = np.zeros((1, k))
+        mask[0, self.k_lead:] = 1.0
+        qs = quad * ca.DM(np.repeat(mask, nq, axis=0)) / ca.DM(np.repeat(self.aux_scale[:, None], k, axis=1))
+        prev = ca.horzcat(ca.DM.zeros(nq, 1), acc[:, :k - 1])
+        g_parts = [ca.vec(defects), ca.vec(theta[:, 1:] - theta[:, :k - 1]), ca.vec(acc - prev - qs)]
+        n_eq = self.nx * d * k + np_ * (k - 1) + nq * k
+        lbg, ubg = [np.zeros(n_eq)], [np.zeros(n_eq)]
+        npts = self.k_eval * d
+        for i, _c in enumerate(self.peak_names):
+            g_parts.append(ca.vec(path[i, self.k_lead * d:]) / par[i])
+            lbg.append(-np.ones(npts))
+            ubg.append(np.ones(npts))
+        final = acc[:, k - 1] * ca.DM(self.aux_scale)
+        vals = {}
+        for i, n in enumerate(quad_names):
+            m = OBJECTIVES[n] if n in OBJECTIVES else CONSTRAINTS[n]
+            vals[n] = (final[i] / t_eval if m.per_time else final[i]) ** (1.0 / m.power)
+        for i in range(len(self.rms_names)):
+            j = len(self.peak_names) + i
+            # mean square / limit^2 <= 1: no root, so the Hessian stays sparse
+            g_parts.append(final[nob + i] / t_eval / par[j] ** 2)
+            lbg.append(np.array([-np.inf]))
+            ubg.append(np.ones(1))
+        self.f_nom = max(sum(w_ * nominal[n] for n, w_ in self.problem.objective), 1e-300)
+        obj = sum(w_ * vals[n] for n, w_ in self.problem.objective) / self.f_nom
+        g = ca.vertcat(*g_parts)
+        self.lbg, self.ubg = np.concatenate(lbg), np.concatenate(ubg)
+        self.n_eq = n_eq
+        self.nlp_variables = int(w.numel())
+        self.nlp_constraints = int(g.numel())
+        self._nlp = {"x": w, "f": obj, "g": g, "p": par}
+        self.solver = ca.nlpsol("colloc", "ipopt", self._nlp, IPOPT_OPTIONS)
+        self._measures = ca.Function("measures", [w], [
+            ca.vertcat(*[vals[n] for n in quad_names]) if quad_names else ca.MX(0, 1),
+            ca.vertcat(*[ca.mmax(ca.fabs(path[i, self.k_lead * d:])) for i in range(len(self.peak_names))])
+            if self.peak_names else ca.MX(0, 1)])
+        self._quad_names = quad_names
+        lb = np.concatenate([self.lbp, np.full(nq + nxc, -np.inf)])
+        ub = np.concatenate([self.ubp, np.full(nq + nxc, np.inf)])
+        self.lbw, self.ubw = np.tile(lb, k), np.tile(ub, k)
+
+    def pack(self, theta: np.ndarray, states: np.ndarray, acc: np.ndarray) -> np.ndarray:
+        """Decision vector from scaled design, scaled states (nx, K*d) and running integrals (nq, K)."""
+        d, k = self.grid.degree, self.k
+        xcols = states.reshape(self.nx, k, d).transpose(2, 0, 1).reshape(self.nx * d, k)
+        blocks = np.vstack([np.repeat(theta[:, None], k, axis=1), acc, xcols])
+        return blocks.T.reshape(-1)
+
+    def theta_of(self, w: np.ndarray) -> np.ndarray:
+        """Scaled design variables of a decision vector (first block)."""
+        return np.asarray(w[:len(self.problem.design)], dtype=float)
+
+    def limit_vector(self, limits: dict[str, float]) -> np.ndarray:
+        """NLP parameter vector for ``limits`` (peak then r.m.s. constraints)."""
+        return np.array([limits[c] for c in self.peak_names + self.rms_names], dtype=float)
+
+    def measure(self, w: np.ndarray) -> dict[str, float]:
+        """Collocation values of the objective terms and constraints at ``w``."""
+        q, pk = self._measures(w)
+        out = dict(zip(self._quad_names, np.asarray(q).reshape(-1).tolist()))
+        out.update(zip(self.peak_names, np.asarray(pk).reshape(-1).tolist()))
+        return out
+
+    def solve(self, limits: dict[str, float], w0: np.ndarray | None = None,
+              lam_x0: np.ndarray | None = None, lam_g0: np.ndarray | None = None) -> Solution:
+        """Solve for ``limits``; warm-start from ``(w0, lam_x0, lam_g0)`` if given."""
+        args = dict(x0=self.w_nominal if w0 is None else w0, lbx=self.lbw, ubx=self.ubw,
+                    lbg=self.lbg, ubg=self.ubg, p=self.limit_vector(limits))
+        solver = self.solver
+        if lam_x0 is not None and lam_g0 is not None:
+            args.update(lam_x0=lam_x0, lam_g0=lam_g0)
+            solver = self._warm_solver()
+        t0 = time.perf_counter()
+        res = solver(**args)
+        wall = time.perf_counter() - t0
+        stats = solver.stats()
+        w = np.asarray(res["x"]).reshape(-1)
+        theta = self.theta_of(w)
+        values = {n: float(theta[i] * self.scale_p[i]) for i, n in enumerate(self.problem.design)}
+        meas = self.measure(w)
+        lam_g = np.asarray(res["lam_g"]).reshape(-1)
+        activity = {}
+        off = self.n_eq
+        npts = self.k_eval * self.grid.degree
+        for c in self.peak_names:
+            activity[c] = float(np.abs(lam_g[off:off + npts]).sum())
+            off += npts
+        for c in self.rms_names:
+            activity[c] = float(abs(lam_g[off]))
+            off += 1
+        return Solution(success=bool(stats.get("success", False)), status=str(stats.get("return_status")),
+                        values=values, measures=meas,
+                        objective=float(sum(wt * meas[n] for n, wt in self.problem.objective)),
+                        iterations=int(stats.get("iter_count", -1)), wall_s=wall, w=w,
+                        lam_x=np.asarray(res["lam_x"]).reshape(-1), lam_g=lam_g,
+                        constraint_activity=activity)
+
+    def _warm_solver(self):
+        if not hasattr(self, "_warm"):
+            opts = dict(IPOPT_OPTIONS)
+            opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-9,
+                         "ipopt.warm_start_mult_bound_push": 1e-9, "ipopt.mu_init": 1e-6})
+            self._warm = ca.nlpsol("colloc_warm", "ipopt", self._nlp, opts)
+        return self._warm

@@ -1,0 +1,216 @@
+"""Optimisation driver: solve, re-simulate, verify, and decide the status.
+
+Status rules (never optimistic):
+
+* ``optimal``: the solver converged and the exact re-simulation meets every
+  limit within ``tolerance`` (default 1 %);
+* ``infeasible``: the solver proved or ended in local infeasibility; the
+  constraints still violated at its last point are named;
+* ``failed``: any other solver failure, or a converged design that violates
+  a limit on re-simulation beyond the tolerance.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+from .collocation import Grid, Transcription
+from .objectives import CONSTRAINTS, OBJECTIVES
+from .problem import DesignProblem
+from .shooting import Shooting
+
+TOLERANCE = 0.01
+INFEASIBLE_STATUSES = ("Infeasible_Problem_Detected", "Restoration_Failed", "Local_Infeasibility")
+
+
+@dataclass
+class OptimizationResult:
+    """Everything ``optimum.json`` reports."""
+
+    problem: DesignProblem
+    method: str
+    status: str
+    message: str
+    values: dict[str, float]
+    solver_values: dict[str, float]     # objective terms and constraints as the solver saw them
+    resim: dict[str, float]             # the same from the exact simulator
+    objective_solver: float
+    objective_resim: float
+    iterations: int
+    wall_s: float
+    build_s: float
+    nlp_variables: int
+    solver_status: str
+    active: dict[str, bool] = field(default_factory=dict)
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        """True only for status ``optimal``."""
+        return self.status == "optimal"
+
+
+def _objective(problem: DesignProblem, vals: dict[str, float]) -> float:
+    return float(sum(w * vals[n] for n, w in problem.objective))
+
+
+def feasible_limits(problem: DesignProblem, tr: Transcription) -> dict[str, float]:
+    """Default (nominal-sourced) limits raised to the collocation's own nominal
+    value where that is larger, so the nominal design is feasible in both."""
+    nominal_c = tr.measure(tr.w_nominal)
+    out = dict(problem.limits)
+    for c, src in problem.limit_source.items():
+        if src == "nominal":
+            out[c] = max(out[c], nominal_c[c])
+    return out
+
+
+def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | None = None,
+             tolerance: float = TOLERANCE) -> OptimizationResult:
+    """Solve ``problem`` and verify the optimum with the exact simulator.
+
+    Parameters
+    ----------
+    problem : DesignProblem
+        The resolved problem (see :func:`optimizer.problem.build_problem`).
+    method : {"collocation", "shooting"}
+        Direct collocation with IPOPT, or SLSQP over the exact simulator.
+    grid : Grid, optional
+        Collocation grid (intervals per second, degree).
+    tolerance : float
+        Relative excess over a limit accepted on re-simulation.
+    """
+    t0 = time.perf_counter()
+    extra: dict[str, Any] = {}
+    if method == "collocation":
+        tr = Transcription(problem, grid)
+        limits = feasible_limits(problem, tr)
+        problem.limits.update(limits)
+        sol = tr.solve(limits)
+        build_s, nv = tr.build_s, tr.nlp_variables
+        converged = sol.success
+        solver_status = sol.status
+        extra["grid"] = {"intervals_per_s": tr.grid.intervals_per_s, "degree": tr.grid.degree,
+                         "scheme": "radau", "intervals": tr.k, "lead_in_intervals": tr.k_lead}
+        extra["nlp_constraints"] = tr.nlp_constraints
+        extra["solve_s"] = sol.wall_s
+        extra["transcription"] = tr
+        extra["solution"] = sol
+    elif method == "shooting":
+        sh = Shooting(problem).solve()
+        sol = sh
+        build_s, nv = 0.0, len(problem.design)
+        converged = sh.success
+        solver_status = sh.status
+        extra["simulations"] = sh.evaluations
+    else:
+        from .errors import UsageError
+
+        raise UsageError(f"unknown method '{method}' (collocation, shooting)")
+    resim = problem.evaluate(sol.values)
+    obj_resim = _objective(problem, resim)
+    excess = {c: resim[c] / lim - 1.0 for c, lim in problem.limits.items()}
+    solver_vals = {n: sol.measures[n] for n in problem.measures if n in sol.measures}
+    active = {c: bool(solver_vals.get(c, resim[c]) >= lim * (1 - 1e-3)) for c, lim in problem.limits.items()}
+    violated = [c for c, e in excess.items() if e > tolerance]
+    if converged and not violated:
+        status, msg = "optimal", "converged; the re-simulated design meets every limit"
+    elif converged:
+        status = "failed"
+        msg = ("the collocation optimum violates " + ", ".join(
+            f"{c} by {100 * excess[c]:.2f}%" for c in violated) +
+            " on exact re-simulation; refine the grid (--grid-rate) or tighten that limit")
+    elif any(s in solver_status for s in INFEASIBLE_STATUSES) or violated:
+        status = "infeasible"
+        names = violated or [c for c, e in excess.items() if e > 0] or list(problem.limits)
+        msg = ("no design within the bounds meets the limits on " + ", ".join(names) +
+               f" (solver: {solver_status}); loosen those limits or widen --bounds")
+    else:
+        status = "failed"
+        msg = (f"the solver stopped with '{solver_status}'; try wider --bounds, looser --limit "
+               "values or another --grid-rate")
+    if status == "optimal" and obj_resim > _objective(problem, problem.nominal) * (1 + 1e-9):
+        # a converged local optimum worse than the start is not a success
+        status, msg = "failed", "the solver converged to a design worse than nominal"
+    return OptimizationResult(
+        problem=problem, method=method, status=status, message=msg, values=dict(sol.values),
+        solver_values=solver_vals, resim=resim, objective_solver=float(sol.objective),
+        objective_resim=obj_resim, iterations=int(sol.iterations), wall_s=time.perf_counter() - t0,
+        build_s=build_s, nlp_variables=int(nv), solver_status=solver_status, active=active, extra=extra)
+
+
+def document(res: OptimizationResult, versions: dict[str, str] | None = None) -> dict[str, Any]:
+    """The ``optimum.json`` document of a result."""
+    prob = res.problem
+    nominal_obj = _objective(prob, prob.nominal)
+    unit = OBJECTIVES[prob.objective[0][0]].unit if len(prob.objective) == 1 else "-"
+    rel = abs(res.objective_solver - res.objective_resim) / max(abs(res.objective_resim), 1e-300)
+    cons = []
+    for c, lim in prob.limits.items():
+        m = CONSTRAINTS[c]
+        cons.append({
+            "name": c, "unit": m.unit, "description": m.help, "limit": lim,
+            "limit_source": prob.limit_source[c], "nominal": prob.nominal[c],
+            "optimal": res.resim[c], "solver": res.solver_values.get(c),
+            "active": res.active[c],
+            "rel_error": (abs(res.solver_values[c] - res.resim[c]) / max(res.resim[c], 1e-300)
+                          if c in res.solver_values else None),
+            "ok": res.resim[c] <= lim * (1 + TOLERANCE),
+        })
+    solver = {"method": res.method, "iterations": res.iterations, "wall_s": res.wall_s,
+              "nlp_variables": res.nlp_variables, "status": res.solver_status,
+              "build_s": res.build_s}
+    for key in ("grid", "nlp_constraints", "solve_s", "simulations"):
+        if key in res.extra:
+            solver[key] = res.extra[key]
+    if res.method == "collocation":
+        solver["ipopt_options"] = {k.removeprefix("ipopt."): v for k, v in
+                                   __import__("optimizer.collocation", fromlist=["IPOPT_OPTIONS"])
+                                   .IPOPT_OPTIONS.items() if k.startswith("ipopt.")}
+    doc = {
+        "status": res.status,
+        "message": res.message,
+        "objective": {"name": prob.objective_spec, "unit": unit, "nominal": nominal_obj,
+                      "optimal": res.objective_resim,
+                      "improvement_pct": 100.0 * (1.0 - res.objective_resim / nominal_obj)
+                      if nominal_obj else None},
+        "parameters": {n: res.values.get(n, prob.base[n]) for n in ("b1", "b2", "k1", "k2")
+                       if n in prob.base},
+        "nominal_parameters": {n: prob.base[n] for n in ("b1", "b2", "k1", "k2") if n in prob.base},
+        "constraints": cons,
+        "verification": {"objective_resimulated": res.objective_resim,
+                         "objective_solver": res.objective_solver, "rel_error": rel,
+                         "constraints_ok": all(c["ok"] for c in cons), "tolerance": TOLERANCE,
+                         "simulator": "exact LTI (matrix exponential, first-order hold), dt = "
+                                      f"{prob.scenario.dt:g} s"},
+        "solver": solver,
+        "design": list(prob.design),
+        "bounds": {k: list(v) for k, v in prob.bounds.items()},
+        "scenario": prob.scenario.to_dict(),
+        "model": prob.model.name,
+        "vehicle": dict(prob.base),
+        "measures": {"nominal": dict(prob.nominal), "optimal": dict(res.resim)},
+    }
+    if versions:
+        doc["versions"] = versions
+    return doc
+
+
+def improvement_table(doc: dict[str, Any]) -> str:
+    """Before/after table of the objective, parameters and constraints."""
+    lines = [f"  {'':<22s} {'nominal':>12s} {'optimal':>12s} {'change':>9s}"]
+
+    def row(name, a, b, unit=""):
+        ch = f"{100 * (b / a - 1):+.1f}%" if a else ""
+        lines.append(f"  {name:<22s} {a:>12.5g} {b:>12.5g} {ch:>9s} {unit}")
+
+    o = doc["objective"]
+    row(f"objective {o['name']}", o["nominal"], o["optimal"], o["unit"])
+    units = {"b1": "N s/m", "b2": "N s/m", "k1": "N/m", "k2": "N/m"}
+    for n, v in doc["parameters"].items():
+        row(n, doc["nominal_parameters"][n], v, units[n])
+    for c in doc["constraints"]:
+        tag = "active" if c["active"] else ""
+        row(f"{c['name']} (<= {c['limit']:.4g})", c["nominal"], c["optimal"], f"{c['unit']} {tag}")
+    return "\n".join(lines)

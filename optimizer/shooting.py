@@ -1,0 +1,107 @@
+"""Reference method: SLSQP over the exact simulator (single shooting).
+
+Each objective or constraint evaluation simulates the design with the exact
+LTI stepper of :mod:`models`; gradients are central differences, with the
+base design and all perturbed designs simulated in one vectorised batch.
+It is slower than collocation but shares no code with the transcription,
+which makes it an independent cross-check of the optimum.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize
+
+from models.simulate import simulate
+
+from .objectives import CONSTRAINTS, OBJECTIVES
+from .problem import DesignProblem
+
+_SIGNALS = ("seat_acc", "seat_defl", "susp_defl", "tire_force")
+
+
+@dataclass
+class ShootingSolution:
+    """Result of the SLSQP reference solve."""
+
+    success: bool
+    status: str
+    values: dict[str, float]
+    measures: dict[str, float]
+    objective: float
+    iterations: int
+    wall_s: float
+    evaluations: int
+
+
+class Shooting:
+    """SLSQP on scaled design variables ``theta = p / p_nominal``."""
+
+    def __init__(self, problem: DesignProblem, step: float = 1e-4) -> None:
+        self.problem = problem
+        self.scale = np.array([problem.base[n] or 0.5 * sum(problem.bounds[n]) for n in problem.design])
+        self.step = step
+        self.u = problem.scenario.road_samples()
+        self.names = tuple(dict.fromkeys([n for n, _ in problem.objective] + list(problem.limits)))
+        self.f_nom = max(sum(w * problem.nominal[n] for n, w in problem.objective), 1e-300)
+        self._cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+        self.evaluations = 0
+
+    def _measures(self, thetas: np.ndarray) -> np.ndarray:
+        p = dict(self.problem.base)
+        for i, n in enumerate(self.problem.design):
+            p[n] = thetas[:, i] * self.scale[i]
+        sim = simulate(self.problem.model, p, self.problem.scenario, _SIGNALS, self.u)
+        self.evaluations += thetas.shape[0]
+        table = {**OBJECTIVES, **CONSTRAINTS}
+        out = np.empty((thetas.shape[0], len(self.names)))
+        for j, name in enumerate(self.names):
+            m = table[name]
+            for i in range(thetas.shape[0]):
+                out[i, j] = m.from_samples(sim.signals[m.signal][i], sim.scenario.dt,
+                                           float(sim.static_load[i]))
+        return out
+
+    def _f_and_c(self, vals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        idx = {n: j for j, n in enumerate(self.names)}
+        f = sum(w * vals[..., idx[n]] for n, w in self.problem.objective) / self.f_nom
+        c = np.stack([1.0 - vals[..., idx[c]] / lim for c, lim in self.problem.limits.items()], -1) \
+            if self.problem.limits else np.zeros(vals.shape[:-1] + (0,))
+        return f, c
+
+    def _evaluate(self, theta: np.ndarray):
+        key = theta.tobytes()
+        if key not in self._cache:
+            n = theta.size
+            h = self.step * np.maximum(1.0, np.abs(theta))
+            pts = np.vstack([theta, theta + np.diag(h), theta - np.diag(h)])
+            f, c = self._f_and_c(self._measures(pts))
+            df = (f[1:n + 1] - f[n + 1:]) / (2 * h)
+            dc = ((c[1:n + 1] - c[n + 1:]) / (2 * h)[:, None]).T
+            self._cache = {key: (f[0], df, c[0], dc)}
+        return self._cache[key]
+
+    def solve(self, max_iter: int = 200) -> ShootingSolution:
+        """Run SLSQP from the nominal design."""
+        t0 = time.perf_counter()
+        lb = np.array([self.problem.bounds[n][0] for n in self.problem.design]) / self.scale
+        ub = np.array([self.problem.bounds[n][1] for n in self.problem.design]) / self.scale
+        x0 = np.clip(np.array([self.problem.base[n] for n in self.problem.design]) / self.scale, lb, ub)
+        cons = []
+        if self.problem.limits:
+            cons = [{"type": "ineq", "fun": lambda x: self._evaluate(x)[2],
+                     "jac": lambda x: self._evaluate(x)[3]}]
+        res = minimize(lambda x: self._evaluate(x)[0], x0, jac=lambda x: self._evaluate(x)[1],
+                       method="SLSQP", bounds=list(zip(lb, ub)), constraints=cons,
+                       options={"maxiter": max_iter, "ftol": 1e-10})
+        theta = np.clip(res.x, lb, ub)
+        vals = self._measures(theta[None, :])[0]
+        measures = dict(zip(self.names, vals.tolist()))
+        values = {n: float(theta[i] * self.scale[i]) for i, n in enumerate(self.problem.design)}
+        return ShootingSolution(success=bool(res.success), status=str(res.message), values=values,
+                                measures=measures,
+                                objective=float(sum(w * measures[n] for n, w in self.problem.objective)),
+                                iterations=int(res.nit), wall_s=time.perf_counter() - t0,
+                                evaluations=self.evaluations)
