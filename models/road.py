@@ -58,6 +58,10 @@ class Road:
         x = np.asarray(x, dtype=float)
         return (self.height(x + 5e-4) - self.height(x - 5e-4)) / 1e-3
 
+    def sample_slope(self, x0: float, dx: float, count: int) -> np.ndarray:
+        """Slopes (-) on the uniform grid ``x0 + dx k``, k = 0..count-1."""
+        return self.slope(x0 + dx * np.arange(count))
+
     @property
     def length(self) -> float:
         """Usable length (m) from x = 0; ``inf`` for unbounded roads."""
@@ -129,10 +133,19 @@ class ISO8608Road(Road):
         The same sum as :meth:`height`, evaluated with a chirp z-transform
         (FFT-based, differs from the direct sum by ~1e-12 m).
         """
+        return self._czt(x0, dx, count, 1.0)
+
+    def sample_slope(self, x0: float, dx: float, count: int) -> np.ndarray:
+        """Exact slopes (-) on the uniform grid ``x0 + dx k`` (chirp z-transform)."""
+        n, _, _ = self.harmonics()
+        return self._czt(x0, dx, count, 2j * math.pi * n)
+
+    def _czt(self, x0: float, dx: float, count: int, factor) -> np.ndarray:
+        """``Re sum_i factor_i A_i exp(j(2 pi n_i x + phi_i))`` on a uniform grid."""
         from scipy.signal import czt
 
         n, amp, phase = self.harmonics()
-        c = amp * np.exp(1j * (phase + 2.0 * math.pi * n * x0))
+        c = factor * amp * np.exp(1j * (phase + 2.0 * math.pi * n * x0))
         w = np.exp(2j * math.pi * self.dn * dx)
         k = np.arange(count)
         return np.real(np.exp(2j * math.pi * self.nmin * dx * k) * czt(c, count, w=w, a=1.0))

@@ -32,9 +32,10 @@ class Scenario:
         Sample step (s) of the exact discretisation and of all outputs.
     lead_in_s : float
         Lead-in (s) simulated before t = 0 and discarded, so that a random
-        road shows no start transient: the car starts at rest, settled at the
-        road height at t = -lead_in_s, and the ISO 2631 filter starts at rest
-        there too. Metrics cover 0 <= t <= duration_s only.
+        road shows no start transient. At t = -lead_in_s every mass is at the
+        road height and moves with the road's vertical velocity (a rigid lift
+        of the car with the road: springs unloaded), and the ISO 2631 filter
+        starts at rest. Metrics cover 0 <= t <= duration_s only.
     """
 
     road: str = "iso8608:C"
@@ -42,7 +43,7 @@ class Scenario:
     duration_s: float = 4.0
     seed: int = 1
     dt: float = 0.001
-    lead_in_s: float = 2.0
+    lead_in_s: float = 5.0
 
     def __post_init__(self) -> None:
         for name in ("speed_kmh", "duration_s", "dt"):
@@ -91,6 +92,16 @@ class Scenario:
         road = road or self.make_road()
         n = self.lead_steps + self.steps + 1
         return road.sample(-self.lead_steps * self.dt * self.speed, self.dt * self.speed, n)
+
+    def start_road(self, road: Road | None = None) -> tuple[float, float]:
+        """Road height (m) and vertical velocity (m/s) under the tyre at t = -lead_in_s.
+
+        The car starts there, rigidly lifted with the road (see the class
+        docstring); the simulator and the optimizer share this definition.
+        """
+        road = road or self.make_road()
+        x0 = np.array([-self.lead_steps * self.dt * self.speed])
+        return float(road.height(x0)[0]), float(self.speed * road.slope(x0)[0])
 
     def to_dict(self) -> dict:
         """All fields, for provenance records."""

@@ -258,7 +258,7 @@ def simulate(model: VehicleModel, params: Mapping[str, Any] | None = None,
     -------
     Simulation
         Signals for 0 <= t <= duration; the lead-in is discarded. The car
-        starts at rest, settled at the road height at t = -lead_in_s.
+        starts settled at the road height, moving with the road, at t = -lead_in_s.
     """
     scenario = scenario or Scenario()
     p = model.params(params)
@@ -267,8 +267,10 @@ def simulate(model: VehicleModel, params: Mapping[str, Any] | None = None,
     ss = model.matrices(p, want)
     nd = ss.A.shape[0]
     n = model.ndof
+    z0, v0 = scenario.start_road()
     x0 = np.zeros((nd, model.nstates))
-    x0[:, :n] = u[0]  # every mass at the road height, at rest
+    x0[:, :n] = z0  # every mass at the road height, moving with the road
+    x0[:, n:] = v0
     y = propagate(ss, u, scenario.dt, x0)
     lead = scenario.lead_steps
     sig = {name: y[:, i, lead:] for i, name in enumerate(want) if name in outputs}

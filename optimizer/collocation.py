@@ -19,6 +19,7 @@ defects, quadratures and path-constraint values form an SX Function that is
 """
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass, field
 
@@ -31,6 +32,8 @@ from models import weighting
 
 from .objectives import CONSTRAINTS, OBJECTIVES
 from .problem import DesignProblem
+
+THREADS = max(1, min(2, os.cpu_count() or 1))  # the grid map evaluates in parallel
 
 IPOPT_OPTIONS = {
     # Measured on this problem: MUMPS' default permuting scaling took 38 s, without it 0.9 s.
@@ -52,13 +55,17 @@ class Grid:
     Attributes
     ----------
     intervals_per_s : float
-        Collocation intervals per second of simulated time (lead-in included).
+        Collocation intervals per second over the evaluated window 0..T.
     degree : int
         Radau polynomial degree (points per interval).
+    lead_in_per_s : float
+        Intervals per second over the discarded lead-in; coarser, since only
+        the state it delivers at t = 0 matters (capped at ``intervals_per_s``).
     """
 
     intervals_per_s: float = 150.0
     degree: int = 3
+    lead_in_per_s: float = 50.0
 
 
 def radau_coefficients(d: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -107,25 +114,35 @@ class Transcription:
         self.grid = grid or Grid()
         sc = problem.scenario
         d = self.grid.degree
-        self.h = 1.0 / self.grid.intervals_per_s
-        self.k_lead = int(round(sc.lead_in_s / self.h))
-        self.k_eval = int(round(sc.duration_s / self.h))
-        if (abs(self.k_lead * self.h - sc.lead_in_s) > 1e-9
-                or abs(self.k_eval * self.h - sc.duration_s) > 1e-9):
-            from .errors import UsageError
+        from .errors import UsageError
 
-            raise UsageError("duration and lead-in must be whole multiples of the collocation "
+        self.h = 1.0 / self.grid.intervals_per_s
+        rate_lead = min(self.grid.lead_in_per_s, self.grid.intervals_per_s)
+        self.k_lead = int(round(sc.lead_in_s * rate_lead))
+        self.k_eval = int(round(sc.duration_s / self.h))
+        if abs(self.k_eval * self.h - sc.duration_s) > 1e-9:
+            raise UsageError("the duration must be a whole multiple of the collocation "
                              f"step {self.h:g} s (see --grid-rate)")
+        if sc.lead_in_s > 0 and self.k_lead == 0:
+            self.k_lead = 1
+        h_lead = sc.lead_in_s / self.k_lead if self.k_lead else 0.0
         self.k = self.k_lead + self.k_eval
+        self.hk = np.concatenate([np.full(self.k_lead, h_lead), np.full(self.k_eval, self.h)])
+        t_start = np.concatenate([[-sc.lead_in_s], -sc.lead_in_s + np.cumsum(self.hk)[:-1]])
         tau, cmat, _, bq = radau_coefficients(d)
         self.tau, self.bq = tau, bq
         # Collocation times, interval-major: t[k, j] for j = 1..d
-        kk = np.arange(self.k)[:, None]
-        self.t = -sc.lead_in_s + (kk + tau[None, 1:]) * self.h
+        self.t = t_start[:, None] + tau[None, 1:] * self.hk[:, None]
         road = sc.make_road()
-        x = sc.speed * self.t.reshape(-1)
-        self.road_z = road.height(x).reshape(self.k, d)
-        self.road_v = (sc.speed * road.slope(x)).reshape(self.k, d)
+        # Within each part of the grid the points of one Radau offset are uniform: sample fast.
+        self.road_z = np.empty((self.k, d))
+        self.road_v = np.empty((self.k, d))
+        for lo, hi in ((0, self.k_lead), (self.k_lead, self.k)):
+            if hi > lo:
+                for j in range(d):
+                    x0, dx = sc.speed * self.t[lo, j], sc.speed * self.hk[lo]
+                    self.road_z[lo:hi, j] = road.sample(x0, dx, hi - lo)
+                    self.road_v[lo:hi, j] = sc.speed * road.sample_slope(x0, dx, hi - lo)
 
         model = problem.model
         self.nv = model.nstates
@@ -168,7 +185,10 @@ class Transcription:
         ])
 
         # Nominal trajectory (linear in the states at fixed theta) gives the state scales.
+        z0, v0 = sc.start_road(road)
         self.x_init = np.zeros(nx)
+        self.x_init[:model.ndof] = z0  # as the simulator: rigidly lifted with the road
+        self.x_init[model.ndof:self.nv] = v0
         self._point = point
         self.scale_x = np.ones(nx)
         self._build_interval(point, cmat, d, len(quad_measures))
@@ -210,17 +230,19 @@ class Transcription:
         x0 = ca.SX.sym("x0", nx)
         xc = ca.SX.sym("xc", nx, d)
         theta = ca.SX.sym("theta", np_)
-        u = ca.SX.sym("u", 2, d)
+        u = ca.SX.sym("u", 3, d)  # road height, road velocity, interval length
+        hh = u[2, 0]
         pts = [x0] + [xc[:, j] for j in range(d)]
         defects, quad, path = [], 0, []
         for j in range(1, d + 1):
             f, q, g = point(pts[j] * sx, theta, u[0, j - 1], u[1, j - 1])
             xp = sum(cmat[r, j] * pts[r] for r in range(d + 1))
-            defects.append(xp - self.h * f / sx)
-            quad = quad + self.bq[j] * self.h * q
+            defects.append(xp - hh * f / sx)
+            quad = quad + self.bq[j] * hh * q
             path.append(g)
         self.interval = ca.Function("interval", [x0, xc, theta, u],
                                     [ca.horzcat(*defects), quad, ca.horzcat(*path)])
+        self._map = self.interval.map(self.k, "thread", THREADS)
         self.n_quad = nq
 
     def _grid_call(self, theta, xall):
@@ -228,9 +250,12 @@ class Transcription:
         d, k = self.grid.degree, self.k
         xmat = ca.reshape(xall, self.nx, k * d)
         starts = ca.horzcat(ca.DM(self.x_init / self.scale_x), xmat[:, [i * d + d - 1 for i in range(k - 1)]])
-        uall = ca.DM(np.vstack([self.road_z.reshape(1, -1), self.road_v.reshape(1, -1)]))
-        fmap = self.interval.map(k, "serial")
-        return fmap(starts, xmat, ca.repmat(theta, 1, k), uall)
+        return self._map(starts, xmat, ca.repmat(theta, 1, k), self._inputs())
+
+    def _inputs(self) -> ca.DM:
+        """Road height, road velocity and interval length at every collocation point."""
+        hrow = np.repeat(self.hk, self.grid.degree)[None, :]
+        return ca.DM(np.vstack([self.road_z.reshape(1, -1), self.road_v.reshape(1, -1), hrow]))
 
     def _trajectory(self, theta_val: np.ndarray) -> np.ndarray:
         """Collocation states (nx, K*d) of a fixed design: one sparse linear solve."""
@@ -272,9 +297,8 @@ class Transcription:
         self.aux_scale = np.array(scale)
         xlast = xcols[(d - 1) * self.nx:, :]
         starts = ca.horzcat(ca.DM(self.x_init / self.scale_x), xlast[:, :k - 1])
-        uall = ca.DM(np.vstack([self.road_z.reshape(1, -1), self.road_v.reshape(1, -1)]))
         xmat = ca.reshape(xcols, self.nx, k * d)
-        defects, quad, path = self.interval.map(k, "serial")(starts, xmat, theta, uall)
+        defects, quad, path = self._map(starts, xmat, theta, self._inputs())
         self._quad_fn = ca.Function("grid_values", [w], [defects, quad, path])
         mask = np.zeros((1, k))
         mask[0, self.k_lead:] = 1.0

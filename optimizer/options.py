@@ -28,7 +28,7 @@ def add_scenario(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--dt", metavar="S", type=float, default=None,
                    help="sample step in s (default 0.001)")
     g.add_argument("--lead-in", metavar="S", type=float, default=None, dest="lead_in",
-                   help="settling lead-in before t = 0 in s, discarded (default 2)")
+                   help="settling lead-in before t = 0 in s, simulated and discarded (default 5)")
 
 
 def scenario_from(args: argparse.Namespace, base: dict[str, Any] | None = None) -> Scenario:
