@@ -28,7 +28,7 @@ from .road import ISO8608_GD0, N0
 from .vehicle import VehicleModel
 
 #: Names of the stationary r.m.s. values returned (SI units).
-STATIONARY_KEYS = ("seat_wrms", "seat_acc_rms", "body_wrms", "body_acc_rms",
+STATIONARY_KEYS = ("seat_wrms", "seat_acc_rms", "body_acc_rms",
                    "seat_defl_rms", "susp_defl_rms", "tire_defl_rms", "tire_load_rms")
 
 _OUT = ("seat_acc", "body_acc", "seat_defl", "susp_defl", "tire_defl", "tire_force")
@@ -48,7 +48,7 @@ def velocity_intensity(road_class: str, speed: float) -> float:
 
 
 def augmented(model: VehicleModel, params: Mapping[str, Any]):
-    """Relative-coordinate vehicle + two Wk filters, driven by road velocity.
+    """Relative-coordinate vehicle + the seat's Wk filter, driven by road velocity.
 
     Returns ``(A, B, C, D, names)``: batched (N, n, n), (N, n), (N, ny, n),
     (N, ny) with outputs ``names``; ``D`` is the direct feed from road
@@ -62,7 +62,7 @@ def augmented(model: VehicleModel, params: Mapping[str, Any]):
     dw = ss.D1
     af, bf, cf, df = weighting.statespace("wk")
     nf = af.shape[0]
-    big = n + 2 * nf
+    big = n + nf
     a = np.zeros((nd, big, big))
     b = np.zeros((nd, big))
     a[:, :n, :n] = ss.A
@@ -70,7 +70,7 @@ def augmented(model: VehicleModel, params: Mapping[str, Any]):
     names = list(_OUT)
     c_rows = [ss.C[:, i] for i in range(len(_OUT))]
     d_rows = [dw[:, i] for i in range(len(_OUT))]
-    for k, sig in enumerate(("seat_acc", "body_acc")):
+    for k, sig in enumerate(("seat_acc",)):
         i = _OUT.index(sig)
         sl = slice(n + k * nf, n + (k + 1) * nf)
         a[:, sl, :n] = bf[None, :, None] * ss.C[:, i][:, None, :]
@@ -86,6 +86,36 @@ def augmented(model: VehicleModel, params: Mapping[str, Any]):
     for i, row in enumerate(c_rows):
         c_full[:, i, :row.shape[-1]] = row
     return a, b, c_full, np.stack(d_rows, -1), tuple(names)
+
+
+def _output_variances(a: np.ndarray, b: np.ndarray, c: np.ndarray, q: float) -> np.ndarray:
+    """Diagonal of ``C P C^T`` for every design, P from the Lyapunov equation.
+
+    Vectorised by eigendecomposition, ``A = V L V^-1``: with ``b~ = V^-1 b``,
+    ``P = V (q b~ b~^H / -(l_i + conj l_j)) V^H``. Designs whose eigenvectors
+    are ill-conditioned, or that are not asymptotically stable, are solved
+    (or marked NaN) one by one with Bartels-Stewart.
+    """
+    lam, v = np.linalg.eig(a)
+    stable = np.all(lam.real < 0, axis=1)
+    with np.errstate(all="ignore"):
+        try:
+            vinv = np.linalg.inv(v)
+        except np.linalg.LinAlgError:  # some design is exactly defective: all go one by one
+            vinv = np.full_like(v, np.nan)
+        cond = np.abs(v).sum(axis=1).max(axis=1) * np.abs(vinv).sum(axis=1).max(axis=1)
+    fast = stable & np.isfinite(cond) & (cond < 1e8)
+    var = np.full((a.shape[0], c.shape[1]), np.nan)
+    if fast.any():
+        lf, vf = lam[fast], v[fast]
+        bt = np.einsum("nij,nj->ni", vinv[fast], b[fast])
+        core = q * bt[:, :, None] * bt.conj()[:, None, :] / -(lf[:, :, None] + lf.conj()[:, None, :])
+        cv = np.matmul(c[fast], vf)  # (N, ny, n)
+        var[fast] = (np.matmul(cv, core) * cv.conj()).sum(axis=-1).real
+    for i in np.flatnonzero(stable & ~fast):
+        pm = solve_continuous_lyapunov(a[i], -q * np.outer(b[i], b[i]))
+        var[i] = np.einsum("ij,jk,ik->i", c[i], pm, c[i])
+    return var
 
 
 def stationary_rms(model: VehicleModel, params: Mapping[str, Any] | None,
@@ -106,27 +136,21 @@ def stationary_rms(model: VehicleModel, params: Mapping[str, Any] | None,
     Returns
     -------
     dict of ndarray
-        :data:`STATIONARY_KEYS`: weighted and unweighted seat and body
-        acceleration (m/s^2), seat and suspension deflection (m), tyre
+        :data:`STATIONARY_KEYS`: weighted and unweighted seat acceleration and
+        unweighted body acceleration (m/s^2), seat and suspension deflection (m), tyre
         deflection (m) and dynamic tyre load (N). ``inf`` where a direct
         feed of white road velocity makes the variance unbounded.
     """
     p = model.params(params)
     a, b, c, d, names = augmented(model, p)
     q = velocity_intensity(road_class, speed)
-    var = np.empty((a.shape[0], len(names)))
-    for i in range(a.shape[0]):
-        if np.any(np.linalg.eigvals(a[i]).real >= 0):
-            var[i] = np.nan  # not asymptotically stable: no stationary state
-            continue
-        pm = solve_continuous_lyapunov(a[i], -q * np.outer(b[i], b[i]))
-        var[i] = np.einsum("ij,jk,ik->i", c[i], pm, c[i])
+    var = _output_variances(a, b, c, q)
     var = np.where(np.abs(d) > 0, np.inf, var)
     rms = np.sqrt(np.maximum(var, 0.0))
     col = {nm: rms[:, i] for i, nm in enumerate(names)}
     return {
         "seat_wrms": col["seat_wacc"], "seat_acc_rms": col["seat_acc"],
-        "body_wrms": col["body_wacc"], "body_acc_rms": col["body_acc"],
+        "body_acc_rms": col["body_acc"],
         "seat_defl_rms": col["seat_defl"], "susp_defl_rms": col["susp_defl"],
         "tire_defl_rms": col["tire_defl"], "tire_load_rms": col["tire_force"],
     }

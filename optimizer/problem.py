@@ -1,7 +1,6 @@
 """The design problem: what is tuned, within which bounds, against which limits."""
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -12,6 +11,7 @@ from models.vehicle import VehicleModel, get_model
 
 from .errors import UsageError
 from .objectives import CONSTRAINTS, DEFAULT_CONSTRAINTS, OBJECTIVES, measure_simulation, parse_objective
+from .options import to_float
 
 #: Parameters the optimizer may tune, per model.
 TUNABLE = {"seat3": ("b1", "b2", "k1", "k2"), "qc2": ("b2", "k2")}
@@ -92,16 +92,6 @@ class DesignProblem:
         }
 
 
-def _number(value: Any, what: str) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise UsageError(f"{what} must be a number, got '{value}'") from None
-    if not math.isfinite(v):
-        raise UsageError(f"{what} must be finite, got '{value}'")
-    return v
-
-
 def build_problem(model: str | VehicleModel = "seat3", parameters: Mapping[str, Any] | None = None,
                   scenario: Scenario | None = None, objective: str = "wrms",
                   design: tuple[str, ...] | list[str] | str | None = None,
@@ -167,7 +157,7 @@ def build_problem(model: str | VehicleModel = "seat3", parameters: Mapping[str, 
             lo, hi = v
         except (TypeError, ValueError):
             raise UsageError(f"bounds for {n} must be a pair LO, HI") from None
-        lo, hi = _number(lo, f"lower bound of {n}"), _number(hi, f"upper bound of {n}")
+        lo, hi = to_float(lo, f"lower bound of {n}"), to_float(hi, f"upper bound of {n}")
         if lo >= hi:
             raise UsageError(f"bounds for {n}: LO must be < HI, got {lo:g}:{hi:g}")
         if lo < 0:
@@ -180,7 +170,7 @@ def build_problem(model: str | VehicleModel = "seat3", parameters: Mapping[str, 
             raise UsageError(f"unknown limit '{c}' (known: {', '.join(CONSTRAINTS)})")
         if c.startswith("seat_defl") and mdl.name == "qc2":
             raise UsageError(f"limit '{c}' does not apply to the qc2 model (it has no seat)")
-        val = _number(v, f"limit {c}")
+        val = to_float(v, f"limit {c}")
         if val <= 0:
             raise UsageError(f"limit {c} must be > 0, got {val:g}")
         user[c] = val
