@@ -288,7 +288,6 @@ def test_bad_study_file_is_one_line_exit_2_and_nothing_written(tmp_path, text, n
 
 
 def test_optimize_study_rows(tmp_path):
-    pytest.importorskip("optimizer.api")
     f = write(tmp_path, """kind = "optimize"
 [scenario]
 duration_s = 1.0
