@@ -154,17 +154,17 @@ def test_defective_design_still_matches_solve_ivp():
 
 
 def test_lead_in_removes_the_start_transient_on_a_random_road():
-    # The car starts at rest, settled on the road, lead_in_s before t = 0. If that start left
+    # The car starts lifted with the road, lead_in_s before t = 0. If that start left
     # a transient, the record over 0..T would depend on the lead-in; it must not, once the
     # slowest mode (seat, decay 1.5 1/s) has died out.
     settled = simulate(SEAT3, None, Scenario(lead_in_s=30.0, seed=2))
     longer = simulate(SEAT3, None, Scenario(lead_in_s=6.0, seed=2))
-    default = simulate(SEAT3, None, Scenario(seed=2))  # 2 s
+    default = simulate(SEAT3, None, Scenario(seed=2))  # 5 s
     for name in ("seat_wacc", "seat_acc", "susp_defl", "tire_force"):
         ref = settled.signals[name][0]
         scale = np.sqrt(np.mean(ref ** 2))
         assert np.abs(longer.signals[name][0] - ref).max() < 2e-3 * scale, name
-        # the default 2 s lead-in leaves a small residual (measured: up to 7 % of the r.m.s.
-        # at t = 0 in seat_acc, 0.7 % on the 4 s seat a_w); bound it on the 4 s r.m.s.
+        # the default 5 s lead-in: the 4 s r.m.s. within 0.1 % of a settled start (a 2 s
+        # lead-in, the earlier default, was 1.8 % off for this seed)
         got = np.sqrt(np.mean(default.signals[name][0] ** 2))
-        assert got == pytest.approx(scale, rel=0.01), name
+        assert got == pytest.approx(scale, rel=1e-3), name

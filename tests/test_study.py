@@ -90,8 +90,9 @@ def test_paper_study_nominal_row_equals_qcar_simulate(tmp_path):
     notes = " ".join(study["notes"])
     assert "identical" in notes and "0.7122" in notes and "0.9842" in notes
     assert "not self-consistent" in r.stdout
+    # every default filled in: the paper's scenario plus the documented sampling defaults
     assert study["study"]["scenario"] == {"road": "iso8608:C", "speed_kmh": 40.0, "duration_s": 4.0,
-                                          "seed": 1, "dt": 0.001, "lead_in_s": 2.0}
+                                          "seed": 1, "dt": 0.001, "lead_in_s": 5.0}
     assert "numpy" in study["versions"]
     for name in ("ms", "b2", "k2"):
         assert (out / f"plot_{name}.png").stat().st_size > 1000
