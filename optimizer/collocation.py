@@ -29,6 +29,7 @@ from scipy.sparse import csc_matrix
 from scipy.sparse.linalg import spsolve
 
 from models import weighting
+from models.simulate import simulate
 
 from .objectives import CONSTRAINTS, OBJECTIVES
 from .problem import DesignProblem
@@ -84,6 +85,13 @@ def radau_coefficients(d: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.n
         dp = np.polyder(poly)
         for r in range(d + 1):
             c[j, r] = dp(tau[r])
+    # Quadrature: the Radau rule on tau_1..tau_d alone (exact to degree 2d - 2);
+    # the basis including tau_0 = 0 would give the trapezoid rule at d = 1.
+    for j in range(1, d + 1):
+        poly = np.poly1d([1.0])
+        for r in range(1, d + 1):
+            if r != j:
+                poly *= np.poly1d([1.0, -tau[r]]) / (tau[j] - tau[r])
         b[j] = np.polyint(poly)(1.0)
     return tau, c, dvec, b
 
@@ -184,23 +192,36 @@ class Transcription:
             ca.vertcat(*[value(CONSTRAINTS[c]) for c in self.peak_names]) if self.peak_names else ca.SX(0, 1),
         ])
 
-        # Nominal trajectory (linear in the states at fixed theta) gives the state scales.
         z0, v0 = sc.start_road(road)
         self.x_init = np.zeros(nx)
         self.x_init[:model.ndof] = z0  # as the simulator: rigidly lifted with the road
         self.x_init[model.ndof:self.nv] = v0
         self._point = point
-        self.scale_x = np.ones(nx)
-        self._build_interval(point, cmat, d, len(quad_measures))
         theta_nom = np.array([problem.base[n] for n in problem.design]) / self.scale_p
         theta_nom = np.clip(theta_nom, self.lbp, self.ubp)
-        x_nom = self._trajectory(theta_nom)
-        peaks = np.abs(x_nom).max(axis=1)
-        self.scale_x = np.where(peaks > 0, peaks, 1.0)
+        self.scale_x = self._state_scales({n: theta_nom[i] * self.scale_p[i]
+                                           for i, n in enumerate(problem.design)})
         self._build_interval(point, cmat, d, len(quad_measures))
         self._build_nlp(quad_measures)
+        x_nom = self._trajectory(theta_nom)
         self.w_nominal = self._initial_guess(theta_nom, x_nom)
         self.build_s = time.perf_counter() - t0
+
+    def _state_scales(self, values: dict[str, float]) -> np.ndarray:
+        """Peak |state| of a design from the exact simulator (vehicle) and the
+        continuous Wk cascade driven by its seat acceleration (filter states)."""
+        from scipy.signal import lsim
+
+        model, sc = self.problem.model, self.problem.scenario
+        names = tuple(f"{b}_disp" for b in model.bodies) + tuple(f"{b}_vel" for b in model.bodies)
+        sim = simulate(model, self.problem.params_for(values), sc, names + ("seat_acc",))
+        peaks = [np.abs(sim.signals[n][0]).max() for n in names]
+        af, bf, _, _ = weighting.statespace("wk")
+        _, _, zf = lsim((af, bf[:, None], np.eye(self.nf), np.zeros((self.nf, 1))),
+                        sim.signals["seat_acc"][0], sim.t)
+        peaks += list(np.abs(zf).max(axis=0))
+        peaks = np.array(peaks)
+        return np.where(peaks > 0, peaks, 1.0)
 
     def _initial_guess(self, theta: np.ndarray, x_phys: np.ndarray) -> np.ndarray:
         """Decision vector of a design and its collocation trajectory (running integrals filled in)."""
@@ -245,29 +266,23 @@ class Transcription:
         self._map = self.interval.map(self.k, "thread", THREADS)
         self.n_quad = nq
 
-    def _grid_call(self, theta, xall):
-        """Defects, quadratures and path values over the whole grid (symbolic)."""
-        d, k = self.grid.degree, self.k
-        xmat = ca.reshape(xall, self.nx, k * d)
-        starts = ca.horzcat(ca.DM(self.x_init / self.scale_x), xmat[:, [i * d + d - 1 for i in range(k - 1)]])
-        return self._map(starts, xmat, ca.repmat(theta, 1, k), self._inputs())
-
     def _inputs(self) -> ca.DM:
         """Road height, road velocity and interval length at every collocation point."""
         hrow = np.repeat(self.hk, self.grid.degree)[None, :]
         return ca.DM(np.vstack([self.road_z.reshape(1, -1), self.road_v.reshape(1, -1), hrow]))
 
     def _trajectory(self, theta_val: np.ndarray) -> np.ndarray:
-        """Collocation states (nx, K*d) of a fixed design: one sparse linear solve."""
-        nxv = self.nx * self.k * self.grid.degree
-        xall = ca.MX.sym("X", nxv)
-        defects, _, _ = self._grid_call(ca.DM(theta_val), xall)
-        g = ca.vec(defects)
-        jac = ca.Function("defect_jacobian", [xall], [ca.jacobian(g, xall), g])
-        jm, g0 = jac(np.zeros(nxv))
+        """Collocation states (nx, K*d) of a fixed design: one sparse linear solve,
+        since the defects are linear in the states for fixed design variables."""
+        k, nxv = self.k, self.nx * self.k * self.grid.degree
+        np_, nq, nxc = self.block
+        nb = np_ + nq + nxc
+        w0 = self.pack(theta_val, np.zeros((self.nx, k * self.grid.degree)), np.zeros((nq, k)))
+        g0, jm = self._jac_g(w0, np.ones(len(self.peak_names) + len(self.rms_names)))
+        cols = (np.arange(k)[:, None] * nb + np_ + nq + np.arange(nxc)[None, :]).reshape(-1)
         jm = jm.tocsc() if hasattr(jm, "tocsc") else csc_matrix(jm.sparse())
-        sol = spsolve(jm, -np.asarray(g0).reshape(-1))
-        return (sol.reshape(self.k * self.grid.degree, self.nx).T) * self.scale_x[:, None]
+        sol = spsolve(jm[:nxv][:, cols], -np.asarray(g0).reshape(-1)[:nxv])
+        return (sol.reshape(k * self.grid.degree, self.nx).T) * self.scale_x[:, None]
 
     def _build_nlp(self, quad_measures) -> None:
         """The NLP, banded: every interval k carries its own block
@@ -332,6 +347,7 @@ class Transcription:
         self.nlp_constraints = int(g.numel())
         self._nlp = {"x": w, "f": obj, "g": g, "p": par}
         self.solver = ca.nlpsol("colloc", "ipopt", self._nlp, IPOPT_OPTIONS)
+        self._jac_g = self.solver.get_function("nlp_jac_g")
         self._measures = ca.Function("measures", [w], [
             ca.vertcat(*[vals[n] for n in quad_names]) if quad_names else ca.MX(0, 1),
             ca.vertcat(*[ca.mmax(ca.fabs(path[i, self.k_lead * d:])) for i in range(len(self.peak_names))])

@@ -40,10 +40,7 @@ def test_radau_derivative_and_end_value_are_exact_on_polynomials(d):
 
 
 @pytest.mark.parametrize("d", [
-    pytest.param(1, marks=pytest.mark.xfail(strict=True, reason="optimizer/collocation.py "
-                 "radau_coefficients: B integrates the 2-point basis (0 and 1), so the quadrature "
-                 "over the collocation point gets weight 1/2 instead of 1 at degree 1")),
-    2, 3, 4, 5])
+    1, 2, 3, 4, 5])
 def test_radau_quadrature_over_the_collocation_points_is_exact_to_degree_2d_minus_2(d):
     # the transcription integrates with B[1:] on the collocation points tau[1:] only
     tau, _, _, b = radau_coefficients(d)
