@@ -1,0 +1,131 @@
+"""Benchmark: the default ``qcar optimize --objective wrms`` end to end, collocation vs shooting.
+
+Run: ``python benchmarks/bench_optimize.py [--runs 3] [--skip-shooting] [-- extra qcar options]``
+
+* Collocation: ``qcar optimize --objective wrms`` as a whole process (Python
+  start-up, imports, problem set-up with the nominal simulation, NLP build,
+  IPOPT, exact re-simulation, CSVs and plots) on the default problem.
+* Shooting: the same command with ``--method shooting`` (SLSQP over the
+  exact simulator), in the same run, alternating with the collocation runs.
+* Reported: median wall time of ``--runs`` runs of each, their ratio, both
+  re-simulated objectives, whether collocation is at least as good within
+  0.1 %, and the split of one collocation run from ``optimum.json``'s solver
+  block (imports are timed separately as a process that only imports).
+  Ends with a markdown table for the README.
+
+Uses only public tools: the Python interpreter running this script and the
+``qcar`` package installed in it.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+IMPORTS = ("import optimizer.cli, optimizer.commands.optimize, optimizer.driver, optimizer.collocation, "
+           "optimizer.shooting, models.simulate, casadi, scipy.optimize, pandas, matplotlib.pyplot")
+
+
+def timed(cmd: list[str]) -> tuple[float, subprocess.CompletedProcess]:
+    t0 = time.perf_counter()
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    return time.perf_counter() - t0, r
+
+
+def run_optimize(method: str, extra: list[str], work: Path, i: int) -> dict:
+    out = work / f"{method}-{i}"
+    cmd = [sys.executable, "-m", "optimizer.cli", "optimize", "--objective", "wrms", "--method", method,
+           "--out", str(out), *extra]
+    wall, r = timed(cmd)
+    doc_path = out / "optimum.json"
+    if not doc_path.exists():
+        raise SystemExit(f"{method} run {i} wrote no optimum.json (exit {r.returncode}): {r.stderr.strip()}")
+    doc = json.loads(doc_path.read_text())
+    return {"wall": wall, "rc": r.returncode, "doc": doc}
+
+
+def cpu_name() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=3, help="runs of each method (median reported; default 3)")
+    ap.add_argument("--skip-shooting", action="store_true", help="time collocation only")
+    ap.add_argument("extra", nargs="*", help="extra qcar optimize options (after --)")
+    args = ap.parse_args(argv)
+    if args.runs < 1:
+        ap.error("--runs must be >= 1")
+    methods = ["collocation"] + ([] if args.skip_shooting else ["shooting"])
+    runs: dict[str, list[dict]] = {m: [] for m in methods}
+    imports = []
+    with tempfile.TemporaryDirectory(prefix="bench-optimize-") as tmp:
+        work = Path(tmp)
+        for i in range(args.runs):
+            for m in methods:
+                res = run_optimize(m, args.extra, work, i)
+                runs[m].append(res)
+                d = res["doc"]
+                print(f"  run {i + 1}/{args.runs} {m:<11s} {res['wall']:7.2f} s  exit {res['rc']}  "
+                      f"status {d['status']:<10s} objective {d['objective']['optimal']:.6f}  "
+                      f"iterations {d['solver']['iterations']}", flush=True)
+            t, r = timed([sys.executable, "-c", IMPORTS])
+            if r.returncode == 0:
+                imports.append(t)
+
+    med = {m: statistics.median(r["wall"] for r in runs[m]) for m in methods}
+    last = {m: runs[m][-1]["doc"] for m in methods}
+    obj = {m: statistics.median(r["doc"]["objective"]["optimal"] for r in runs[m]) for m in methods}
+    nominal = last["collocation"]["objective"]["nominal"]
+    print()
+    print(f"machine: {cpu_name()}, {os.cpu_count()} logical CPUs, {platform.system()} {platform.release()}, "
+          f"Python {platform.python_version()}; load average at end {os.getloadavg()[0]:.2f}")
+    print(f"problem: qcar optimize --objective wrms {' '.join(args.extra)} (scenario "
+          f"{json.dumps(last['collocation']['scenario'])}, {last['collocation']['solver']['nlp_variables']} "
+          f"NLP variables)")
+    print(f"runs per method: {args.runs} (median wall time of the whole process)")
+    s = last["collocation"]["solver"]
+    imp = statistics.median(imports) if imports else float("nan")
+    build, solve, drv = s.get("build_s", float("nan")), s.get("solve_s", float("nan")), s["wall_s"]
+    proc = runs["collocation"][-1]["wall"]
+    print("\nsplit of the last collocation run (from optimum.json's solver block):")
+    rows = [("imports (python -c 'import ...', median)", imp),
+            ("NLP build (transcription, nominal trajectory)", build),
+            (f"IPOPT solve ({s['iterations']} iterations)", solve),
+            ("re-simulation and verification", drv - build - solve),
+            ("rest: problem set-up, nominal simulation, CSVs, plots", proc - imp - drv),
+            ("whole process", proc)]
+    for label, v in rows:
+        print(f"  {label:<55s} {v:7.2f} s")
+    print("\n| method | median wall (s) | iterations | wrms nominal | wrms optimal (re-simulated) | status |")
+    print("|---|---|---|---|---|---|")
+    for m in methods:
+        d = last[m]
+        print(f"| {m} | {med[m]:.2f} | {d['solver']['iterations']} | {nominal:.5f} | {obj[m]:.5f} "
+              f"({100 * (obj[m] / nominal - 1):+.2f} %) | {d['status']} |")
+    if "shooting" in methods:
+        ratio = med["shooting"] / med["collocation"]
+        as_good = obj["collocation"] <= obj["shooting"] * 1.001
+        print(f"\nspeed-up (shooting / collocation wall time): {ratio:.2f}x; collocation objective "
+              f"{'is' if as_good else 'is NOT'} at least as good as shooting's within 0.1 % "
+              f"({100 * (obj['collocation'] / obj['shooting'] - 1):+.3f} %)")
+        goal = med["collocation"] <= 1.0 and ratio >= 4.0 and as_good
+        print(f"goal (<= 1 s, >= 4x, objective within 0.1 %): {'met' if goal else 'not met'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
