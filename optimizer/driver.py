@@ -192,25 +192,43 @@ def document(res: OptimizationResult, versions: dict[str, str] | None = None) ->
         "vehicle": dict(prob.base),
         "measures": {"nominal": dict(prob.nominal), "optimal": dict(res.resim)},
     }
+    if not res.ok:
+        # nothing may look like an optimum: the solver's last point is kept apart
+        doc["last_iterate"] = {"objective": doc["objective"]["optimal"], "parameters": doc["parameters"],
+                               "constraints": {c["name"]: c["optimal"] for c in cons}}
+        doc["objective"]["optimal"] = None
+        doc["objective"]["improvement_pct"] = None
+        doc["parameters"] = None
+        for c in cons:
+            c["optimal"] = None
     if versions:
         doc["versions"] = versions
     return doc
 
 
 def improvement_table(doc: dict[str, Any]) -> str:
-    """Before/after table of the objective, parameters and constraints."""
-    lines = [f"  {'':<22s} {'nominal':>12s} {'optimal':>12s} {'change':>9s}"]
+    """Before/after table of the objective, parameters and constraints.
+
+    For a result that is not optimal the second column is the solver's last
+    point, and says so.
+    """
+    ok = doc["status"] == "optimal"
+    last = doc.get("last_iterate") or {}
+    label = "optimal" if ok else "last point"
+    lines = [f"  {'':<22s} {'nominal':>12s} {label:>12s} {'change':>9s}"]
 
     def row(name, a, b, unit=""):
         ch = f"{100 * (b / a - 1):+.1f}%" if a else ""
         lines.append(f"  {name:<22s} {a:>12.5g} {b:>12.5g} {ch:>9s} {unit}")
 
     o = doc["objective"]
-    row(f"objective {o['name']}", o["nominal"], o["optimal"], o["unit"])
+    row(f"objective {o['name']}", o["nominal"], o["optimal"] if ok else last["objective"], o["unit"])
     units = {"b1": "N s/m", "b2": "N s/m", "k1": "N/m", "k2": "N/m"}
-    for n, v in doc["parameters"].items():
+    params = doc["parameters"] if ok else last["parameters"]
+    for n, v in params.items():
         row(n, doc["nominal_parameters"][n], v, units[n])
     for c in doc["constraints"]:
-        tag = "active" if c["active"] else ""
-        row(f"{c['name']} (<= {c['limit']:.4g})", c["nominal"], c["optimal"], f"{c['unit']} {tag}")
+        tag = "active" if (ok and c["active"]) else ("VIOLATED" if not c["ok"] else "")
+        val = c["optimal"] if ok else last["constraints"][c["name"]]
+        row(f"{c['name']} (<= {c['limit']:.4g})", c["nominal"], val, f"{c['unit']} {tag}")
     return "\n".join(lines)

@@ -49,12 +49,15 @@ class Shooting:
         self._cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
         self.evaluations = 0
 
-    def _measures(self, thetas: np.ndarray) -> np.ndarray:
+    def _simulate(self, thetas: np.ndarray):
         p = dict(self.problem.base)
         for i, n in enumerate(self.problem.design):
             p[n] = thetas[:, i] * self.scale[i]
-        sim = simulate(self.problem.model, p, self.problem.scenario, _SIGNALS, self.u)
         self.evaluations += thetas.shape[0]
+        return simulate(self.problem.model, p, self.problem.scenario, _SIGNALS, self.u)
+
+    def _measures(self, thetas: np.ndarray) -> np.ndarray:
+        sim = self._simulate(thetas)
         table = {**OBJECTIVES, **CONSTRAINTS}
         out = np.empty((thetas.shape[0], len(self.names)))
         for j, name in enumerate(self.names):
@@ -64,12 +67,27 @@ class Shooting:
                                            float(sim.static_load[i]))
         return out
 
-    def _f_and_c(self, vals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        idx = {n: j for j, n in enumerate(self.names)}
-        f = sum(w * vals[..., idx[n]] for n, w in self.problem.objective) / self.f_nom
-        c = np.stack([1.0 - vals[..., idx[c]] / lim for c, lim in self.problem.limits.items()], -1) \
-            if self.problem.limits else np.zeros(vals.shape[:-1] + (0,))
-        return f, c
+    def _f_and_c(self, thetas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Objective and constraints ``>= 0`` of each design: a peak limit is one
+        constraint per sample (``1 - |s_k| / limit``), which keeps them smooth."""
+        sim = self._simulate(thetas)
+        dt = sim.scenario.dt
+        table = {**OBJECTIVES, **CONSTRAINTS}
+        f = np.zeros(thetas.shape[0])
+        for name, w in self.problem.objective:
+            m = table[name]
+            f += w * np.array([m.from_samples(sim.signals[m.signal][i], dt) for i in range(thetas.shape[0])])
+        parts = []
+        for c, lim in self.problem.limits.items():
+            m = CONSTRAINTS[c]
+            sig = sim.signals[m.signal] / (sim.static_load[:, None] if m.per_static_load else 1.0)
+            if m.power == 0:
+                parts.append(1.0 - np.abs(sig) / lim)
+            else:
+                ms = np.array([m.from_samples(sig[i], dt) for i in range(thetas.shape[0])])
+                parts.append((1.0 - (ms / lim) ** 2)[:, None])
+        c = np.concatenate(parts, axis=1) if parts else np.zeros((thetas.shape[0], 0))
+        return f / self.f_nom, c
 
     def _evaluate(self, theta: np.ndarray):
         key = theta.tobytes()
@@ -77,7 +95,7 @@ class Shooting:
             n = theta.size
             h = self.step * np.maximum(1.0, np.abs(theta))
             pts = np.vstack([theta, theta + np.diag(h), theta - np.diag(h)])
-            f, c = self._f_and_c(self._measures(pts))
+            f, c = self._f_and_c(pts)
             df = (f[1:n + 1] - f[n + 1:]) / (2 * h)
             dc = ((c[1:n + 1] - c[n + 1:]) / (2 * h)[:, None]).T
             self._cache = {key: (f[0], df, c[0], dc)}
