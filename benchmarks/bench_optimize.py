@@ -51,6 +51,12 @@ def run_optimize(method: str, extra: list[str], work: Path, i: int) -> dict:
     return {"wall": wall, "rc": r.returncode, "doc": doc}
 
 
+def objective_of(doc: dict) -> float:
+    """Re-simulated objective; for a non-optimal run, the solver's last point."""
+    v = doc["objective"]["optimal"]
+    return v if v is not None else (doc.get("last_iterate") or {}).get("objective", float("nan"))
+
+
 def cpu_name() -> str:
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
@@ -80,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
                 runs[m].append(res)
                 d = res["doc"]
                 print(f"  run {i + 1}/{args.runs} {m:<11s} {res['wall']:7.2f} s  exit {res['rc']}  "
-                      f"status {d['status']:<10s} objective {d['objective']['optimal']:.6f}  "
+                      f"status {d['status']:<10s} objective {objective_of(d):.6f}  "
                       f"iterations {d['solver']['iterations']}", flush=True)
             t, r = timed([sys.executable, "-c", IMPORTS])
             if r.returncode == 0:
@@ -88,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
 
     med = {m: statistics.median(r["wall"] for r in runs[m]) for m in methods}
     last = {m: runs[m][-1]["doc"] for m in methods}
-    obj = {m: statistics.median(r["doc"]["objective"]["optimal"] for r in runs[m]) for m in methods}
+    obj = {m: statistics.median(objective_of(r["doc"]) for r in runs[m]) for m in methods}
     nominal = last["collocation"]["objective"]["nominal"]
     print()
     print(f"machine: {cpu_name()}, {os.cpu_count()} logical CPUs, {platform.system()} {platform.release()}, "

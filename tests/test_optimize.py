@@ -129,20 +129,31 @@ def test_default_collocation_matches_resimulation_within_1pct(default_runs):
         assert abs(c["solver"] - c["optimal"]) / c["optimal"] < 0.01, c["name"]
 
 
+def final_point(doc):
+    """Re-simulated objective, parameters and constraint values of a run, optimal or not
+    (a non-optimal document keeps the solver's last point under ``last_iterate``)."""
+    if doc["objective"]["optimal"] is not None:
+        return (doc["objective"]["optimal"], doc["parameters"],
+                {c["name"]: c["optimal"] for c in doc["constraints"]})
+    last = doc["last_iterate"]
+    return last["objective"], last["parameters"], last["constraints"]
+
+
 def test_default_agrees_with_shooting_within_1pct(default_runs):
     col, sh = default_runs["collocation"]["doc"], default_runs["shooting"]["doc"]
     assert sh is not None, default_runs["shooting"]["stderr"]
     assert sh["solver"]["method"] == "shooting"
     assert col["objective"]["nominal"] == pytest.approx(sh["objective"]["nominal"], rel=1e-12)
-    f_c, f_s = col["objective"]["optimal"], sh["objective"]["optimal"]  # both re-simulated
+    f_c, p_c, _ = final_point(col)
+    f_s, p_s, c_s = final_point(sh)  # both objectives re-simulated
     assert abs(f_c - f_s) / f_s < 0.01, (f_c, f_s)
     assert f_s < sh["objective"]["nominal"]
     # shooting works on the exact simulator: its design meets the limits outright
     for c in sh["constraints"]:
-        assert c["optimal"] <= c["limit"] * (1 + 1e-4), c
+        assert c_s[c["name"]] <= c["limit"] * (1 + 1e-4), c
     # the two designs are close too (the optimum is not flat to 1 % in every direction)
     for n in PAPER:
-        assert abs(col["parameters"][n] / sh["parameters"][n] - 1) < 0.1, n
+        assert abs(p_c[n] / p_s[n] - 1) < 0.1, n
 
 
 @pytest.mark.xfail(strict=True, reason="optimizer/shooting.py: SLSQP on the non-smooth peak (max) "
