@@ -156,8 +156,6 @@ def test_default_agrees_with_shooting_within_1pct(default_runs):
         assert abs(p_c[n] / p_s[n] - 1) < 0.1, n
 
 
-@pytest.mark.xfail(strict=True, reason="optimizer/shooting.py: SLSQP on the non-smooth peak (max) "
-                                       "constraints stalls in repeated line searches; status 'failed'")
 def test_default_shooting_reference_converges(default_runs):
     sh = default_runs["shooting"]
     assert sh["rc"] == 0, sh["stderr"]
