@@ -109,7 +109,9 @@ class Study:
 
 
 def _suggest(key: str, valid) -> str:
-    close = difflib.get_close_matches(str(key), list(valid), n=1, cutoff=0.5)
+    # a key that starts a valid one (speed -> speed_kmh) beats the closest spelling (seed)
+    prefixed = [v for v in valid if str(v).startswith(str(key)) or str(key).startswith(str(v))]
+    close = prefixed[:1] or difflib.get_close_matches(str(key), list(valid), n=1, cutoff=0.5)
     return f" (did you mean '{close[0]}'?)" if close else f" (valid: {', '.join(valid)})"
 
 
