@@ -258,7 +258,7 @@ BAD = [
     ('kind = "grid"\n[[vary]]\nname = "b2"\nvalues = []\n', ["empty"]),
     ('kind = "sample"\nn = 10\n', ["ranges"]),
     ('kind = "gird"\n[[vary]]\nname = "b2"\nvalues = [1]\n', ["gird", "did you mean 'grid'"]),
-    ('kind = "pareto"\n', ["pareto", "reserved"]),
+    ('kind = "pareto"\n', ["pareto", "needs a [pareto] table"]),
     ('kind = "grid"\n[[vary]]\nname = "b2"\nvalues = ["soft"]\n', ["must be a number"]),
     ('kind = "grid"\n[scenario]\nseed = 1.5\n[[vary]]\nname = "b2"\nvalues = [1]\n', ["whole number"]),
     ('kind = "grid"\n[[vary]]\nname = "bb2"\nvalues = [1]\n', ["bb2", "did you mean 'b2'"]),

@@ -1,15 +1,91 @@
-"""``qcar pareto``: not available yet."""
+"""``qcar pareto``: the trade-off front of comfort against one constraint."""
 from __future__ import annotations
 
 import argparse
 
+from .optimize import add_problem_arguments
+
+DESCRIPTION = (
+    "Trade-off front by an epsilon-constraint sweep: minimise the objective (default wrms, the ISO "
+    "2631-1 Wk-weighted r.m.s. seat acceleration, m/s^2) while the limit on one trade-off measure "
+    "(--tradeoff susp_defl | seat_defl (m) | tire_load (ratio to static load) | their _rms "
+    "variants) is swept over --points equally spaced values; the other limits stay (default: the "
+    "nominal design's own values). The range runs from the tightest feasible limit to where the "
+    "constraint stops being active, unless --range LO:HI. One collocation NLP, the limit a "
+    "parameter, each point warm-started from its neighbour; every point re-simulated with the "
+    "exact time stepper. Writes DIR/pareto.csv (one row per point, dominated and failed points "
+    "flagged), DIR/pareto.json and DIR/pareto.png. Exit status 0 when at least one point is "
+    "verified, 1 when none is or the range cannot be found, 2 for bad input."
+)
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Options of ``qcar pareto``."""
+    p.add_argument("--tradeoff", metavar="NAME", default=None,
+                   help="the constraint whose limit is swept: susp_defl, seat_defl (m), tire_load "
+                        "(-), susp_defl_rms, seat_defl_rms (m), tire_load_rms (-)")
+    p.add_argument("--points", metavar="N", type=int, default=None,
+                   help="points on the front, >= 2 (default 15)")
+    p.add_argument("--range", metavar="LO:HI", default=None,
+                   help="limits of the tightest and loosest point, in the trade-off's unit "
+                        "(default: found automatically)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_problem_arguments(p)
+
+
+def settings(args: argparse.Namespace):
+    """Validate the sweep options (and the [pareto] table of --config) before any work."""
+    from ..config import load
+    from ..options import parse_assignments
+    from ..pareto import DEFAULT_POINTS, check_settings
+
+    cfg = load(args.config, allow_pareto=True) if args.config else {}
+    table = dict(cfg.get("pareto") or {})
+    tradeoff = args.tradeoff if args.tradeoff is not None else table.get("tradeoff")
+    points = args.points if args.points is not None else table.get("points", DEFAULT_POINTS)
+    rng = args.range if args.range is not None else table.get("range")
+    limits = dict(cfg.get("limits") or {})
+    limits.update(parse_assignments(args.limit, "--limit"))
+    model = args.model if args.model != "seat3" or "model" not in cfg else cfg["model"]
+    return check_settings(tradeoff, points, rng, model, limits)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Not implemented yet: exits with status 1."""
-    from ..errors import SolverFailure
+    """Run ``qcar pareto``."""
+    import sys
+    from pathlib import Path
 
-    raise SolverFailure("qcar pareto is not implemented yet")
+    from .. import pareto
+    from ..errors import UsageError
+    from ..output import default_out, versions
+    from .optimize import resolve
+
+    tradeoff, points, rng = settings(args)
+    prob, method, grid, _ = resolve(args, allow_pareto=True)
+    if method != "collocation":
+        raise UsageError(f"qcar pareto uses the collocation method only, got method '{method}'")
+    out_dir = Path(args.out) if args.out else default_out("pareto")
+    if out_dir.exists() and not out_dir.is_dir():
+        raise UsageError(f"--out {out_dir} exists and is not a folder")
+    bar, tick = pareto.progress_bar(points + (0 if rng else 2), "pareto", args.quiet)
+    try:
+        front = pareto.compute(prob, tradeoff, points, rng, grid, progress=tick)
+    finally:
+        bar.close()
+    target = pareto.write(front, out_dir, versions())
+    tm = front.timing
+    lo, hi = front.range
+    print(f"{prob.model.title}: minimise {prob.objective_spec} against {tradeoff} over "
+          f"{', '.join(prob.design)}; {points} points, range {lo:.6g}..{hi:.6g} ({front.range_source}); "
+          f"{front.nlp_variables} NLP variables, built once")
+    print("\n".join(pareto.summary_lines(front)))
+    print(f"time: build {tm['build_s']:.2f} s, range {tm['range_s']:.2f} s, sweep {tm['sweep_s']:.2f} s, "
+          f"re-simulation {tm['resim_s']:.2f} s, total {tm['total_s']:.2f} s")
+    bad = [p for p in front.points if not p.ok]
+    if bad:
+        sys.stderr.write(f"qcar pareto: {len(bad)} of {points} points not verified ("
+                         + ", ".join(f"#{p.index} {p.status}" for p in bad)
+                         + "); they are flagged in pareto.csv\n")
+    print(f"wrote {target}/pareto.csv, pareto.json, pareto.png "
+          f"({len(front.front)} of {points} points on the front)")
+    return 0 if len(bad) < points else 1

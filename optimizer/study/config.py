@@ -30,9 +30,9 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-#: Study kinds run by this version; ``pareto`` is reserved for issue 5.
-KINDS = ("variation", "grid", "sample", "optimize")
-RESERVED_KINDS = {"pareto": "the pareto kind is reserved and not available yet (issue 5)"}
+#: Study kinds run by this version.
+KINDS = ("variation", "grid", "sample", "optimize", "pareto")
+RESERVED_KINDS: dict[str, str] = {}
 
 #: Scenario fields, their defaults and units (as :class:`models.scenario.Scenario`).
 SCENARIO_FIELDS = ("road", "speed_kmh", "duration_s", "seed", "dt", "lead_in_s")
@@ -46,10 +46,12 @@ TOP_KEYS: dict[str, tuple[str, ...] | None] = {
     "vary": ("variation", "grid", "optimize"),
     "reference": ("variation",),
     "n": ("sample",), "method": ("sample",), "seed": ("sample",), "ranges": ("sample",),
-    "optimize": ("optimize",),
+    "optimize": ("optimize", "pareto"),
+    "pareto": ("pareto",),
 }
 VARY_KEYS = ("name", "values")
 OPTIMIZE_KEYS = ("objective", "design", "bounds", "limits", "method")
+PARETO_KEYS = ("tradeoff", "points", "range", "intervals_per_s", "degree")
 SAMPLE_METHODS = ("lhs", "random")
 REFERENCES = ("paper",)
 
@@ -89,6 +91,7 @@ class Study:
     reference: str | None
     fields: tuple[str, ...]
     cases: list[Case] = field(default_factory=list)
+    pareto: dict[str, Any] | None = None
 
     def resolved(self) -> dict[str, Any]:
         """The study as recorded in ``study.json`` (what a rerun needs)."""
@@ -101,6 +104,8 @@ class Study:
             doc["sample"] = dict(self.sample)
         if self.optimize is not None:
             doc["optimize"] = dict(self.optimize)
+        if self.pareto is not None:
+            doc["pareto"] = dict(self.pareto)
         if self.reference is not None:
             doc["reference"] = self.reference
         doc["fields"] = list(self.fields)
@@ -236,8 +241,11 @@ def load_study(path: str | Path) -> Study:
         vary = _vary(ctx, raw.get("vary"), known_fields, model, kind)
     if kind == "sample":
         sample = _sample(ctx, raw, known_fields, model)
-    if kind == "optimize":
+    pareto = None
+    if kind in ("optimize", "pareto"):
         optimize = _optimize(ctx, raw.get("optimize", {}), model)
+    if kind == "pareto":
+        pareto = _pareto(ctx, raw.get("pareto"), model, optimize)
     reference = None
     if "reference" in raw:
         reference = ctx.string(raw["reference"], "reference")
@@ -268,7 +276,7 @@ def load_study(path: str | Path) -> Study:
     return Study(path=path, name=name, kind=kind, model=model_name, description=description,
                  scenario=base_scenario, parameters=base_params, overrides=overrides, vary=vary,
                  sample=sample, optimize=optimize, batch=batch, reference=reference,
-                 fields=fields, cases=cases)
+                 fields=fields, cases=cases, pareto=pareto)
 
 
 def _show(values: dict) -> str:
@@ -409,6 +417,41 @@ def _optimize(ctx: _Ctx, raw: Any, model) -> dict[str, Any]:
     method = ctx.string(raw.get("method", "collocation"), "optimize.method")
     return {"objective": objective, "design": list(design), "bounds": bounds, "limits": limits,
             "method": method}
+
+
+def _pareto(ctx: _Ctx, raw: Any, model, optimize: dict[str, Any]) -> dict[str, Any]:
+    """``[pareto]``: tradeoff, points, range = [lo, hi], intervals_per_s, degree."""
+    from ..pareto import DEFAULT_POINTS, check_settings
+
+    if raw is None:
+        raise ctx.fail("a pareto study needs a [pareto] table with tradeoff = \"NAME\"")
+    raw = ctx.table(raw, "[pareto]")
+    ctx.keys(raw, PARETO_KEYS, "[pareto]")
+    if optimize["method"] != "collocation":
+        raise ctx.fail("a pareto study uses optimize.method = \"collocation\" only")
+    rng = raw.get("range")
+    if rng is not None and not (isinstance(rng, list) and len(rng) == 2):
+        raise ctx.fail(f"pareto.range must be [lo, hi], got {rng!r}")
+    if rng is not None:
+        rng = [ctx.number(x, "pareto.range") for x in rng]
+    points = raw.get("points", DEFAULT_POINTS)
+    try:
+        tradeoff, points, rng = check_settings(raw.get("tradeoff"), points, rng, model.name,
+                                               optimize["limits"])
+    except UsageError as exc:
+        raise ctx.fail(f"[pareto]: {exc}") from None
+    out: dict[str, Any] = {"tradeoff": tradeoff, "points": points,
+                           "range": list(rng) if rng else None}
+    if "intervals_per_s" in raw:
+        rate = ctx.number(raw["intervals_per_s"], "pareto.intervals_per_s")
+        if not 1 <= rate <= 2000:
+            raise ctx.fail(f"pareto.intervals_per_s must be within 1..2000, got {rate:g}")
+        out["intervals_per_s"] = rate
+    if "degree" in raw:
+        out["degree"] = ctx.integer(raw["degree"], "pareto.degree", lo=1)
+        if out["degree"] > 9:
+            raise ctx.fail(f"pareto.degree must be 1..9, got {out['degree']}")
+    return out
 
 
 def _variation_designs(vary: list[dict], base: dict) -> list[tuple[str, dict]]:

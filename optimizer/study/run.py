@@ -44,6 +44,10 @@ def run_study(study: Study, out: str | Path | None = None, jobs: int | None = No
     """Run ``study`` into ``out`` (default ``results/<name>``); returns study.json's content."""
     from ..output import write_json
 
+    if study.kind == "pareto":  # one NLP swept in one process: see optimizer/pareto.py
+        from ..pareto import run_study as run_pareto
+
+        return run_pareto(study, out, quiet=quiet)
     out = Path(out) if out is not None else Path("results") / study.name
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {out} exists and is not a folder")

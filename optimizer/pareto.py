@@ -1,0 +1,673 @@
+"""Trade-off (Pareto) fronts by an epsilon-constraint sweep of one limit.
+
+The objective (default ``wrms``) is minimised while the limit on one
+trade-off measure (``susp_defl``, ``tire_load``, ``seat_defl`` or an r.m.s.
+variant) is swept across its useful range; the other constraints keep their
+limits (by default the nominal design's own values, as in ``qcar optimize``).
+
+* **One NLP.** The collocation NLP is built once; the swept limit is one of
+  its parameters, so every point changes a number, not the problem.
+* **The range, found automatically** (unless given):
+
+  - the *loose end* is the trade-off measure's value at the optimum with the
+    trade-off constraint relaxed (ten times its nominal value, raised again
+    if it is still active), i.e. where the constraint stops being active;
+    that solve is the loose end point itself;
+  - the *tight end* is the smallest value of the trade-off measure that the
+    other constraints and the bounds allow: one extra solve of the same NLP
+    with the swept limit turned into a variable ``e`` and minimised
+    (epigraph form, ``|measure| <= e``). A bisection on feasibility was the
+    alternative, but it needs many solves and each infeasible one is the
+    most expensive kind IPOPT does (restoration, often to the iteration
+    limit). The end point sits ``TIGHT_MARGIN`` above the minimum, because
+    at the minimum itself the feasible set is a single design, without an
+    interior (measured: 500 iterations without convergence).
+
+* **Sweep from tight to loose.** The first point starts from the epigraph
+  optimum (primal; a feasible design at that limit); every further point
+  warm-starts from its neighbour's primal and dual solution. Measured on the
+  default problem this takes half the iterations of a loose-to-tight sweep,
+  and the loose-to-tight sweep stalled in worse local optima (objective not
+  monotone along the front).
+* **Verification.** Every point is re-simulated with the exact time stepper
+  (one batched simulation of all points and the nominal design); its status
+  follows :mod:`optimizer.driver`'s rules against its own limits.
+* **Non-dominated filtering** on (re-simulated trade-off measure,
+  re-simulated objective) among the verified points. Dominated, infeasible
+  and failed points stay in the output, flagged.
+"""
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .errors import SolverFailure, UsageError
+from .objectives import CONSTRAINTS, OBJECTIVES, measure_simulation
+
+DEFAULT_POINTS = 15
+MAX_POINTS = 1000
+#: The tight end point's limit, relative to the smallest feasible value.
+TIGHT_MARGIN = 1e-3
+#: The trade-off limit of the relaxed solve, as a multiple of its nominal value.
+RELAX_FACTOR = 10.0
+#: Relative difference below which two points are equal in a coordinate.
+DOMINANCE_RTOL = 1e-6
+
+#: Metric columns that lead the CSV (as issue 5 names them), then the rest.
+LEAD_METRICS = ("seat_wrms", "suspension_defl_max", "seat_suspension_defl_max", "tire_load_ratio_max")
+#: Parameter columns of the CSV.
+PARAM_COLUMNS = ("b1", "b2", "k1", "k2")
+
+
+def metric_columns() -> tuple[str, ...]:
+    """Every re-simulated metric column (flattened metric names), in CSV order."""
+    from .study.runner import METRIC_COLUMNS
+
+    rest = tuple(c for c in METRIC_COLUMNS if c not in LEAD_METRICS)
+    return LEAD_METRICS + rest + ("tire_load_rms_ratio",)
+
+
+def csv_columns() -> list[str]:
+    """The header of ``pareto.csv``."""
+    return ["point", "tradeoff_limit", "objective", *metric_columns(), *PARAM_COLUMNS,
+            "status", "dominated"]
+
+
+# --------------------------------------------------------------------------- input
+def parse_range(text: Any) -> tuple[float, float]:
+    """``"LO:HI"`` or a pair to ``(lo, hi)``; one-line :class:`UsageError` otherwise."""
+    if isinstance(text, str):
+        lo_s, sep, hi_s = text.partition(":")
+        if not sep:
+            raise UsageError(f"--range must be LO:HI, got '{text}'")
+        pair: Any = (lo_s, hi_s)
+    else:
+        pair = text
+    try:
+        lo, hi = pair
+        lo, hi = float(lo), float(hi)
+    except (TypeError, ValueError):
+        raise UsageError(f"--range must be two numbers LO:HI, got '{text}'") from None
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise UsageError(f"--range must be finite, got {lo:g}:{hi:g}")
+    if lo <= 0:
+        raise UsageError(f"--range: LO must be > 0, got {lo:g}")
+    if lo >= hi:
+        raise UsageError(f"--range: LO must be < HI, got {lo:g}:{hi:g}")
+    return lo, hi
+
+
+def check_settings(tradeoff: Any, points: Any, range_: Any = None, model: str = "seat3",
+                   limits: dict | None = None) -> tuple[str, int, tuple[float, float] | None]:
+    """Validate the sweep settings before any work.
+
+    Returns ``(tradeoff, points, range or None)``.
+
+    Raises
+    ------
+    UsageError
+        Unknown trade-off, one that does not apply to ``model``, ``points``
+        not a whole number >= 2, a range with LO >= HI, or a ``limits``
+        entry for the trade-off itself (its limit is what is swept).
+    """
+    known = ", ".join(CONSTRAINTS)
+    if tradeoff is None:
+        raise UsageError(f"--tradeoff is required (one of {known})")
+    if not isinstance(tradeoff, str) or tradeoff not in CONSTRAINTS:
+        raise UsageError(f"unknown trade-off '{tradeoff}' (known: {known})")
+    if tradeoff.startswith("seat_defl") and model == "qc2":
+        raise UsageError(f"trade-off '{tradeoff}' does not apply to the qc2 model (it has no seat)")
+    if isinstance(points, bool) or not isinstance(points, (int, np.integer)):
+        raise UsageError(f"--points must be a whole number >= 2, got {points!r}")
+    if points < 2:
+        raise UsageError(f"--points must be >= 2, got {points}")
+    if points > MAX_POINTS:
+        raise UsageError(f"--points must be <= {MAX_POINTS}, got {points}")
+    rng = None if range_ is None else parse_range(range_)
+    if limits and tradeoff in limits:
+        raise UsageError(f"--limit {tradeoff}: that is the trade-off, whose limit is swept; "
+                         "give its range with --range LO:HI")
+    return tradeoff, int(points), rng
+
+
+# --------------------------------------------------------------------------- result
+@dataclass
+class Point:
+    """One point of the front."""
+
+    index: int
+    limit: float
+    start: str                       # "epigraph", "warm", "cold", "relaxed"
+    converged: bool
+    solver_status: str
+    iterations: int
+    wall_s: float
+    values: dict[str, float]         # design parameters (SI)
+    solver_measures: dict[str, float]
+    resim: dict[str, float] = field(default_factory=dict)
+    metrics: dict[str, float] = field(default_factory=dict)
+    objective: float = math.nan      # re-simulated
+    status: str = ""
+    message: str = ""
+    dominated: bool | None = None
+
+    @property
+    def ok(self) -> bool:
+        """True for a verified point (status ``optimal``)."""
+        return self.status == "optimal"
+
+
+@dataclass
+class Front:
+    """A computed front and everything ``pareto.json`` records."""
+
+    problem: Any
+    tradeoff: str
+    points: list[Point]
+    range: tuple[float, float]
+    range_source: str
+    limits: dict[str, float]                 # the other constraints' limits used
+    range_info: dict[str, Any]
+    nominal_metrics: dict[str, float]
+    nominal_objective: float
+    grid: dict[str, Any]
+    nlp_variables: int
+    nlp_constraints: int
+    timing: dict[str, float]
+
+    @property
+    def front(self) -> list[Point]:
+        """The verified, non-dominated points, by increasing limit."""
+        return [p for p in self.points if p.ok and not p.dominated]
+
+
+# --------------------------------------------------------------------------- solving
+def _objective(problem, vals: dict[str, float]) -> float:
+    return float(sum(w * vals[n] for n, w in problem.objective))
+
+
+def _epigraph_solver(tr, j: int, scale: float):
+    """The NLP of ``tr`` with parameter ``j`` (the swept limit) made a
+    variable ``E`` (limit = ``E * scale``) and ``E`` minimised."""
+    import casadi as ca
+
+    from .collocation import IPOPT_OPTIONS
+
+    nlp = tr._nlp
+    w, par = nlp["x"], nlp["p"]
+    g_of = ca.Function("g_of", [w, par], [nlp["g"]])
+    e = ca.MX.sym("E")
+    par_e = ca.vertcat(*[e * scale if i == j else par[i] for i in range(par.numel())])
+    return ca.nlpsol("colloc_epigraph", "ipopt",
+                     {"x": ca.vertcat(w, e), "f": e, "g": g_of(w, par_e), "p": par},
+                     dict(IPOPT_OPTIONS))
+
+
+def _tightest(tr, limits: dict[str, float], tradeoff: str) -> tuple[float, np.ndarray, dict[str, Any]]:
+    """Smallest trade-off measure the other limits and the bounds allow (collocation)."""
+    names = tr.peak_names + tr.rms_names
+    j = names.index(tradeoff)
+    scale = max(tr.problem.nominal[tradeoff], 1e-12)
+    solver = _epigraph_solver(tr, j, scale)
+    e0 = tr.measure(tr.w_nominal)[tradeoff] / scale * 1.001
+    t0 = time.perf_counter()
+    res = solver(x0=np.append(tr.w_nominal, e0), lbx=np.append(tr.lbw, 1e-6),
+                 ubx=np.append(tr.ubw, np.inf), lbg=tr.lbg, ubg=tr.ubg,
+                 p=tr.limit_vector(limits))
+    wall = time.perf_counter() - t0
+    st = solver.stats()
+    x = np.asarray(res["x"]).reshape(-1)
+    info = {"status": str(st.get("return_status")), "iterations": int(st.get("iter_count", -1)),
+            "wall_s": wall}
+    if not st.get("success", False):
+        raise SolverFailure(
+            f"cannot find the tightest feasible {tradeoff} limit (solver: {info['status']}); "
+            "the other limits may be infeasible within the bounds: loosen them, widen --bounds "
+            "or give --range LO:HI")
+    return float(x[-1] * scale), x[:-1], info
+
+
+def _loosest(tr, limits: dict[str, float], tradeoff: str):
+    """Optimum with the trade-off constraint relaxed; its measure is the loose end."""
+    nominal = max(tr.problem.nominal[tradeoff], tr.measure(tr.w_nominal)[tradeoff])
+    relax = RELAX_FACTOR * nominal
+    for _ in range(3):
+        lim = dict(limits)
+        lim[tradeoff] = relax
+        sol = tr.solve(lim)
+        if not sol.success:
+            raise SolverFailure(
+                f"cannot find where the {tradeoff} limit stops being active: the optimisation "
+                f"without it stopped with '{sol.status}'; check the other limits and --bounds, "
+                "or give --range LO:HI")
+        if sol.measures[tradeoff] < relax * (1 - 1e-3):
+            return sol, relax
+        relax *= RELAX_FACTOR
+    return sol, relax
+
+
+def _status(problem, pt: Point, limits: dict[str, float], tolerance: float) -> tuple[str, str]:
+    """The driver's status rules for one point (never optimistic)."""
+    from .driver import INFEASIBLE_STATUSES
+
+    excess = {c: pt.resim[c] / lim - 1.0 for c, lim in limits.items()}
+    violated = [c for c, e in excess.items() if e > tolerance]
+    if pt.converged and not violated:
+        return "optimal", "converged; the re-simulated design meets every limit"
+    if pt.converged:
+        return "failed", ("violates " + ", ".join(f"{c} by {100 * excess[c]:.2f}%" for c in violated)
+                          + " on exact re-simulation")
+    if any(s in pt.solver_status for s in INFEASIBLE_STATUSES) or violated:
+        return "infeasible", f"no design meets the limits (solver: {pt.solver_status})"
+    return "failed", f"the solver stopped with '{pt.solver_status}'"
+
+
+def mark_dominated(xs: list[float], ys: list[float], ok: list[bool],
+                   rtol: float = DOMINANCE_RTOL) -> list[bool | None]:
+    """For each point, whether another verified point is at least as good in both
+    coordinates and better (beyond ``rtol``) in one; ``None`` for unverified points."""
+    out: list[bool | None] = []
+    for i in range(len(xs)):
+        if not ok[i]:
+            out.append(None)
+            continue
+        dom = False
+        for j in range(len(xs)):
+            if j == i or not ok[j]:
+                continue
+            le = xs[j] <= xs[i] * (1 + rtol) and ys[j] <= ys[i] * (1 + rtol)
+            lt = xs[j] < xs[i] * (1 - rtol) or ys[j] < ys[i] * (1 - rtol)
+            if le and lt:
+                dom = True
+                break
+        out.append(dom)
+    return out
+
+
+def resimulate(problem, designs: list[dict[str, float]]) -> tuple[list[dict], list[dict]]:
+    """Exact-simulator measures and flattened metrics of many designs (one batch)."""
+    from models.comfort import comfort_label
+    from models.metrics import METRIC_SIGNALS, batch_metrics
+    from models.simulate import simulate
+
+    names = sorted(set(OBJECTIVES) | set(CONSTRAINTS))
+    full = [problem.params_for(d) for d in designs]
+    arrays = {k: np.array([p[k] for p in full], float) for k in full[0]}
+    outputs = tuple(dict.fromkeys(METRIC_SIGNALS + ("seat_acc", "seat_defl", "susp_defl", "tire_force")))
+    sim = simulate(problem.model, arrays, problem.scenario, outputs=outputs)
+    flat = batch_metrics(sim)
+    measures, metrics = [], []
+    for i in range(len(designs)):
+        measures.append(measure_simulation(sim, names, index=i))
+        row = {k: float(v[i]) for k, v in flat.items()}
+        row["seat_comfort"] = comfort_label(row["seat_wrms"])
+        row["tire_static_load"] = float(sim.static_load[i])
+        row["tire_load_rms_ratio"] = row["tire_load_rms"] / row["tire_static_load"]
+        metrics.append(row)
+    return measures, metrics
+
+
+def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
+            range_: tuple[float, float] | None = None, grid=None,
+            progress: Callable[[str], None] | None = None, tolerance: float | None = None) -> Front:
+    """Compute the front of ``problem``'s objective against ``tradeoff``.
+
+    Parameters
+    ----------
+    problem : DesignProblem
+        The resolved problem (:func:`optimizer.problem.build_problem`); the
+        trade-off constraint is added to its limits if it is not there.
+    tradeoff : str
+        A constraint name (:data:`optimizer.objectives.CONSTRAINTS`).
+    points : int
+        Number of points (>= 2), equally spaced in the limit.
+    range_ : (lo, hi), optional
+        Limits of the tightest and loosest point; found automatically if None.
+    grid : Grid, optional
+        Collocation grid.
+    progress : callable, optional
+        Called with a short label after each solve (for a progress bar).
+    tolerance : float, optional
+        Relative excess over a limit accepted on re-simulation (default the
+        driver's, 1 %).
+
+    Raises
+    ------
+    SolverFailure
+        When the range cannot be found (the other limits are infeasible, or
+        the trade-off measure does not conflict with the objective).
+    """
+    from .collocation import Transcription
+    from .driver import TOLERANCE, feasible_limits
+
+    tol = TOLERANCE if tolerance is None else tolerance
+    tick = progress or (lambda _label: None)
+    t_all = time.perf_counter()
+    if tradeoff not in problem.limits:
+        problem.limits[tradeoff] = problem.nominal[tradeoff]
+    problem.limit_source[tradeoff] = "sweep"
+    tr = Transcription(problem, grid)
+    limits = feasible_limits(problem, tr)
+    others = {c: v for c, v in limits.items() if c != tradeoff}
+    problem.limits.update(others)
+    timing = {"build_s": tr.build_s}
+    info: dict[str, Any] = {}
+    relaxed = None
+    w_start = None
+    t0 = time.perf_counter()
+    if range_ is None:
+        relaxed, relax = _loosest(tr, limits, tradeoff)
+        tick("loose end")
+        hi = float(relaxed.measures[tradeoff])
+        lo_min, w_start, epi = _tightest(tr, limits, tradeoff)
+        tick("tight end")
+        lo = lo_min * (1 + TIGHT_MARGIN)
+        info = {"source": "auto", "tightest_feasible": lo_min, "tight_margin": TIGHT_MARGIN,
+                "loosest_active": hi, "relaxed_limit": relax,
+                "relaxed_solve": {"status": relaxed.status, "iterations": relaxed.iterations},
+                "epigraph_solve": {k: v for k, v in epi.items() if k != "wall_s"}}
+        if not hi > lo * (1 + 1e-6):
+            raise SolverFailure(
+                f"no trade-off: with the other limits, the smallest feasible {tradeoff} "
+                f"({lo_min:.6g}) is already its value at the optimum ({hi:.6g}); the "
+                f"{tradeoff} constraint never binds. Loosen the other limits or give --range LO:HI")
+        source = "auto"
+    else:
+        lo, hi = range_
+        info = {"source": "user"}
+        source = "user"
+    timing["range_s"] = time.perf_counter() - t0
+    grid_limits = np.linspace(lo, hi, points)
+    pts: list[Point] = []
+    last = None                      # the last converged solution (warm start)
+    t0 = time.perf_counter()
+    for i, lim_val in enumerate(grid_limits):
+        lim = dict(limits)
+        lim[tradeoff] = float(lim_val)
+        if relaxed is not None and i == points - 1:
+            sol, start = relaxed, "relaxed"
+        elif last is not None:
+            sol, start = tr.solve(lim, last.w, last.lam_x, last.lam_g), "warm"
+        elif w_start is not None:
+            sol, start = tr.solve(lim, w_start), "epigraph"
+        else:
+            sol, start = tr.solve(lim), "cold"
+        if sol.success:
+            last = sol
+        pts.append(Point(index=i, limit=float(lim_val), start=start, converged=bool(sol.success),
+                         solver_status=sol.status, iterations=int(sol.iterations),
+                         wall_s=float(sol.wall_s), values=dict(sol.values),
+                         solver_measures=dict(sol.measures)))
+        tick(f"point {i}")
+    timing["sweep_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    measures, metrics = resimulate(problem, [p.values for p in pts] + [{}])
+    for p, m, row in zip(pts, measures, metrics):
+        p.resim, p.metrics = m, row
+        p.objective = _objective(problem, m)
+        p.status, p.message = _status(problem, p, {**others, tradeoff: p.limit}, tol)
+    flags = mark_dominated([p.resim[tradeoff] for p in pts], [p.objective for p in pts],
+                           [p.ok for p in pts])
+    for p, f in zip(pts, flags):
+        p.dominated = f
+    timing["resim_s"] = time.perf_counter() - t0
+    timing["total_s"] = time.perf_counter() - t_all
+    return Front(problem=problem, tradeoff=tradeoff, points=pts, range=(float(lo), float(hi)),
+                 range_source=source, limits=others, range_info=info,
+                 nominal_metrics=metrics[-1], nominal_objective=_objective(problem, measures[-1]),
+                 grid={"intervals_per_s": tr.grid.intervals_per_s, "degree": tr.grid.degree,
+                       "scheme": "radau", "intervals": tr.k, "lead_in_intervals": tr.k_lead},
+                 nlp_variables=int(tr.nlp_variables), nlp_constraints=int(tr.nlp_constraints),
+                 timing=timing)
+
+
+# --------------------------------------------------------------------------- outputs
+def _unit(problem) -> str:
+    return OBJECTIVES[problem.objective[0][0]].unit if len(problem.objective) == 1 else "-"
+
+
+def rows(front: Front) -> list[dict[str, Any]]:
+    """One dict per point with the CSV's columns."""
+    out = []
+    for p in front.points:
+        row: dict[str, Any] = {"point": p.index, "tradeoff_limit": p.limit, "objective": p.objective}
+        row.update({c: p.metrics.get(c) for c in metric_columns()})
+        row.update({n: p.values.get(n, front.problem.base.get(n)) for n in PARAM_COLUMNS})
+        row["status"] = p.status
+        row["dominated"] = p.dominated
+        out.append(row)
+    return out
+
+
+def csv_text(front: Front) -> str:
+    """``pareto.csv`` (fixed float format: the same front gives the same bytes)."""
+    import csv
+    import io
+
+    from .study.runner import fmt
+
+    cols = csv_columns()
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(cols)
+    for r in rows(front):
+        w.writerow([fmt(r.get(c)) for c in cols])
+    return buf.getvalue()
+
+
+def document(front: Front, versions: dict[str, str] | None = None) -> dict[str, Any]:
+    """The ``pareto.json`` document (no wall times: the same inputs give the same file)."""
+    from .collocation import IPOPT_OPTIONS
+    from .driver import TOLERANCE
+
+    prob = front.problem
+    t = CONSTRAINTS[front.tradeoff]
+    nominal_params = {n: prob.base[n] for n in PARAM_COLUMNS if n in prob.base}
+    statuses = [p.status for p in front.points]
+    doc: dict[str, Any] = {
+        "status": "complete" if all(p.ok for p in front.points) else "partial",
+        "objective": {"name": prob.objective_spec, "unit": _unit(prob),
+                      "metric": OBJECTIVES[prob.objective[0][0]].metric if len(prob.objective) == 1
+                      else None,
+                      "nominal": front.nominal_objective},
+        "tradeoff": {"name": front.tradeoff, "unit": t.unit, "metric": t.metric,
+                     "description": t.help, "range": list(front.range),
+                     "range_source": front.range_source, **{k: v for k, v in front.range_info.items()
+                                                            if k not in ("source",)}},
+        "points": len(front.points),
+        "counts": {s: statuses.count(s) for s in ("optimal", "infeasible", "failed")}
+        | {"non_dominated": len(front.front)},
+        "front": [{"point": p.index, "tradeoff_limit": p.limit, "objective": p.objective,
+                   "tradeoff_value": p.resim.get(front.tradeoff),
+                   "parameters": {n: p.values.get(n, prob.base.get(n)) for n in nominal_params},
+                   "status": p.status, "message": p.message, "dominated": p.dominated}
+                  for p in front.points],
+        "nominal": {"parameters": nominal_params, "objective": front.nominal_objective,
+                    "tradeoff_value": front.nominal_metrics.get(t.metric),
+                    "metrics": dict(front.nominal_metrics)},
+        "limits": [{"name": c, "unit": CONSTRAINTS[c].unit, "limit": v,
+                    "limit_source": prob.limit_source.get(c), "nominal": prob.nominal[c]}
+                   for c, v in front.limits.items()],
+        "design": list(prob.design),
+        "bounds": {k: list(v) for k, v in prob.bounds.items()},
+        "scenario": prob.scenario.to_dict(),
+        "model": prob.model.name,
+        "vehicle": dict(prob.base),
+        "solver": {
+            "method": "collocation", "nlp_variables": front.nlp_variables,
+            "nlp_constraints": front.nlp_constraints, "grid": front.grid,
+            "nlp_builds": 1,
+            "iterations_total": int(sum(p.iterations for p in front.points if p.start != "relaxed")
+                                    + sum(front.range_info.get(k, {}).get("iterations", 0)
+                                          for k in ("relaxed_solve", "epigraph_solve"))),
+            "sweep": "tight to loose; each point warm-starts (primal and dual) from the last "
+                     "converged neighbour",
+            "points": [{"point": p.index, "limit": p.limit, "start": p.start,
+                        "iterations": p.iterations, "status": p.solver_status}
+                       for p in front.points],
+            "ipopt_options": {k.removeprefix("ipopt."): v for k, v in IPOPT_OPTIONS.items()
+                              if k.startswith("ipopt.")},
+        },
+        "verification": {"simulator": "exact LTI (matrix exponential, first-order hold), dt = "
+                                      f"{prob.scenario.dt:g} s", "tolerance": TOLERANCE,
+                         "dominance_rtol": DOMINANCE_RTOL},
+        "files": ["pareto.csv", "pareto.json", "pareto.png"],
+    }
+    if versions:
+        doc["versions"] = versions
+    return doc
+
+
+_AXIS = {
+    "susp_defl": "peak suspension deflection |x2 − x3|",
+    "seat_defl": "peak seat deflection |x1 − x2|",
+    "tire_load": "peak dynamic tyre load / static wheel load",
+    "susp_defl_rms": "r.m.s. suspension deflection x2 − x3",
+    "seat_defl_rms": "r.m.s. seat deflection x1 − x2",
+    "tire_load_rms": "r.m.s. dynamic tyre load / static wheel load",
+}
+_OBJ_AXIS = {"wrms": "Wk-weighted r.m.s. seat acceleration", "vdv": "seat VDV",
+             "rms": "r.m.s. seat acceleration", "tire-load": "r.m.s. dynamic tyre force"}
+
+
+def plot(front: Front, path) -> None:
+    """The front, dominated and failed points, the nominal design, a few labels (SI axes)."""
+    from . import plots
+
+    prob = front.problem
+    t = CONSTRAINTS[front.tradeoff]
+    unit = _unit(prob)
+    fig, ax = plots.plt.subplots(figsize=(8, 5))
+    fr = front.front
+    x = [p.resim[front.tradeoff] for p in fr]
+    y = [p.objective for p in fr]
+    ax.plot(x, y, "o-", color="C0", lw=1.2, ms=5, label="non-dominated (re-simulated)")
+    dom = [p for p in front.points if p.ok and p.dominated]
+    if dom:
+        ax.plot([p.resim[front.tradeoff] for p in dom], [p.objective for p in dom], "o",
+                mfc="none", color="C1", label="dominated")
+    bad = [p for p in front.points if not p.ok and p.resim and math.isfinite(p.objective)]
+    if bad:
+        ax.plot([p.resim[front.tradeoff] for p in bad], [p.objective for p in bad], "x",
+                color="C3", label="infeasible / failed")
+    xn = front.nominal_metrics[t.metric]
+    ax.plot([xn], [front.nominal_objective], "*", ms=13, color="k", label="nominal design")
+    ax.annotate("nominal", (xn, front.nominal_objective), textcoords="offset points",
+                xytext=(6, 6), fontsize=8)
+    if fr:
+        picks = sorted({0, len(fr) // 2, len(fr) - 1})
+        lines = []
+        for k in picks:
+            p = fr[k]
+            ax.annotate(f"#{p.index}", (x[k], y[k]), textcoords="offset points", xytext=(5, 5),
+                        fontsize=8, color="C0")
+            lines.append(f"#{p.index}: " + ", ".join(
+                f"{n} = {p.values[n]:.4g} {'N s/m' if n.startswith('b') else 'N/m'}" for n in prob.design))
+        ax.text(0.98, 0.62, "\n".join(lines), transform=ax.transAxes, ha="right", va="top",
+                fontsize=7, family="monospace",
+                bbox={"boxstyle": "round", "fc": "white", "ec": "0.7", "alpha": 0.9})
+    ax.set_xlabel(f"{_AXIS[front.tradeoff]} ({t.unit})")
+    o = prob.objective[0][0] if len(prob.objective) == 1 else None
+    ax.set_ylabel(f"{_OBJ_AXIS.get(o, prob.objective_spec)} ({unit})")
+    ax.set_title(f"Trade-off: {prob.objective_spec} vs {front.tradeoff} "
+                 f"({len(fr)} of {len(front.points)} points on the front)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper right", fontsize=8)
+    plots.save(fig, path)
+
+
+def write(front: Front, out_dir, versions: dict[str, str] | None = None):
+    """Write ``pareto.csv``, ``pareto.json`` and ``pareto.png`` into ``out_dir`` atomically."""
+    from .output import OutputDir, write_json, write_text
+
+    with OutputDir(out_dir) as out:
+        write_text(out.path("pareto.csv"), csv_text(front))
+        write_json(out.path("pareto.json"), document(front, versions))
+        plot(front, out.path("pareto.png"))
+        return out.commit()
+
+
+def progress_bar(total: int, desc: str, quiet: bool):
+    """A tqdm bar on stderr, as the study runner's; returns (bar, tick)."""
+    import sys
+
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, desc=desc, unit="solve", file=sys.stderr, disable=quiet,
+               dynamic_ncols=True, smoothing=0.1)
+
+    def tick(label: str) -> None:
+        bar.set_postfix_str(label, refresh=False)
+        bar.update(1)
+
+    return bar, tick
+
+
+def summary_lines(front: Front) -> list[str]:
+    """A small table of the points for the terminal."""
+    prob = front.problem
+    t = CONSTRAINTS[front.tradeoff]
+    lines = [f"  {'point':>5s} {'limit':>11s} {front.tradeoff:>13s} {prob.objective_spec:>12s} "
+             f"{'status':>10s}  front"]
+    for p in front.points:
+        tag = "" if p.dominated is None else ("dominated" if p.dominated else "yes")
+        lines.append(f"  {p.index:>5d} {p.limit:>11.5g} {p.resim.get(front.tradeoff, math.nan):>13.5g} "
+                     f"{p.objective:>12.5g} {p.status:>10s}  {tag}")
+    lines.append(f"  {'nominal':>5s} {'':>11s} {front.nominal_metrics[t.metric]:>13.5g} "
+                 f"{front.nominal_objective:>12.5g}")
+    return lines
+
+
+# --------------------------------------------------------------------------- study kind
+def run_study(study, out=None, quiet: bool = False) -> dict[str, Any]:
+    """Run a ``kind = "pareto"`` study into ``out`` (default ``results/<name>``).
+
+    Writes the same ``pareto.csv``, ``pareto.json`` and ``pareto.png`` as
+    ``qcar pareto``, plus ``study.json``; returns study.json's content with
+    the keys ``qcar study`` prints.
+    """
+    from pathlib import Path
+
+    from models.scenario import Scenario
+
+    from .collocation import Grid
+    from .output import versions, write_json
+    from .problem import build_problem
+
+    out = Path(out) if out is not None else Path("results") / study.name
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {out} exists and is not a folder")
+    opt, par = study.optimize, study.pareto
+    prob = build_problem(study.model, study.overrides, Scenario(**study.scenario), opt["objective"],
+                         tuple(opt["design"]), opt["bounds"] or None, opt["limits"] or None)
+    grid = Grid(intervals_per_s=float(par.get("intervals_per_s", Grid.intervals_per_s)),
+                degree=int(par.get("degree", Grid.degree)))
+    rng = tuple(par["range"]) if par.get("range") else None
+    n = par["points"]
+    bar, tick = progress_bar(n + (0 if rng else 2), study.name, quiet)
+    t0 = time.perf_counter()
+    try:
+        front = compute(prob, par["tradeoff"], n, rng, grid, progress=tick)
+    finally:
+        bar.close()
+    wall = time.perf_counter() - t0
+    write(front, out, versions())
+    ok = sum(p.ok for p in front.points)
+    doc: dict[str, Any] = {
+        "study": study.resolved(), "file": str(study.path),
+        "status": "complete" if ok == n else "incomplete",
+        "notes": [f"{len(front.front)} of {n} points on the non-dominated front; "
+                  f"{n - ok} infeasible or failed"],
+        "counts": {"cases": n, "resumed": 0, "run": n, "failed": n - ok, "lost": 0, "rows": n},
+        "files": ["pareto.csv", "pareto.json", "pareto.png", "study.json"],
+    }
+    doc["versions"] = versions()
+    write_json(out / "study.json", doc)
+    doc.update(out=str(out), wall_s=wall, executor="1 process (one NLP, sequential warm starts)",
+               summary={}, tables_text="\n".join(summary_lines(front)))
+    return doc

@@ -1,0 +1,188 @@
+"""qcar pareto: the front is monotone, not beaten by random designs, ends at qcar optimize's
+optimum; CSV columns as contracted; bad input; infeasible points; the pareto study kind.
+
+A short scenario (1 s after a 1 s lead-in) at the default collocation grid keeps each front to
+a few seconds while every point still passes the exact re-simulation check (1 %).
+"""
+import csv
+import io
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SHORT = ("--duration", "1", "--lead-in", "1")
+
+#: The contract of issue 5, to the letter (metrics in between).
+HEAD = ["point", "tradeoff_limit", "objective", "seat_wrms", "suspension_defl_max",
+        "seat_suspension_defl_max", "tire_load_ratio_max"]
+TAIL = ["b1", "b2", "k1", "k2", "status", "dominated"]
+
+
+def qcar(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "optimizer.cli", *args], capture_output=True,
+                          text=True, cwd=cwd)
+
+
+def rows_of(path):
+    return list(csv.DictReader(io.StringIO(Path(path).read_text())))
+
+
+@pytest.fixture(scope="module")
+def front(tmp_path_factory):
+    out = tmp_path_factory.mktemp("pareto") / "front"
+    r = qcar("pareto", "--tradeoff", "susp_defl", "--points", "5", *SHORT, "--quiet", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    doc = json.loads((out / "pareto.json").read_text())
+    return out, rows_of(out / "pareto.csv"), doc
+
+
+def test_files_and_csv_columns_as_contracted(front):
+    out, rows, doc = front
+    assert sorted(p.name for p in out.iterdir()) == ["pareto.csv", "pareto.json", "pareto.png"]
+    header = (out / "pareto.csv").read_text().splitlines()[0].split(",")
+    assert header[:len(HEAD)] == HEAD
+    assert header[-len(TAIL):] == TAIL
+    from optimizer.study.runner import METRIC_COLUMNS
+
+    middle = header[len(HEAD):-len(TAIL)]
+    assert set(METRIC_COLUMNS) <= set(middle) | set(HEAD)  # every re-simulated metric
+    assert len(rows) == 5 and [int(r["point"]) for r in rows] == list(range(5))
+    for key in ("scenario", "bounds", "limits", "solver", "versions", "tradeoff", "nominal"):
+        assert key in doc
+    assert doc["solver"]["nlp_builds"] == 1
+    assert [p["start"] for p in doc["solver"]["points"]] == ["epigraph"] + ["warm"] * 3 + ["relaxed"]
+    assert (out / "pareto.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_every_point_verified_and_objective_never_rises_as_limit_loosens(front):
+    _, rows, doc = front
+    assert all(r["status"] == "optimal" for r in rows), [r["status"] for r in rows]
+    lim = [float(r["tradeoff_limit"]) for r in rows]
+    obj = [float(r["objective"]) for r in rows]
+    assert lim == sorted(lim) and lim[0] < lim[-1]
+    for a, b in zip(obj, obj[1:]):
+        assert b <= a * (1 + 1e-3), obj
+    # re-simulated trade-off measure within 1 % of each point's limit; the objective column is wrms
+    for r in rows:
+        assert float(r["suspension_defl_max"]) <= float(r["tradeoff_limit"]) * 1.01
+        assert float(r["objective"]) == pytest.approx(float(r["seat_wrms"]), rel=1e-6)
+    # all non-dominated, and a real trade-off: the tight end costs comfort
+    assert all(r["dominated"] == "false" for r in rows)
+    assert obj[0] > 1.2 * obj[-1]
+    t = doc["tradeoff"]
+    assert t["range_source"] == "auto" and t["range"][0] == pytest.approx(
+        t["tightest_feasible"] * (1 + t["tight_margin"]))
+
+
+def test_no_random_design_dominates_the_front(front):
+    """300 designs drawn within the bounds, exact simulator, meeting the other limits."""
+    from models.metrics import evaluate
+    from models.scenario import Scenario
+    from models.vehicle import get_model
+
+    _, rows, doc = front
+    model = get_model("seat3")
+    rng = np.random.default_rng(12345)
+    n = 300
+    params = {}
+    for name, (lo, hi) in doc["bounds"].items():
+        params[name] = lo * (hi / lo) ** rng.random(n)  # log-uniform over the bounds
+    m = evaluate(model, params, Scenario(**doc["scenario"]), stationary=False)
+    lim = {c["name"]: c["limit"] for c in doc["limits"]}
+    ok = (m["seat_suspension_defl_max"] <= lim["seat_defl"]) & (m["tire_load_ratio_max"] <= lim["tire_load"])
+    assert ok.sum() >= 20, "too few random designs meet the other limits for a meaningful check"
+    x, y = m["suspension_defl_max"][ok], m["seat_wrms"][ok]
+    for r in rows:
+        fx, fy = float(r["suspension_defl_max"]), float(r["objective"])
+        beats = (x < 0.99 * fx) & (y < 0.99 * fy)
+        assert not beats.any(), (r["point"], x[beats][:3], y[beats][:3])
+
+
+def test_loosest_point_matches_one_optimize_with_that_limit(front):
+    from models.scenario import Scenario
+    from optimizer.collocation import Grid
+    from optimizer.driver import optimize
+    from optimizer.problem import build_problem
+
+    _, rows, doc = front
+    last = rows[-1]
+    prob = build_problem("seat3", None, Scenario(**doc["scenario"]), "wrms", None, None,
+                         {"susp_defl": float(last["tradeoff_limit"])})
+    res = optimize(prob, grid=Grid(**{k: doc["solver"]["grid"][k] for k in ("intervals_per_s", "degree")}))
+    assert res.ok, res.message
+    assert float(last["objective"]) == pytest.approx(res.objective_resim, rel=1e-3)
+    for n in ("b1", "b2", "k1", "k2"):
+        assert float(last[n]) == pytest.approx(res.values[n], rel=2e-2)
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["--tradeoff", "rattle"], "unknown trade-off 'rattle'"),
+    (["--tradeoff", "susp_defl", "--points", "1"], "--points must be >= 2"),
+    (["--tradeoff", "susp_defl", "--range", "0.02:0.01"], "LO must be < HI"),
+    (["--tradeoff", "susp_defl", "--range", "0.02:0.02"], "LO must be < HI"),
+    (["--tradeoff", "susp_defl", "--range", "abc"], "--range must be LO:HI"),
+    (["--points", "5"], "--tradeoff is required"),
+    (["--tradeoff", "susp_defl", "--limit", "susp_defl=0.01"], "whose limit is swept"),
+    (["--tradeoff", "seat_defl", "--model", "qc2"], "does not apply to the qc2 model"),
+])
+def test_bad_input_exit_2_one_line_nothing_written(tmp_path, args, needle):
+    out = tmp_path / "out"
+    r = qcar("pareto", *args, "--out", str(out), cwd=tmp_path)
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], r.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_same_inputs_same_files(front, tmp_path):
+    out0, _, _ = front
+    out = tmp_path / "again"
+    r = qcar("pareto", "--tradeoff", "susp_defl", "--points", "5", *SHORT, "--quiet", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    for name in ("pareto.csv", "pareto.json", "pareto.png"):
+        assert (out / name).read_bytes() == (out0 / name).read_bytes(), name
+
+
+def test_pareto_study_with_an_infeasible_point(tmp_path):
+    """kind = "pareto" from TOML; a limit below the tightest feasible one is an infeasible row."""
+    f = tmp_path / "p.toml"
+    f.write_text('name = "p"\nkind = "pareto"\n[scenario]\nduration_s = 1.0\nlead_in_s = 1.0\n'
+                 '[pareto]\ntradeoff = "susp_defl"\npoints = 2\nrange = [0.002, 0.015]\n')
+    out = tmp_path / "res"
+    r = qcar("study", str(f), "--out", str(out), "--quiet")
+    assert r.returncode == 0, r.stderr  # the run continues past the infeasible point
+    rows = rows_of(out / "pareto.csv")
+    assert [r["status"] for r in rows] == ["infeasible", "optimal"]
+    assert rows[0]["dominated"] == "" and rows[1]["dominated"] == "false"
+    doc = json.loads((out / "study.json").read_text())
+    assert doc["study"]["kind"] == "pareto" and doc["study"]["pareto"]["range"] == [0.002, 0.015]
+    assert json.loads((out / "pareto.json").read_text())["counts"]["infeasible"] == 1
+
+
+def test_shipped_pareto_studies_load():
+    from optimizer.study import load_study
+
+    for name, tradeoff in (("pareto_comfort_vs_travel", "susp_defl"),
+                           ("pareto_comfort_vs_road_holding", "tire_load")):
+        s = load_study(ROOT / "studies" / f"{name}.toml")
+        assert s.kind == "pareto" and s.pareto["tradeoff"] == tradeoff and s.pareto["points"] == 15
+
+
+@pytest.mark.parametrize("text,needle", [
+    ('kind = "pareto"\n', "needs a [pareto] table"),
+    ('kind = "pareto"\n[pareto]\ntradeoff = "rattle"\n', "unknown trade-off"),
+    ('kind = "pareto"\n[pareto]\ntradeoff = "susp_defl"\npoints = 1\n', "--points must be >= 2"),
+    ('kind = "pareto"\n[pareto]\ntradeoff = "susp_defl"\nrange = [0.02, 0.01]\n', "LO must be < HI"),
+    ('kind = "pareto"\n[pareto]\ntradeof = "susp_defl"\n', "did you mean 'tradeoff'"),
+])
+def test_bad_pareto_study_exit_2(tmp_path, text, needle):
+    f = tmp_path / "p.toml"
+    f.write_text(text)
+    r = qcar("study", str(f), "--out", str(tmp_path / "res"))
+    assert r.returncode == 2 and needle in r.stderr, r.stderr
+    assert not (tmp_path / "res").exists()
