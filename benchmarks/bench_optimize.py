@@ -20,23 +20,16 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import statistics
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
+
+from common import machine_line, timed
 
 IMPORTS = ("import optimizer.cli, optimizer.commands.optimize, optimizer.driver, optimizer.collocation, "
            "optimizer.shooting, models.simulate, casadi, scipy.optimize, pandas, matplotlib.pyplot")
 
-
-def timed(cmd: list[str]) -> tuple[float, subprocess.CompletedProcess]:
-    t0 = time.perf_counter()
-    r = subprocess.run(cmd, capture_output=True, text=True)
-    return time.perf_counter() - t0, r
 
 
 def run_optimize(method: str, extra: list[str], work: Path, i: int) -> dict:
@@ -56,15 +49,6 @@ def objective_of(doc: dict) -> float:
     v = doc["objective"]["optimal"]
     return v if v is not None else (doc.get("last_iterate") or {}).get("objective", float("nan"))
 
-
-def cpu_name() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -97,8 +81,7 @@ def main(argv: list[str] | None = None) -> int:
     obj = {m: statistics.median(objective_of(r["doc"]) for r in runs[m]) for m in methods}
     nominal = last["collocation"]["objective"]["nominal"]
     print()
-    print(f"machine: {cpu_name()}, {os.cpu_count()} logical CPUs, {platform.system()} {platform.release()}, "
-          f"Python {platform.python_version()}; load average at end {os.getloadavg()[0]:.2f}")
+    print(machine_line())
     print(f"problem: qcar optimize --objective wrms {' '.join(args.extra)} (scenario "
           f"{json.dumps(last['collocation']['scenario'])}, {last['collocation']['solver']['nlp_variables']} "
           f"NLP variables)")

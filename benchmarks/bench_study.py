@@ -15,16 +15,14 @@ Run: ``python benchmarks/bench_study.py [--runs 3] [--naive 200] [--n 10000]``
 from __future__ import annotations
 
 import argparse
-import os
-import platform
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+from common import machine_line, timed
 
 STUDY = """name = "bench-sample"
 kind = "sample"
@@ -45,10 +43,8 @@ def run_study(n: int, workdir: Path) -> float:
     f = workdir / "bench.toml"
     f.write_text(STUDY.format(n=n))
     out = workdir / "out"
-    t0 = time.perf_counter()
-    r = subprocess.run([sys.executable, "-m", "optimizer.cli", "study", str(f), "--out", str(out),
-                        "--quiet"], capture_output=True, text=True)
-    wall = time.perf_counter() - t0
+    wall, r = timed([sys.executable, "-m", "optimizer.cli", "study", str(f), "--out", str(out),
+                     "--quiet"])
     if r.returncode != 0:
         raise SystemExit(f"qcar study failed: {r.stderr}")
     rows = (out / "cases.csv").read_text().count("\n") - 1
@@ -95,8 +91,6 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--naive", type=int, default=200, help="designs timed in the naive loop")
     args = ap.parse_args()
-    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-          f"Python {platform.python_version()}")
     with tempfile.TemporaryDirectory() as d:
         study = [run_study(args.n, Path(d)) for _ in range(args.runs)]
     nv = [naive(args.naive) * args.n / args.naive for _ in range(args.runs)]
@@ -106,6 +100,7 @@ def main() -> None:
     print(f"naive lsim loop: {args.naive} designs timed, extrapolated to {args.n}: median {mn:.1f} s "
           f"(runs: {', '.join(f'{x:.1f}' for x in nv)})")
     print(f"ratio naive / study: {mn / ms:.1f}x")
+    print(machine_line())
 
 
 if __name__ == "__main__":

@@ -130,9 +130,13 @@ def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | N
         status = "failed"
         msg = (f"the solver stopped with '{solver_status}'; try wider --bounds, looser --limit "
                "values or another --grid-rate")
-    if status == "optimal" and obj_resim > _objective(problem, problem.nominal) * (1 + 1e-9):
-        # a converged local optimum worse than the start is not a success
+    nominal_ok = all(problem.nominal[c] <= lim * (1 + tolerance) for c, lim in problem.limits.items())
+    if status == "optimal" and nominal_ok and obj_resim > _objective(problem, problem.nominal) * (1 + 1e-9):
+        # a converged local optimum worse than a feasible start is not a success
         status, msg = "failed", "the solver converged to a design worse than nominal"
+    elif status == "optimal" and not nominal_ok:
+        # limits tighter than the nominal design's own values: the optimum may cost comfort
+        msg += " (the nominal design does not meet these limits, so the optimum may be worse than it)"
     return OptimizationResult(
         problem=problem, method=method, status=status, message=msg, values=dict(sol.values),
         solver_values=solver_vals, resim=resim, objective_solver=float(sol.objective),

@@ -23,12 +23,16 @@ limits (by default the nominal design's own values, as in ``qcar optimize``).
     at the minimum itself the feasible set is a single design, without an
     interior (measured: 500 iterations without convergence).
 
-* **Sweep from tight to loose.** The first point starts from the epigraph
-  optimum (primal; a feasible design at that limit); every further point
-  warm-starts from its neighbour's primal and dual solution. Measured on the
-  default problem this takes half the iterations of a loose-to-tight sweep,
-  and the loose-to-tight sweep stalled in worse local optima (objective not
-  monotone along the front).
+* **Two chains that meet in the middle.** The tight half of the points is
+  solved from the tight end towards the middle, the first from the epigraph
+  optimum (primal; a feasible design at that limit); the loose half from the
+  loose end (the relaxed optimum) towards the middle. Every further point
+  warm-starts from its chain neighbour's primal and dual solution. Measured
+  on the default problem: a single sweep from loose to tight took up to 122
+  iterations a point on the steep, tight side (8-24 going the other way),
+  while on the flat side both directions take 6-13. The two chains run side
+  by side in two processes (``jobs``), and the front does not depend on it:
+  each chain is the same sequence of solves either way.
 * **Verification.** Every point is re-simulated with the exact time stepper
   (one batched simulation of all points and the nominal design); its status
   follows :mod:`optimizer.driver`'s rules against its own limits.
@@ -312,9 +316,106 @@ def resimulate(problem, designs: list[dict[str, float]]) -> tuple[list[dict], li
     return measures, metrics
 
 
+#: At most this many processes solve at once (two range solves, then two chains).
+MAX_JOBS = 2
+
+#: State of a solving process: the transcription and where progress goes. Set in
+#: the parent before the worker processes fork, so they inherit it.
+_WORKER: dict[str, Any] = {}
+
+
+def default_jobs() -> int:
+    """Processes used by default: :data:`MAX_JOBS`, or fewer CPUs."""
+    import os
+
+    return max(1, min(MAX_JOBS, os.cpu_count() or 1))
+
+
+def _task_loosest(limits, tradeoff):
+    out = _loosest(_WORKER["tr"], limits, tradeoff)
+    _WORKER["report"]("loose end")
+    return out
+
+
+def _task_tightest(limits, tradeoff):
+    out = _tightest(_WORKER["tr"], limits, tradeoff)
+    _WORKER["report"]("tight end")
+    return out
+
+
+def _task_chain(limits, tradeoff, todo, seed_kind, seed):
+    """Solve ``todo`` [(index, limit)] in order, each point warm-started (primal
+    and dual) from the last converged one. The first starts from ``seed``: a
+    primal point (``"epigraph"``), a converged :class:`Solution` (``"relaxed"``),
+    or, if None, the nominal design (cold)."""
+    tr = _WORKER["tr"]
+    last = seed if seed_kind == "relaxed" else None
+    out = []
+    for i, lim_val in todo:
+        lim = dict(limits)
+        lim[tradeoff] = lim_val
+        if last is not None:
+            sol, start = tr.solve(lim, last.w, last.lam_x, last.lam_g), "warm"
+        elif seed is not None and seed_kind == "epigraph":
+            sol, start = tr.solve(lim, seed), "epigraph"
+        else:
+            sol, start = tr.solve(lim), "cold"
+        if sol.success:
+            last = sol
+        out.append((i, sol, start))
+        _WORKER["report"](f"point {i}")
+    return out
+
+
+class _Runner:
+    """Run a few solve tasks side by side in forked processes (or here, for one
+    job), relaying their progress labels to ``tick``."""
+
+    def __init__(self, tr, jobs: int, tick: Callable[[str], None]) -> None:
+        import multiprocessing as mp
+
+        self.tick, self.pool, self.queue = tick, None, None
+        _WORKER.clear()
+        _WORKER["tr"] = tr
+        if jobs > 1:
+            from concurrent.futures import ProcessPoolExecutor
+
+            ctx = mp.get_context("fork")  # the workers inherit the built NLP
+            self.queue = ctx.Queue()
+            _WORKER["report"] = self.queue.put
+            self.pool = ProcessPoolExecutor(jobs, mp_context=ctx)
+        else:
+            _WORKER["report"] = tick
+
+    def map(self, calls, expected: int) -> list:
+        """Results of ``[(fn, args), ...]`` in order; ``expected`` progress labels."""
+        if self.pool is None:
+            return [fn(*args) for fn, args in calls]
+        import queue
+
+        futures = [self.pool.submit(fn, *args) for fn, args in calls]
+        got = 0
+        while got < expected:
+            try:
+                self.tick(self.queue.get(timeout=0.1))
+                got += 1
+            except queue.Empty:
+                if all(f.done() for f in futures) and (any(f.exception() for f in futures)
+                                                       or self.queue.empty()):
+                    break
+        return [f.result() for f in futures]
+
+    def close(self) -> None:
+        """Stop the worker processes."""
+        if self.pool is not None:
+            self.pool.shutdown(wait=True, cancel_futures=True)
+        _WORKER.clear()
+
+
 def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
             range_: tuple[float, float] | None = None, grid=None,
-            progress: Callable[[str], None] | None = None, tolerance: float | None = None) -> Front:
+            progress: Callable[[str], None] | None = None, tolerance: float | None = None,
+            jobs: int | None = None) -> Front:
     """Compute the front of ``problem``'s objective against ``tradeoff``.
 
     Parameters
@@ -335,6 +436,10 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
     tolerance : float, optional
         Relative excess over a limit accepted on re-simulation (default the
         driver's, 1 %).
+    jobs : int, optional
+        Processes for the solves (default: :data:`MAX_JOBS` or the number of
+        CPUs if fewer). The two range solves, then the two chains, run side by
+        side; the front is the same for any value.
 
     Raises
     ------
@@ -359,51 +464,48 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
     info: dict[str, Any] = {}
     relaxed = None
     w_start = None
-    t0 = time.perf_counter()
-    if range_ is None:
-        relaxed, relax = _loosest(tr, limits, tradeoff)
-        tick("loose end")
-        hi = float(relaxed.measures[tradeoff])
-        lo_min, w_start, epi = _tightest(tr, limits, tradeoff)
-        tick("tight end")
-        lo = lo_min * (1 + TIGHT_MARGIN)
-        info = {"source": "auto", "tightest_feasible": lo_min, "tight_margin": TIGHT_MARGIN,
-                "loosest_active": hi, "relaxed_limit": relax,
-                "relaxed_solve": {"status": relaxed.status, "iterations": relaxed.iterations},
-                "epigraph_solve": {k: v for k, v in epi.items() if k != "wall_s"}}
-        if not hi > lo * (1 + 1e-6):
-            raise SolverFailure(
-                f"no trade-off: with the other limits, the smallest feasible {tradeoff} "
-                f"({lo_min:.6g}) is already its value at the optimum ({hi:.6g}); the "
-                f"{tradeoff} constraint never binds. Loosen the other limits or give --range LO:HI")
-        source = "auto"
-    else:
-        lo, hi = range_
-        info = {"source": "user"}
-        source = "user"
-    timing["range_s"] = time.perf_counter() - t0
-    grid_limits = np.linspace(lo, hi, points)
-    pts: list[Point] = []
-    last = None                      # the last converged solution (warm start)
-    t0 = time.perf_counter()
-    for i, lim_val in enumerate(grid_limits):
-        lim = dict(limits)
-        lim[tradeoff] = float(lim_val)
-        if relaxed is not None and i == points - 1:
-            sol, start = relaxed, "relaxed"
-        elif last is not None:
-            sol, start = tr.solve(lim, last.w, last.lam_x, last.lam_g), "warm"
-        elif w_start is not None:
-            sol, start = tr.solve(lim, w_start), "epigraph"
+    runner = _Runner(tr, default_jobs() if jobs is None else jobs, tick)
+    try:
+        t0 = time.perf_counter()
+        if range_ is None:
+            (relaxed, relax), (lo_min, w_start, epi) = runner.map(
+                [(_task_loosest, (limits, tradeoff)), (_task_tightest, (limits, tradeoff))], 2)
+            hi = float(relaxed.measures[tradeoff])
+            lo = lo_min * (1 + TIGHT_MARGIN)
+            info = {"source": "auto", "tightest_feasible": lo_min, "tight_margin": TIGHT_MARGIN,
+                    "loosest_active": hi, "relaxed_limit": relax,
+                    "relaxed_solve": {"status": relaxed.status, "iterations": relaxed.iterations},
+                    "epigraph_solve": {k: v for k, v in epi.items() if k != "wall_s"}}
+            if not hi > lo * (1 + 1e-6):
+                raise SolverFailure(
+                    f"no trade-off: with the other limits, the smallest feasible {tradeoff} "
+                    f"({lo_min:.6g}) is already its value at the optimum ({hi:.6g}); the "
+                    f"{tradeoff} constraint never binds. Loosen the other limits or give --range LO:HI")
+            source = "auto"
         else:
-            sol, start = tr.solve(lim), "cold"
-        if sol.success:
-            last = sol
-        pts.append(Point(index=i, limit=float(lim_val), start=start, converged=bool(sol.success),
+            lo, hi = range_
+            info = {"source": "user"}
+            source = "user"
+        timing["range_s"] = time.perf_counter() - t0
+        grid_limits = [float(v) for v in np.linspace(lo, hi, points)]
+        t0 = time.perf_counter()
+        todo = list(enumerate(grid_limits))
+        if relaxed is not None:
+            todo = todo[:-1]             # the relaxed solve is the last point
+        half = (len(todo) + 1) // 2
+        chains = [(_task_chain, (limits, tradeoff, todo[:half], "epigraph", w_start)),
+                  (_task_chain, (limits, tradeoff, todo[half:][::-1], "relaxed", relaxed))]
+        solved = [r for chain in runner.map(chains, len(todo)) for r in chain]
+    finally:
+        runner.close()
+    if relaxed is not None:
+        solved.append((points - 1, relaxed, "relaxed"))
+    pts: list[Point] = []
+    for i, sol, start in sorted(solved, key=lambda r: r[0]):
+        pts.append(Point(index=i, limit=grid_limits[i], start=start, converged=bool(sol.success),
                          solver_status=sol.status, iterations=int(sol.iterations),
                          wall_s=float(sol.wall_s), values=dict(sol.values),
                          solver_measures=dict(sol.measures)))
-        tick(f"point {i}")
     timing["sweep_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     measures, metrics = resimulate(problem, [p.values for p in pts] + [{}])
@@ -505,8 +607,9 @@ def document(front: Front, versions: dict[str, str] | None = None) -> dict[str, 
             "iterations_total": int(sum(p.iterations for p in front.points if p.start != "relaxed")
                                     + sum(front.range_info.get(k, {}).get("iterations", 0)
                                           for k in ("relaxed_solve", "epigraph_solve"))),
-            "sweep": "tight to loose; each point warm-starts (primal and dual) from the last "
-                     "converged neighbour",
+            "sweep": "two chains, from the tight end and from the loose end to the middle; each "
+                     "point warm-starts (primal and dual) from the last converged neighbour in "
+                     "its chain",
             "points": [{"point": p.index, "limit": p.limit, "start": p.start,
                         "iterations": p.iterations, "status": p.solver_status}
                        for p in front.points],
@@ -624,7 +727,7 @@ def summary_lines(front: Front) -> list[str]:
 
 
 # --------------------------------------------------------------------------- study kind
-def run_study(study, out=None, quiet: bool = False) -> dict[str, Any]:
+def run_study(study, out=None, quiet: bool = False, jobs: int | None = None) -> dict[str, Any]:
     """Run a ``kind = "pareto"`` study into ``out`` (default ``results/<name>``).
 
     Writes the same ``pareto.csv``, ``pareto.json`` and ``pareto.png`` as
@@ -652,7 +755,7 @@ def run_study(study, out=None, quiet: bool = False) -> dict[str, Any]:
     bar, tick = progress_bar(n + (0 if rng else 2), study.name, quiet)
     t0 = time.perf_counter()
     try:
-        front = compute(prob, par["tradeoff"], n, rng, grid, progress=tick)
+        front = compute(prob, par["tradeoff"], n, rng, grid, progress=tick, jobs=jobs)
     finally:
         bar.close()
     wall = time.perf_counter() - t0
@@ -668,6 +771,7 @@ def run_study(study, out=None, quiet: bool = False) -> dict[str, Any]:
     }
     doc["versions"] = versions()
     write_json(out / "study.json", doc)
-    doc.update(out=str(out), wall_s=wall, executor="1 process (one NLP, sequential warm starts)",
+    doc.update(out=str(out), wall_s=wall,
+               executor=f"{jobs or default_jobs()} process(es), one NLP, two warm-started chains",
                summary={}, tables_text="\n".join(summary_lines(front)))
     return doc

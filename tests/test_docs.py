@@ -53,3 +53,20 @@ def test_the_walk_finds_the_modules():
 @pytest.mark.parametrize("module", modules())
 def test_public_api_has_docstrings(module):
     assert undocumented(importlib.import_module(module)) == []
+
+
+def test_every_study_example_in_the_studies_readme_loads(tmp_path):
+    """The commented examples of studies/README.md are valid study files, one per kind."""
+    import re
+    from pathlib import Path
+
+    from optimizer.study import load_study
+
+    text = (Path(__file__).resolve().parents[1] / "studies" / "README.md").read_text()
+    blocks = re.findall(r"```toml\n(.*?)```", text, flags=re.S)
+    kinds = set()
+    for i, block in enumerate(blocks):
+        f = tmp_path / f"example_{i}.toml"
+        f.write_text(block)
+        kinds.add(load_study(f).kind)
+    assert kinds == {"variation", "grid", "sample", "optimize", "pareto"}

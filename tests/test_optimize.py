@@ -359,3 +359,21 @@ def test_infeasible_limits_say_so_and_leave_no_optimum(tmp_path):
         doc = json.loads((out / "optimum.json").read_text())
         assert doc["status"] == "infeasible"
         assert doc["verification"]["constraints_ok"] is False
+
+
+def test_limits_tighter_than_nominal_may_cost_comfort_and_still_be_optimal():
+    """The nominal design does not meet a limit 15 % below its own peak, so an optimum worse
+    than nominal is the answer, not a failure (a feasible nominal start is compared with)."""
+    from models.scenario import Scenario
+    from optimizer.api import optimize
+
+    sc = Scenario(duration_s=1.0, lead_in_s=1.0)
+    base = optimize(scenario=sc)
+    susp0 = next(c for c in base["constraints"] if c["name"] == "susp_defl")["nominal"]
+    doc = optimize(scenario=sc, limits={"susp_defl": 0.85 * susp0})
+    assert doc["status"] == "optimal", doc["message"]
+    assert "does not meet these limits" in doc["message"]
+    susp = next(c for c in doc["constraints"] if c["name"] == "susp_defl")
+    assert susp["nominal"] > susp["limit"] and susp["optimal"] <= susp["limit"] * (1 + PEAK_TOL)
+    assert susp["active"]
+    assert doc["objective"]["optimal"] > doc["objective"]["nominal"]  # rattle space costs comfort

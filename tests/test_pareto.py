@@ -35,7 +35,8 @@ def rows_of(path):
 @pytest.fixture(scope="module")
 def front(tmp_path_factory):
     out = tmp_path_factory.mktemp("pareto") / "front"
-    r = qcar("pareto", "--tradeoff", "susp_defl", "--points", "5", *SHORT, "--quiet", "--out", str(out))
+    r = qcar("pareto", "--tradeoff", "susp_defl", "--points", "5", *SHORT, "--quiet", "--jobs", "2",
+             "--out", str(out))
     assert r.returncode == 0, r.stderr
     doc = json.loads((out / "pareto.json").read_text())
     return out, rows_of(out / "pareto.csv"), doc
@@ -129,6 +130,7 @@ def test_loosest_point_matches_one_optimize_with_that_limit(front):
     (["--points", "5"], "--tradeoff is required"),
     (["--tradeoff", "susp_defl", "--limit", "susp_defl=0.01"], "whose limit is swept"),
     (["--tradeoff", "seat_defl", "--model", "qc2"], "does not apply to the qc2 model"),
+    (["--tradeoff", "susp_defl", "--jobs", "0"], "--jobs must be >= 1"),
 ])
 def test_bad_input_exit_2_one_line_nothing_written(tmp_path, args, needle):
     out = tmp_path / "out"
@@ -139,10 +141,12 @@ def test_bad_input_exit_2_one_line_nothing_written(tmp_path, args, needle):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_same_inputs_same_files(front, tmp_path):
+def test_same_inputs_same_files_in_one_process_or_two(front, tmp_path):
+    """The fixture ran the two chains in two processes; --jobs 1 runs them in one."""
     out0, _, _ = front
     out = tmp_path / "again"
-    r = qcar("pareto", "--tradeoff", "susp_defl", "--points", "5", *SHORT, "--quiet", "--out", str(out))
+    r = qcar("pareto", "--tradeoff", "susp_defl", "--points", "5", *SHORT, "--quiet", "--jobs", "1",
+             "--out", str(out))
     assert r.returncode == 0, r.stderr
     for name in ("pareto.csv", "pareto.json", "pareto.png"):
         assert (out / name).read_bytes() == (out0 / name).read_bytes(), name
@@ -186,3 +190,22 @@ def test_bad_pareto_study_exit_2(tmp_path, text, needle):
     r = qcar("study", str(f), "--out", str(tmp_path / "res"))
     assert r.returncode == 2 and needle in r.stderr, r.stderr
     assert not (tmp_path / "res").exists()
+
+
+def test_config_file_pareto_table_and_command_line_override(tmp_path):
+    """--config FILE.toml with a [pareto] table; --points on the command line wins."""
+    f = tmp_path / "c.toml"
+    f.write_text('objective = "wrms"\ndesign = ["b2", "k2"]\n[scenario]\nduration_s = 1.0\n'
+                 'lead_in_s = 1.0\n[pareto]\ntradeoff = "susp_defl"\npoints = 7\n'
+                 'range = [0.0125, 0.02]\n')
+    out = tmp_path / "out"
+    r = qcar("pareto", "--config", str(f), "--points", "2", "--quiet", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    doc = json.loads((out / "pareto.json").read_text())
+    assert doc["points"] == 2 and doc["design"] == ["b2", "k2"]
+    assert doc["tradeoff"]["range"] == [0.0125, 0.02] and doc["tradeoff"]["range_source"] == "user"
+    assert doc["scenario"]["duration_s"] == 1.0
+    rows = rows_of(out / "pareto.csv")
+    assert [float(r["tradeoff_limit"]) for r in rows] == [0.0125, 0.02]
+    # b1 and k1 are not design variables: the CSV holds their nominal values
+    assert {float(r["b1"]) for r in rows} == {850.0} and {float(r["k1"]) for r in rows} == {8550.0}

@@ -29,6 +29,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--range", metavar="LO:HI", default=None,
                    help="limits of the tightest and loosest point, in the trade-off's unit "
                         "(default: found automatically)")
+    p.add_argument("--jobs", metavar="N", type=int, default=None,
+                   help="processes solving side by side (default 2, or 1 on one CPU); the "
+                        "front is the same for any N")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_problem_arguments(p)
 
@@ -61,6 +64,8 @@ def run(args: argparse.Namespace) -> int:
     from .optimize import resolve
 
     tradeoff, points, rng = settings(args)
+    if args.jobs is not None and args.jobs < 1:
+        raise UsageError(f"--jobs must be >= 1, got {args.jobs}")
     prob, method, grid, _ = resolve(args, allow_pareto=True)
     if method != "collocation":
         raise UsageError(f"qcar pareto uses the collocation method only, got method '{method}'")
@@ -69,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--out {out_dir} exists and is not a folder")
     bar, tick = pareto.progress_bar(points + (0 if rng else 2), "pareto", args.quiet)
     try:
-        front = pareto.compute(prob, tradeoff, points, rng, grid, progress=tick)
+        front = pareto.compute(prob, tradeoff, points, rng, grid, progress=tick, jobs=args.jobs)
     finally:
         bar.close()
     target = pareto.write(front, out_dir, versions())

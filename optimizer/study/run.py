@@ -47,7 +47,7 @@ def run_study(study: Study, out: str | Path | None = None, jobs: int | None = No
     if study.kind == "pareto":  # one NLP swept in one process: see optimizer/pareto.py
         from ..pareto import run_study as run_pareto
 
-        return run_pareto(study, out, quiet=quiet)
+        return run_pareto(study, out, quiet=quiet, jobs=jobs)
     out = Path(out) if out is not None else Path("results") / study.name
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {out} exists and is not a folder")

@@ -1,0 +1,33 @@
+"""Helpers shared by the benchmark scripts (timing a whole process, naming the machine)."""
+from __future__ import annotations
+
+import os
+import platform
+import subprocess
+import time
+from pathlib import Path
+
+
+def timed(cmd: list[str]) -> tuple[float, subprocess.CompletedProcess]:
+    """Wall time (s) of running ``cmd`` to completion, and its result."""
+    t0 = time.perf_counter()
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    return time.perf_counter() - t0, r
+
+
+def cpu_name() -> str:
+    """The CPU model name from /proc/cpuinfo (or what platform knows)."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def machine_line() -> str:
+    """One line naming the machine, Python and the load at the time of the call."""
+    return (f"machine: {cpu_name()}, {os.cpu_count()} logical CPUs, {platform.system()} "
+            f"{platform.release()}, Python {platform.python_version()}; load average at end "
+            f"{os.getloadavg()[0]:.2f}")
