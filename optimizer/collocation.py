@@ -55,6 +55,13 @@ IPOPT_OPTIONS = {
 }
 
 
+#: Iteration budget of a warm-started solve. A neighbour's solution usually
+#: converges in 6-30 iterations; one that needs more is a bad start (measured on a
+#: tyre-load front: 335 and 500 iterations where a cold solve took 26-27), so the
+#: caller is better served by a cold restart (see optimizer.pareto).
+WARM_MAX_ITER = 60
+
+
 @dataclass(frozen=True)
 class Grid:
     """Collocation grid settings.
@@ -423,6 +430,7 @@ class Transcription:
         if not hasattr(self, "_warm"):
             opts = dict(IPOPT_OPTIONS)
             opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-9,
-                         "ipopt.warm_start_mult_bound_push": 1e-9, "ipopt.mu_init": 1e-6})
+                         "ipopt.warm_start_mult_bound_push": 1e-9, "ipopt.mu_init": 1e-6,
+                         "ipopt.max_iter": WARM_MAX_ITER})
             self._warm = ca.nlpsol("colloc_warm", "ipopt", self._nlp, opts)
         return self._warm

@@ -32,7 +32,10 @@ limits (by default the nominal design's own values, as in ``qcar optimize``).
   iterations a point on the steep, tight side (8-24 going the other way),
   while on the flat side both directions take 6-13. The two chains run side
   by side in two processes (``jobs``), and the front does not depend on it:
-  each chain is the same sequence of solves either way.
+  each chain is the same sequence of solves either way. A warm solve that has
+  not converged within ``WARM_MAX_ITER`` iterations is restarted cold from the
+  nominal design (measured on the default tyre-load front: one warm start ran
+  out at 500 iterations and the next took 335, where cold solves took 26-27).
 * **Verification.** Every point is re-simulated with the exact time stepper
   (one batched simulation of all points and the nominal design); its status
   follows :mod:`optimizer.driver`'s rules against its own limits.
@@ -146,7 +149,7 @@ class Point:
 
     index: int
     limit: float
-    start: str                       # "epigraph", "warm", "cold", "relaxed"
+    start: str                       # "epigraph", "warm", "cold", "relaxed", "warm, cold restart"
     converged: bool
     solver_status: str
     iterations: int
@@ -347,7 +350,9 @@ def _task_chain(limits, tradeoff, todo, seed_kind, seed):
     """Solve ``todo`` [(index, limit)] in order, each point warm-started (primal
     and dual) from the last converged one. The first starts from ``seed``: a
     primal point (``"epigraph"``), a converged :class:`Solution` (``"relaxed"``),
-    or, if None, the nominal design (cold)."""
+    or, if None, the nominal design (cold). A warm solve that does not converge
+    within :data:`optimizer.collocation.WARM_MAX_ITER` iterations is restarted
+    cold from the nominal design."""
     tr = _WORKER["tr"]
     last = seed if seed_kind == "relaxed" else None
     out = []
@@ -356,6 +361,12 @@ def _task_chain(limits, tradeoff, todo, seed_kind, seed):
         lim[tradeoff] = lim_val
         if last is not None:
             sol, start = tr.solve(lim, last.w, last.lam_x, last.lam_g), "warm"
+            if not sol.success:  # a bad start: restart cold, count both
+                warm = sol
+                sol = tr.solve(lim)
+                sol.iterations += warm.iterations
+                sol.wall_s += warm.wall_s
+                start = "warm, cold restart"
         elif seed is not None and seed_kind == "epigraph":
             sol, start = tr.solve(lim, seed), "epigraph"
         else:
