@@ -40,7 +40,8 @@ def rms(y: np.ndarray, dt: float) -> np.ndarray:
 def vdv(aw: np.ndarray, dt: float) -> np.ndarray:
     """Vibration dose value ``(int aw^4 dt)^(1/4)`` (m/s^1.75)."""
     aw = np.asarray(aw, dtype=float)
-    return _integral(aw ** 4, dt) ** 0.25
+    sq = aw * aw  # squared twice: numpy's ``aw ** 4`` goes through pow(), 12% of a study's time
+    return _integral(sq * sq, dt) ** 0.25
 
 
 def mtvv(aw: np.ndarray, dt: float, tau: float = 1.0) -> np.ndarray:
