@@ -25,7 +25,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from common import machine_line, timed
+from common import machine_line, objective_of, timed
 
 IMPORTS = ("import optimizer.cli, optimizer.commands.optimize, optimizer.driver, optimizer.collocation, "
            "optimizer.shooting, models.simulate, casadi, scipy.optimize, pandas, matplotlib.pyplot")
@@ -43,11 +43,6 @@ def run_optimize(method: str, extra: list[str], work: Path, i: int) -> dict:
     doc = json.loads(doc_path.read_text())
     return {"wall": wall, "rc": r.returncode, "doc": doc}
 
-
-def objective_of(doc: dict) -> float:
-    """Re-simulated objective; for a non-optimal run, the solver's last point."""
-    v = doc["objective"]["optimal"]
-    return v if v is not None else (doc.get("last_iterate") or {}).get("objective", float("nan"))
 
 
 

@@ -28,7 +28,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from common import machine_line, timed
+from common import machine_line, objective_of, timed
 
 QCAR = [sys.executable, "-m", "optimizer.cli"]
 
@@ -48,10 +48,6 @@ def run_optimize(extra: list[str], out: Path) -> tuple[float, dict]:
         raise SystemExit(f"qcar optimize wrote no optimum.json (exit {r.returncode}): {r.stderr.strip()}")
     return wall, json.loads(path.read_text())
 
-
-def objective_of(doc: dict) -> float:
-    v = doc["objective"]["optimal"]
-    return v if v is not None else (doc.get("last_iterate") or {}).get("objective", float("nan"))
 
 
 def main(argv: list[str] | None = None) -> int:

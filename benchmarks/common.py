@@ -31,3 +31,9 @@ def machine_line() -> str:
     return (f"machine: {cpu_name()}, {os.cpu_count()} logical CPUs, {platform.system()} "
             f"{platform.release()}, Python {platform.python_version()}; load average at end "
             f"{os.getloadavg()[0]:.2f}")
+
+
+def objective_of(doc: dict) -> float:
+    """Re-simulated objective of an ``optimum.json``; for a non-optimal run, the solver's last point."""
+    v = doc["objective"]["optimal"]
+    return v if v is not None else (doc.get("last_iterate") or {}).get("objective", float("nan"))

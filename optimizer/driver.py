@@ -66,6 +66,31 @@ def feasible_limits(problem: DesignProblem, tr: Transcription) -> dict[str, floa
     return out
 
 
+def classify(converged: bool, solver_status: str, resim: dict[str, float],
+             limits: dict[str, float], tolerance: float = TOLERANCE) -> tuple[str, str]:
+    """Status and message of a solve from its re-simulated constraint values.
+
+    ``optimal`` only when the solver converged and every limit holds on exact
+    re-simulation within ``tolerance`` (relative); ``infeasible`` when the
+    solver reports infeasibility or stopped with a limit violated; ``failed``
+    otherwise. Never optimistic.
+    """
+    excess = {c: resim[c] / lim - 1.0 for c, lim in limits.items()}
+    violated = [c for c, e in excess.items() if e > tolerance]
+    if converged and not violated:
+        return "optimal", "converged; the re-simulated design meets every limit"
+    if converged:
+        return "failed", ("the collocation optimum violates " + ", ".join(
+            f"{c} by {100 * excess[c]:.2f}%" for c in violated) +
+            " on exact re-simulation; refine the grid (--grid-rate) or tighten that limit")
+    if any(s in solver_status for s in INFEASIBLE_STATUSES) or violated:
+        names = violated or [c for c, e in excess.items() if e > 0] or list(limits)
+        return "infeasible", ("no design within the bounds meets the limits on " + ", ".join(names) +
+                              f" (solver: {solver_status}); loosen those limits or widen --bounds")
+    return "failed", (f"the solver stopped with '{solver_status}'; try wider --bounds, looser "
+                      "--limit values or another --grid-rate")
+
+
 def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | None = None,
              tolerance: float = TOLERANCE) -> OptimizationResult:
     """Solve ``problem`` and verify the optimum with the exact simulator.
@@ -110,26 +135,9 @@ def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | N
         raise UsageError(f"unknown method '{method}' (collocation, shooting)")
     resim = problem.evaluate(sol.values)
     obj_resim = _objective(problem, resim)
-    excess = {c: resim[c] / lim - 1.0 for c, lim in problem.limits.items()}
     solver_vals = {n: sol.measures[n] for n in problem.measures if n in sol.measures}
     active = {c: bool(solver_vals.get(c, resim[c]) >= lim * (1 - 1e-3)) for c, lim in problem.limits.items()}
-    violated = [c for c, e in excess.items() if e > tolerance]
-    if converged and not violated:
-        status, msg = "optimal", "converged; the re-simulated design meets every limit"
-    elif converged:
-        status = "failed"
-        msg = ("the collocation optimum violates " + ", ".join(
-            f"{c} by {100 * excess[c]:.2f}%" for c in violated) +
-            " on exact re-simulation; refine the grid (--grid-rate) or tighten that limit")
-    elif any(s in solver_status for s in INFEASIBLE_STATUSES) or violated:
-        status = "infeasible"
-        names = violated or [c for c, e in excess.items() if e > 0] or list(problem.limits)
-        msg = ("no design within the bounds meets the limits on " + ", ".join(names) +
-               f" (solver: {solver_status}); loosen those limits or widen --bounds")
-    else:
-        status = "failed"
-        msg = (f"the solver stopped with '{solver_status}'; try wider --bounds, looser --limit "
-               "values or another --grid-rate")
+    status, msg = classify(converged, solver_status, resim, problem.limits, tolerance)
     nominal_ok = all(problem.nominal[c] <= lim * (1 + tolerance) for c, lim in problem.limits.items())
     if status == "optimal" and nominal_ok and obj_resim > _objective(problem, problem.nominal) * (1 + 1e-9):
         # a converged local optimum worse than a feasible start is not a success

@@ -258,22 +258,6 @@ def _loosest(tr, limits: dict[str, float], tradeoff: str):
     return sol, relax
 
 
-def _status(problem, pt: Point, limits: dict[str, float], tolerance: float) -> tuple[str, str]:
-    """The driver's status rules for one point (never optimistic)."""
-    from .driver import INFEASIBLE_STATUSES
-
-    excess = {c: pt.resim[c] / lim - 1.0 for c, lim in limits.items()}
-    violated = [c for c, e in excess.items() if e > tolerance]
-    if pt.converged and not violated:
-        return "optimal", "converged; the re-simulated design meets every limit"
-    if pt.converged:
-        return "failed", ("violates " + ", ".join(f"{c} by {100 * excess[c]:.2f}%" for c in violated)
-                          + " on exact re-simulation")
-    if any(s in pt.solver_status for s in INFEASIBLE_STATUSES) or violated:
-        return "infeasible", f"no design meets the limits (solver: {pt.solver_status})"
-    return "failed", f"the solver stopped with '{pt.solver_status}'"
-
-
 def mark_dominated(xs: list[float], ys: list[float], ok: list[bool],
                    rtol: float = DOMINANCE_RTOL) -> list[bool | None]:
     """For each point, whether another verified point is at least as good in both
@@ -459,7 +443,7 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
         the trade-off measure does not conflict with the objective).
     """
     from .collocation import Transcription
-    from .driver import TOLERANCE, feasible_limits
+    from .driver import TOLERANCE, classify, feasible_limits
 
     tol = TOLERANCE if tolerance is None else tolerance
     tick = progress or (lambda _label: None)
@@ -523,7 +507,8 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
     for p, m, row in zip(pts, measures, metrics):
         p.resim, p.metrics = m, row
         p.objective = _objective(problem, m)
-        p.status, p.message = _status(problem, p, {**others, tradeoff: p.limit}, tol)
+        p.status, p.message = classify(p.converged, p.solver_status, m, {**others, tradeoff: p.limit},
+                                       tol)
     flags = mark_dominated([p.resim[tradeoff] for p in pts], [p.objective for p in pts],
                            [p.ok for p in pts])
     for p, f in zip(pts, flags):
