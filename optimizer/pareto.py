@@ -558,6 +558,18 @@ def csv_text(front: Front) -> str:
     return buf.getvalue()
 
 
+def _front_status(front: Front) -> str:
+    """``complete`` (every point verified), ``partial`` (some), else ``infeasible``
+    (every point infeasible) or ``failed``: a front without a verified point never
+    reads like a result."""
+    st = [p.status for p in front.points]
+    if all(x == "optimal" for x in st):
+        return "complete"
+    if "optimal" in st:
+        return "partial"
+    return "infeasible" if all(x == "infeasible" for x in st) else "failed"
+
+
 def document(front: Front, versions: dict[str, str] | None = None) -> dict[str, Any]:
     """The ``pareto.json`` document (no wall times: the same inputs give the same file)."""
     from .collocation import IPOPT_OPTIONS
@@ -568,7 +580,7 @@ def document(front: Front, versions: dict[str, str] | None = None) -> dict[str, 
     nominal_params = {n: prob.base[n] for n in PARAM_COLUMNS if n in prob.base}
     statuses = [p.status for p in front.points]
     doc: dict[str, Any] = {
-        "status": "complete" if all(p.ok for p in front.points) else "partial",
+        "status": _front_status(front),
         "objective": {"name": prob.objective_spec, "unit": _unit(prob),
                       "metric": OBJECTIVES[prob.objective[0][0]].metric if len(prob.objective) == 1
                       else None,

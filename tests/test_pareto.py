@@ -209,3 +209,16 @@ def test_config_file_pareto_table_and_command_line_override(tmp_path):
     assert [float(r["tradeoff_limit"]) for r in rows] == [0.0125, 0.02]
     # b1 and k1 are not design variables: the CSV holds their nominal values
     assert {float(r["b1"]) for r in rows} == {850.0} and {float(r["k1"]) for r in rows} == {8550.0}
+
+
+def test_a_front_without_a_verified_point_exits_1_and_says_so(tmp_path):
+    """Tyre-load limits far below anything reachable: every point infeasible, nothing optimal."""
+    out = tmp_path / "out"
+    r = qcar("pareto", "--tradeoff", "tire_load", "--range", "0.01:0.02", "--points", "2", *SHORT,
+             "--design", "b2,k2", "--quiet", "--out", str(out))
+    assert r.returncode == 1, r.stderr
+    assert "2 of 2 points not verified" in r.stderr
+    doc = json.loads((out / "pareto.json").read_text())
+    assert doc["status"] == "infeasible" and doc["counts"]["optimal"] == 0
+    assert doc["counts"]["non_dominated"] == 0
+    assert [row["status"] for row in rows_of(out / "pareto.csv")] == ["infeasible", "infeasible"]
