@@ -222,3 +222,27 @@ def test_a_front_without_a_verified_point_exits_1_and_says_so(tmp_path):
     assert doc["status"] == "infeasible" and doc["counts"]["optimal"] == 0
     assert doc["counts"]["non_dominated"] == 0
     assert [row["status"] for row in rows_of(out / "pareto.csv")] == ["infeasible", "infeasible"]
+
+
+@pytest.mark.parametrize("args,tradeoff,column", [
+    (["--tradeoff", "tire_load_rms"], "tire_load_rms", "tire_load_rms_ratio"),
+    (["--tradeoff", "seat_defl"], "seat_defl", "seat_suspension_defl_max"),
+    (["--model", "qc2", "--tradeoff", "tire_load"], "tire_load", "tire_load_ratio_max"),
+])
+def test_other_tradeoffs_and_qc2(tmp_path, args, tradeoff, column):
+    """An r.m.s. trade-off (an integral constraint, not a path one), the seat, and the 2-DOF car."""
+    out = tmp_path / "out"
+    r = qcar("pareto", *args, "--points", "4", *SHORT, "--quiet", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    rows = rows_of(out / "pareto.csv")
+    doc = json.loads((out / "pareto.json").read_text())
+    assert doc["tradeoff"]["name"] == tradeoff and doc["status"] == "complete"
+    obj = [float(x["objective"]) for x in rows]
+    assert all(b <= a * (1 + 1e-3) for a, b in zip(obj, obj[1:])), obj
+    assert obj[0] > obj[-1] * 1.01  # the limit binds: a real trade-off
+    for x in rows:  # the re-simulated measure holds each point's own limit (1 % tolerance)
+        assert float(x[column]) <= float(x["tradeoff_limit"]) * 1.01
+    if "qc2" in args:
+        # the 2-DOF car has no seat: no b1 or k1, and b2, k2 are its design variables
+        assert doc["model"] == "qc2" and doc["design"] == ["b2", "k2"]
+        assert all(x["b1"] == "" and x["k1"] == "" and float(x["b2"]) > 0 for x in rows)
