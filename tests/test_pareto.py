@@ -246,3 +246,12 @@ def test_other_tradeoffs_and_qc2(tmp_path, args, tradeoff, column):
         # the 2-DOF car has no seat: no b1 or k1, and b2, k2 are its design variables
         assert doc["model"] == "qc2" and doc["design"] == ["b2", "k2"]
         assert all(x["b1"] == "" and x["k1"] == "" and float(x["b2"]) > 0 for x in rows)
+
+
+@pytest.mark.parametrize("flag,needle", [(["--scheduler", "tcp://127.0.0.1:1"], "--scheduler does not apply"),
+                                         (["--resume"], "no cases to resume")])
+def test_pareto_study_refuses_scheduler_and_resume(tmp_path, flag, needle):
+    r = qcar("study", str(ROOT / "studies" / "pareto_comfort_vs_travel.toml"), "--out",
+             str(tmp_path / "res"), *flag)
+    assert r.returncode == 2 and needle in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert not (tmp_path / "res").exists()

@@ -44,9 +44,15 @@ def run_study(study: Study, out: str | Path | None = None, jobs: int | None = No
     """Run ``study`` into ``out`` (default ``results/<name>``); returns study.json's content."""
     from ..output import write_json
 
-    if study.kind == "pareto":  # one NLP swept in one process: see optimizer/pareto.py
+    if study.kind == "pareto":  # one NLP, two warm-started chains: see optimizer/pareto.py
         from ..pareto import run_study as run_pareto
 
+        if scheduler:
+            raise UsageError("a pareto study runs on this machine (two warm-started chains of one "
+                             "NLP); --scheduler does not apply, --jobs does")
+        if resume:
+            raise UsageError("a pareto study has no cases to resume (one front, written at the "
+                             "end); run it again without --resume")
         return run_pareto(study, out, quiet=quiet, jobs=jobs)
     out = Path(out) if out is not None else Path("results") / study.name
     if out.exists() and not out.is_dir():
