@@ -51,7 +51,8 @@ class OptimizationResult:
         return self.status == "optimal"
 
 
-def _objective(problem: DesignProblem, vals: dict[str, float]) -> float:
+def objective_value(problem: DesignProblem, vals: dict[str, float]) -> float:
+    """The problem's (weighted) objective from measure values ``vals``."""
     return float(sum(w * vals[n] for n, w in problem.objective))
 
 
@@ -134,12 +135,13 @@ def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | N
 
         raise UsageError(f"unknown method '{method}' (collocation, shooting)")
     resim = problem.evaluate(sol.values)
-    obj_resim = _objective(problem, resim)
+    obj_resim = objective_value(problem, resim)
     solver_vals = {n: sol.measures[n] for n in problem.measures if n in sol.measures}
     active = {c: bool(solver_vals.get(c, resim[c]) >= lim * (1 - 1e-3)) for c, lim in problem.limits.items()}
     status, msg = classify(converged, solver_status, resim, problem.limits, tolerance)
     nominal_ok = all(problem.nominal[c] <= lim * (1 + tolerance) for c, lim in problem.limits.items())
-    if status == "optimal" and nominal_ok and obj_resim > _objective(problem, problem.nominal) * (1 + 1e-9):
+    worse = obj_resim > objective_value(problem, problem.nominal) * (1 + 1e-9)
+    if status == "optimal" and nominal_ok and worse:
         # a converged local optimum worse than a feasible start is not a success
         status, msg = "failed", "the solver converged to a design worse than nominal"
     elif status == "optimal" and not nominal_ok:
@@ -155,7 +157,7 @@ def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | N
 def document(res: OptimizationResult, versions: dict[str, str] | None = None) -> dict[str, Any]:
     """The ``optimum.json`` document of a result."""
     prob = res.problem
-    nominal_obj = _objective(prob, prob.nominal)
+    nominal_obj = objective_value(prob, prob.nominal)
     unit = OBJECTIVES[prob.objective[0][0]].unit if len(prob.objective) == 1 else "-"
     rel = abs(res.objective_solver - res.objective_resim) / max(abs(res.objective_resim), 1e-300)
     cons = []

@@ -82,6 +82,19 @@ def default_out(command: str, root: str = "results") -> Path:
     return path
 
 
+def check_out(target: str | os.PathLike) -> Path:
+    """``target`` as a Path; :class:`UsageError` if it exists and is not a folder.
+
+    Long runs call it before any work, so that a bad ``--out`` fails at once.
+    """
+    path = Path(target)
+    if path.exists() and not path.is_dir():
+        from .errors import UsageError
+
+        raise UsageError(f"--out {path} exists and is not a folder")
+    return path
+
+
 class OutputDir:
     """A result folder that appears only when complete.
 
@@ -92,11 +105,7 @@ class OutputDir:
     """
 
     def __init__(self, target: str | os.PathLike) -> None:
-        self.target = Path(target)
-        if self.target.exists() and not self.target.is_dir():
-            from .errors import UsageError
-
-            raise UsageError(f"--out {self.target} exists and is not a folder")
+        self.target = check_out(target)
         self.target.parent.mkdir(parents=True, exist_ok=True)
         self.stage = Path(tempfile.mkdtemp(prefix=f".{self.target.name}.", dir=self.target.parent))
 

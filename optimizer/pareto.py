@@ -194,10 +194,6 @@ class Front:
 
 
 # --------------------------------------------------------------------------- solving
-def _objective(problem, vals: dict[str, float]) -> float:
-    return float(sum(w * vals[n] for n, w in problem.objective))
-
-
 def _epigraph_solver(tr, j: int, scale: float):
     """The NLP of ``tr`` with parameter ``j`` (the swept limit) made a
     variable ``E`` (limit = ``E * scale``) and ``E`` minimised."""
@@ -282,24 +278,20 @@ def mark_dominated(xs: list[float], ys: list[float], ok: list[bool],
 
 def resimulate(problem, designs: list[dict[str, float]]) -> tuple[list[dict], list[dict]]:
     """Exact-simulator measures and flattened metrics of many designs (one batch)."""
-    from models.comfort import comfort_label
     from models.metrics import METRIC_SIGNALS, batch_metrics
     from models.simulate import simulate
+
+    from .study.runner import metric_rows
 
     names = sorted(set(OBJECTIVES) | set(CONSTRAINTS))
     full = [problem.params_for(d) for d in designs]
     arrays = {k: np.array([p[k] for p in full], float) for k in full[0]}
     outputs = tuple(dict.fromkeys(METRIC_SIGNALS + ("seat_acc", "seat_defl", "susp_defl", "tire_force")))
     sim = simulate(problem.model, arrays, problem.scenario, outputs=outputs)
-    flat = batch_metrics(sim)
-    measures, metrics = [], []
-    for i in range(len(designs)):
-        measures.append(measure_simulation(sim, names, index=i))
-        row = {k: float(v[i]) for k, v in flat.items()}
-        row["seat_comfort"] = comfort_label(row["seat_wrms"])
-        row["tire_static_load"] = float(sim.static_load[i])
+    metrics = metric_rows(batch_metrics(sim), sim.static_load)
+    for row in metrics:
         row["tire_load_rms_ratio"] = row["tire_load_rms"] / row["tire_static_load"]
-        metrics.append(row)
+    measures = [measure_simulation(sim, names, index=i) for i in range(len(designs))]
     return measures, metrics
 
 
@@ -330,15 +322,16 @@ def _task_tightest(limits, tradeoff):
     return out
 
 
-def _task_chain(limits, tradeoff, todo, seed_kind, seed):
+def _task_chain(limits, tradeoff, todo, seed):
     """Solve ``todo`` [(index, limit)] in order, each point warm-started (primal
     and dual) from the last converged one. The first starts from ``seed``: a
-    primal point (``"epigraph"``), a converged :class:`Solution` (``"relaxed"``),
-    or, if None, the nominal design (cold). A warm solve that does not converge
-    within :data:`optimizer.collocation.WARM_MAX_ITER` iterations is restarted
-    cold from the nominal design."""
+    converged :class:`Solution` (the relaxed optimum: warm), a primal point
+    (an array: the epigraph optimum), or, if None, the nominal design (cold).
+    A warm solve that does not converge within
+    :data:`optimizer.collocation.WARM_MAX_ITER` iterations is restarted cold
+    from the nominal design."""
     tr = _WORKER["tr"]
-    last = seed if seed_kind == "relaxed" else None
+    last = None if seed is None or isinstance(seed, np.ndarray) else seed
     out = []
     for i, lim_val in todo:
         lim = dict(limits)
@@ -351,7 +344,7 @@ def _task_chain(limits, tradeoff, todo, seed_kind, seed):
                 sol.iterations += warm.iterations
                 sol.wall_s += warm.wall_s
                 start = "warm, cold restart"
-        elif seed is not None and seed_kind == "epigraph":
+        elif seed is not None:
             sol, start = tr.solve(lim, seed), "epigraph"
         else:
             sol, start = tr.solve(lim), "cold"
@@ -443,7 +436,7 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
         the trade-off measure does not conflict with the objective).
     """
     from .collocation import Transcription
-    from .driver import TOLERANCE, classify, feasible_limits
+    from .driver import TOLERANCE, classify, feasible_limits, objective_value
 
     tol = TOLERANCE if tolerance is None else tolerance
     tick = progress or (lambda _label: None)
@@ -488,8 +481,8 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
         if relaxed is not None:
             todo = todo[:-1]             # the relaxed solve is the last point
         half = (len(todo) + 1) // 2
-        chains = [(_task_chain, (limits, tradeoff, todo[:half], "epigraph", w_start)),
-                  (_task_chain, (limits, tradeoff, todo[half:][::-1], "relaxed", relaxed))]
+        chains = [(_task_chain, (limits, tradeoff, todo[:half], w_start)),
+                  (_task_chain, (limits, tradeoff, todo[half:][::-1], relaxed))]
         solved = [r for chain in runner.map(chains, len(todo)) for r in chain]
     finally:
         runner.close()
@@ -506,7 +499,7 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
     measures, metrics = resimulate(problem, [p.values for p in pts] + [{}])
     for p, m, row in zip(pts, measures, metrics):
         p.resim, p.metrics = m, row
-        p.objective = _objective(problem, m)
+        p.objective = objective_value(problem, m)
         p.status, p.message = classify(p.converged, p.solver_status, m, {**others, tradeoff: p.limit},
                                        tol)
     flags = mark_dominated([p.resim[tradeoff] for p in pts], [p.objective for p in pts],
@@ -517,7 +510,7 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
     timing["total_s"] = time.perf_counter() - t_all
     return Front(problem=problem, tradeoff=tradeoff, points=pts, range=(float(lo), float(hi)),
                  range_source=source, limits=others, range_info=info,
-                 nominal_metrics=metrics[-1], nominal_objective=_objective(problem, measures[-1]),
+                 nominal_metrics=metrics[-1], nominal_objective=objective_value(problem, measures[-1]),
                  grid={"intervals_per_s": tr.grid.intervals_per_s, "degree": tr.grid.degree,
                        "scheme": "radau", "intervals": tr.k, "lead_in_intervals": tr.k_lead},
                  nlp_variables=int(tr.nlp_variables), nlp_constraints=int(tr.nlp_constraints),
@@ -735,8 +728,8 @@ def summary_lines(front: Front) -> list[str]:
 
 
 # --------------------------------------------------------------------------- study kind
-def run_study(study, out=None, quiet: bool = False, jobs: int | None = None) -> dict[str, Any]:
-    """Run a ``kind = "pareto"`` study into ``out`` (default ``results/<name>``).
+def run_study(study, out, quiet: bool = False, jobs: int | None = None) -> dict[str, Any]:
+    """Run a ``kind = "pareto"`` study into the folder ``out`` (checked by the caller).
 
     Writes the same ``pareto.csv``, ``pareto.json`` and ``pareto.png`` as
     ``qcar pareto``, plus ``study.json``; returns study.json's content with
@@ -750,9 +743,7 @@ def run_study(study, out=None, quiet: bool = False, jobs: int | None = None) -> 
     from .output import versions, write_json
     from .problem import build_problem
 
-    out = Path(out) if out is not None else Path("results") / study.name
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out {out} exists and is not a folder")
+    out = Path(out)
     opt, par = study.optimize, study.pareto
     prob = build_problem(study.model, study.overrides, Scenario(**study.scenario), opt["objective"],
                          tuple(opt["design"]), opt["bounds"] or None, opt["limits"] or None)

@@ -48,20 +48,33 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="collocation (default) or shooting: SLSQP over the exact simulator (reference)")
 
 
-def resolve(args: argparse.Namespace, allow_pareto: bool = False):
-    """Merge ``--config`` and the options into (problem, method, grid, config)."""
+def load_config(args: argparse.Namespace, allow_pareto: bool = False) -> dict:
+    """The ``--config`` file's content ({} without one)."""
+    from ..config import load
+
+    return load(args.config, allow_pareto) if args.config else {}
+
+
+def model_name(args: argparse.Namespace, cfg: dict) -> str:
+    """``--model`` if given, else the file's ``model``, else ``seat3``."""
+    if args.model != "seat3" or "model" not in cfg:
+        return args.model
+    return cfg["model"]
+
+
+def resolve(args: argparse.Namespace, allow_pareto: bool = False, cfg: dict | None = None):
+    """Merge ``--config`` (or its already loaded ``cfg``) and the options into
+    (problem, method, grid, config)."""
     from models.parameters import ParameterError
 
     from ..collocation import Grid
-    from ..config import load
     from ..errors import UsageError
     from ..options import parse_assignments, scenario_from, to_float
     from ..problem import build_problem
 
-    cfg = load(args.config, allow_pareto) if args.config else {}
-    model = cfg.get("model", "seat3")
-    if args.model != "seat3" or "model" not in cfg:
-        model = args.model
+    if cfg is None:
+        cfg = load_config(args, allow_pareto)
+    model = model_name(args, cfg)
     if model not in ("seat3", "qc2"):
         raise UsageError(f"unknown model '{model}' (seat3, qc2)")
     params = {k: to_float(v, f"parameter {k}") for k, v in (cfg.get("parameters") or {}).items()}

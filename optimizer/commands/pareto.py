@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import argparse
 
-from .optimize import add_problem_arguments
+from .optimize import add_problem_arguments, load_config, model_name
 
 DESCRIPTION = (
     "Trade-off front by an epsilon-constraint sweep: minimise the objective (default wrms, the ISO "
@@ -36,42 +36,38 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_problem_arguments(p)
 
 
-def settings(args: argparse.Namespace):
-    """Validate the sweep options (and the [pareto] table of --config) before any work."""
-    from ..config import load
+def settings(args: argparse.Namespace, cfg: dict):
+    """Validate the sweep options (and the [pareto] table of the loaded --config
+    ``cfg``) before any work."""
     from ..options import parse_assignments
     from ..pareto import DEFAULT_POINTS, check_settings
 
-    cfg = load(args.config, allow_pareto=True) if args.config else {}
     table = dict(cfg.get("pareto") or {})
     tradeoff = args.tradeoff if args.tradeoff is not None else table.get("tradeoff")
     points = args.points if args.points is not None else table.get("points", DEFAULT_POINTS)
     rng = args.range if args.range is not None else table.get("range")
     limits = dict(cfg.get("limits") or {})
     limits.update(parse_assignments(args.limit, "--limit"))
-    model = args.model if args.model != "seat3" or "model" not in cfg else cfg["model"]
-    return check_settings(tradeoff, points, rng, model, limits)
+    return check_settings(tradeoff, points, rng, model_name(args, cfg), limits)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``qcar pareto``."""
     import sys
-    from pathlib import Path
 
     from .. import pareto
     from ..errors import UsageError
-    from ..output import default_out, versions
+    from ..output import check_out, default_out, versions
     from .optimize import resolve
 
-    tradeoff, points, rng = settings(args)
+    cfg = load_config(args, allow_pareto=True)
+    tradeoff, points, rng = settings(args, cfg)
     if args.jobs is not None and args.jobs < 1:
         raise UsageError(f"--jobs must be >= 1, got {args.jobs}")
-    prob, method, grid, _ = resolve(args, allow_pareto=True)
+    prob, method, grid, _ = resolve(args, allow_pareto=True, cfg=cfg)
     if method != "collocation":
         raise UsageError(f"qcar pareto uses the collocation method only, got method '{method}'")
-    out_dir = Path(args.out) if args.out else default_out("pareto")
-    if out_dir.exists() and not out_dir.is_dir():
-        raise UsageError(f"--out {out_dir} exists and is not a folder")
+    out_dir = check_out(args.out if args.out else default_out("pareto"))
     bar, tick = pareto.progress_bar(points + (0 if rng else 2), "pareto", args.quiet)
     try:
         front = pareto.compute(prob, tradeoff, points, rng, grid, progress=tick, jobs=args.jobs)

@@ -42,8 +42,9 @@ def check_resume(study: Study, out: Path) -> None:
 def run_study(study: Study, out: str | Path | None = None, jobs: int | None = None,
               scheduler: str | None = None, resume: bool = False, quiet: bool = False) -> dict[str, Any]:
     """Run ``study`` into ``out`` (default ``results/<name>``); returns study.json's content."""
-    from ..output import write_json
+    from ..output import check_out, write_json
 
+    out = check_out(out if out is not None else Path("results") / study.name)
     if study.kind == "pareto":  # one NLP, two warm-started chains: see optimizer/pareto.py
         from ..pareto import run_study as run_pareto
 
@@ -54,9 +55,6 @@ def run_study(study: Study, out: str | Path | None = None, jobs: int | None = No
             raise UsageError("a pareto study has no cases to resume (one front, written at the "
                              "end); run it again without --resume")
         return run_pareto(study, out, quiet=quiet, jobs=jobs)
-    out = Path(out) if out is not None else Path("results") / study.name
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out {out} exists and is not a folder")
     if study.kind == "optimize":
         try:
             from .. import api  # noqa: F401

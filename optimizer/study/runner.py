@@ -115,16 +115,24 @@ def make_tasks(study: Study) -> list[Task]:
 
 def _metrics_rows(model, params: list[dict], scenario) -> list[dict[str, Any]]:
     """Flattened metrics of many designs on one scenario, one vectorised call."""
-    from models import comfort
     from models.metrics import evaluate
 
     names = list(params[0])
     arrays = {k: np.array([p[k] for p in params], float) for k in names}
     m = evaluate(model, arrays, scenario)
-    static = np.broadcast_to(model.static_wheel_load(model.params(arrays)), (len(params),))
+    return metric_rows(m, model.static_wheel_load(model.params(arrays)))
+
+
+def metric_rows(flat: dict[str, np.ndarray], static_load) -> list[dict[str, Any]]:
+    """One row per design from flattened metric arrays (N,), with the comfort label
+    and the static wheel load (N, scalar or per design) added."""
+    from models import comfort
+
+    n = len(flat["seat_wrms"])
+    static = np.broadcast_to(np.asarray(static_load, float), (n,))
     rows = []
-    for i in range(len(params)):
-        row = {k: float(v[i]) for k, v in m.items()}
+    for i in range(n):
+        row = {k: float(v[i]) for k, v in flat.items()}
         row["seat_comfort"] = comfort.comfort_label(row["seat_wrms"])
         row["tire_static_load"] = float(static[i])
         rows.append(row)
