@@ -23,7 +23,7 @@ car waits settled on it); an ISO 8608 road continues its random profile.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -115,7 +115,6 @@ class ISO8608Road(Road):
     nmin: float = 0.011
     nmax: float = 2.83
     dn: float = 0.001
-    _harmonics: tuple = field(default=(), repr=False, compare=False)
 
     @property
     def gd0(self) -> float:
@@ -127,7 +126,16 @@ class ISO8608Road(Road):
         return True
 
     def harmonics(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Spatial frequencies (cycles/m), amplitudes (m) and phases (rad)."""
+        """Spatial frequencies (cycles/m), amplitudes (m) and phases (rad), built once."""
+        cached = self.__dict__.get("_harmonics")
+        if cached is None:
+            cached = self._build_harmonics()
+            for a in cached:
+                a.setflags(write=False)  # shared by every call: nobody may change them
+            object.__setattr__(self, "_harmonics", cached)  # a cache, not a field
+        return cached
+
+    def _build_harmonics(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         count = int(math.floor((self.nmax - self.nmin) / self.dn + 1e-9)) + 1
         n = self.nmin + self.dn * np.arange(count)
         # cell edges: midpoints between harmonics, the band limits at the ends

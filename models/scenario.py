@@ -70,14 +70,20 @@ class Scenario:
         return int(round(self.lead_in_s / self.dt))
 
     def make_road(self) -> Road:
-        """The road object; raises :class:`models.road.RoadError` on a bad spec."""
-        road = parse(self.road, self.seed)
-        need = self.speed * self.duration_s
-        if road.length < need:
-            raise RoadError(
-                f"road '{self.road}' is {road.length:g} m long but {self.speed_kmh:g} km/h "
-                f"for {self.duration_s:g} s needs {need:g} m"
-            )
+        """The road object, parsed once per scenario (a csv profile is read once,
+        ISO 8608 harmonics built once); raises :class:`models.road.RoadError` on
+        a bad spec."""
+        road = self.__dict__.get("_road")
+        if road is None:
+            road = parse(self.road, self.seed)
+            need = self.speed * self.duration_s
+            if road.length < need:
+                raise RoadError(
+                    f"road '{self.road}' is {road.length:g} m long but {self.speed_kmh:g} km/h "
+                    f"for {self.duration_s:g} s needs {need:g} m"
+                )
+            # a cache, not a field: equality, hashing and to_dict() ignore it
+            object.__setattr__(self, "_road", road)
         return road
 
     def grid(self) -> np.ndarray:

@@ -11,7 +11,8 @@ from .collocation import Grid
 from .driver import document
 from .driver import optimize as run_driver
 from .output import versions
-from .problem import build_problem
+from .problem import resolve
+from .spec import ProblemSpec
 
 
 def optimize(model: str = DEFAULT_MODEL, parameters: Mapping[str, Any] | None = None,
@@ -49,6 +50,8 @@ def optimize(model: str = DEFAULT_MODEL, parameters: Mapping[str, Any] | None = 
     optimizer.errors.UsageError
         On bad options.
     """
-    prob = build_problem(model, parameters, scenario, objective, design, bounds, limits)
-    res = run_driver(prob, method=method, grid=grid)
+    spec = ProblemSpec(model=model, parameters=dict(parameters or {}), scenario=scenario or {},
+                       objective=objective, design=design, bounds=dict(bounds or {}),
+                       limits=dict(limits or {}), method=method).validate()
+    res = run_driver(resolve(spec), method=spec.method, grid=grid)
     return document(res, versions())

@@ -29,7 +29,7 @@ from qcar.models import weighting
 from qcar.models.simulate import propagate, simulate
 from qcar.models.vehicle import StateSpace
 
-from .objectives import CONSTRAINTS, OBJECTIVES
+from .objectives import CONSTRAINTS, OBJECTIVES, objective_value
 from .problem import DesignProblem
 
 THREADS = max(1, min(2, os.cpu_count() or 1))  # the grid map evaluates in parallel
@@ -352,8 +352,8 @@ class Transcription:
             g_parts.append(final[nob + i] / t_eval / par[j] ** 2)
             lbg.append(np.array([-np.inf]))
             ubg.append(np.ones(1))
-        self.f_nom = max(sum(w_ * nominal[n] for n, w_ in self.problem.objective), 1e-300)
-        obj = sum(w_ * vals[n] for n, w_ in self.problem.objective) / self.f_nom
+        self.f_nom = max(self.problem.objective_value(nominal), 1e-300)
+        obj = objective_value(self.problem.objective, vals) / self.f_nom
         g = ca.vertcat(*g_parts)
         self.lbg, self.ubg = np.concatenate(lbg), np.concatenate(ubg)
         self.n_eq = n_eq
@@ -422,7 +422,7 @@ class Transcription:
             off += 1
         return Solution(success=bool(stats.get("success", False)), status=str(stats.get("return_status")),
                         values=values, measures=meas,
-                        objective=float(sum(wt * meas[n] for n, wt in self.problem.objective)),
+                        objective=self.problem.objective_value(meas),
                         iterations=int(stats.get("iter_count", -1)), wall_s=wall, w=w,
                         lam_x=np.asarray(res["lam_x"]).reshape(-1), lam_g=lam_g,
                         constraint_activity=activity)

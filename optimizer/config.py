@@ -1,11 +1,12 @@
 """Config files (TOML) for ``qcar optimize`` and ``qcar pareto``.
 
-Keys: ``model``, ``objective``, ``design`` (list or comma string), ``method``,
-``[scenario]`` (road, speed_kmh, duration_s, seed, dt, lead_in_s),
-``[parameters]`` (vehicle overrides, SI), ``[bounds]`` (name = [lo, hi]),
-``[limits]`` (name = value), ``[grid]`` (intervals_per_s, degree) and, for
-pareto, ``[pareto]`` (tradeoff, points, range = [lo, hi]). Command-line
-options override the file.
+The keys are those of :class:`optimizer.spec.ProblemSpec` (``model``,
+``objective``, ``design`` (list or comma string), ``method``, ``[scenario]``
+(road, speed_kmh, duration_s, seed, dt, lead_in_s), ``[parameters]``
+(vehicle overrides, SI), ``[bounds]`` (name = [lo, hi]), ``[limits]``
+(name = value), ``[grid]`` (intervals_per_s, degree)) and, for pareto,
+``[pareto]`` (tradeoff, points, range = [lo, hi]). Command-line options
+override the file.
 """
 from __future__ import annotations
 
@@ -13,30 +14,33 @@ from pathlib import Path
 from typing import Any
 
 from .errors import UsageError, suggest
-from .spec import read_toml
+from .spec import ProblemSpec, read_toml
 
-TOP = ("model", "objective", "design", "method", "scenario", "parameters", "bounds", "limits",
-       "grid", "pareto")
-SUB = {"scenario": ("road", "speed_kmh", "duration_s", "seed", "dt", "lead_in_s"),
-       "grid": ("intervals_per_s", "degree"),
-       "pareto": ("tradeoff", "points", "range")}
+#: Keys of the ``[pareto]`` table.
+PARETO_KEYS = ("tradeoff", "points", "range")
 
 
 def load(path: str, allow_pareto: bool = False) -> dict[str, Any]:
-    """Read and key-check a config file; a bad key names the file and the nearest valid key."""
+    """Read and key-check a config file; a bad key names the file and the nearest valid key.
+
+    Returns the file's tables; ``spec`` of it is :func:`spec_of`.
+    """
     p = Path(path)
     data = read_toml(p)
-    top = TOP if allow_pareto else TOP[:-1]
-    for k, v in data.items():
+    top = ProblemSpec.keys() + (("pareto",) if allow_pareto else ())
+    for k in data:
         if k not in top:
             raise UsageError(f"{p}: unknown key '{k}'{suggest(k, top)}")
-        if k in ("scenario", "parameters", "bounds", "limits", "grid", "pareto") and not isinstance(v, dict):
-            raise UsageError(f"{p}: [{k}] must be a table")
-        if k in SUB:
-            for kk in v:
-                if kk not in SUB[k]:
-                    raise UsageError(f"{p}: unknown key '{kk}' in [{k}]{suggest(kk, SUB[k])}")
-    for k in ("model", "objective", "method"):
-        if k in data and not isinstance(data[k], str):
-            raise UsageError(f"{p}: {k} must be a string")
+    if "pareto" in data:
+        if not isinstance(data["pareto"], dict):
+            raise UsageError(f"{p}: [pareto] must be a table")
+        for kk in data["pareto"]:
+            if kk not in PARETO_KEYS:
+                raise UsageError(f"{p}: unknown key '{kk}' in [pareto]{suggest(kk, PARETO_KEYS)}")
+    spec_of(data, str(p))  # checks the problem's keys and types now, before any work
     return data
+
+
+def spec_of(data: dict[str, Any], where: str = "") -> ProblemSpec:
+    """The :class:`ProblemSpec` of a loaded config (its ``[pareto]`` table aside)."""
+    return ProblemSpec.from_mapping({k: v for k, v in data.items() if k != "pareto"}, where)

@@ -55,7 +55,7 @@ class OptimizationResult:
 
 def objective_value(problem: DesignProblem, vals: dict[str, float]) -> float:
     """The problem's (weighted) objective from measure values ``vals``."""
-    return float(sum(w * vals[n] for n, w in problem.objective))
+    return problem.objective_value(vals)
 
 
 def feasible_limits(problem: DesignProblem, tr: Transcription) -> dict[str, float]:
@@ -114,7 +114,7 @@ def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | N
     if method == "collocation":
         tr = Transcription(problem, grid)
         limits = feasible_limits(problem, tr)
-        problem.limits.update(limits)
+        problem = problem.with_limits(limits)  # a new problem: the caller's is unchanged
         sol = tr.solve(limits)
         build_s, nv = tr.build_s, tr.nlp_variables
         converged = sol.success

@@ -131,9 +131,10 @@ def parse_objective(spec: str) -> tuple[tuple[str, float], ...]:
     return tuple(terms)
 
 
-def objective_value(terms, values: dict[str, float]) -> float:
-    """Weighted sum of objective measures (``values`` by measure name)."""
-    return float(sum(w * values[name] for name, w in terms))
+def objective_value(terms, values):
+    """Weighted sum of objective measures (``values`` by measure name): the one
+    definition, for floats, arrays and CasADi symbols alike."""
+    return sum(w * values[name] for name, w in terms)
 
 
 def measure_simulation(sim, names, index: int = 0) -> dict[str, float]:

@@ -2,19 +2,21 @@
 from __future__ import annotations
 
 import argparse
-import math
 from typing import TYPE_CHECKING, Any
 
 from qcar.models.vehicle import DEFAULT_MODEL, MODELS, VehicleModel, get_model, model_help
 
 from .errors import UsageError
+from .spec import ProblemSpec, to_float
+
+__all__ = ["add_model", "add_scenario", "model_and_params", "parse_assignments", "scenario_from",
+           "to_float"]
 
 if TYPE_CHECKING:
     from qcar.models.scenario import Scenario
 
-# The scenario (and its road generator) is imported where it is used: every
-# command's parser is built from this module, and ``qcar --help`` needs only
-# the model registry.
+# Every command's parser is built from this module, and ``qcar --help`` needs
+# only the model registry and the spec's key table (numpy, nothing heavier).
 
 
 def add_scenario(parser: argparse.ArgumentParser) -> None:
@@ -35,22 +37,20 @@ def add_scenario(parser: argparse.ArgumentParser) -> None:
                    help="settling lead-in before t = 0 in s, simulated and discarded (default 5)")
 
 
-def scenario_from(args: argparse.Namespace, base: dict[str, Any] | None = None) -> Scenario:
-    """A validated :class:`Scenario` from CLI options over ``base`` fields."""
-    from qcar.models.scenario import Scenario
+#: ``--option`` (argparse dest) -> Scenario field.
+SCENARIO_OPTIONS = (("road", "road"), ("speed", "speed_kmh"), ("duration", "duration_s"),
+                    ("seed", "seed"), ("dt", "dt"), ("lead_in", "lead_in_s"))
 
-    fields = dict(base or {})
-    for opt, name in (("road", "road"), ("speed", "speed_kmh"), ("duration", "duration_s"),
-                      ("seed", "seed"), ("dt", "dt"), ("lead_in", "lead_in_s")):
-        v = getattr(args, opt, None)
-        if v is not None:
-            fields[name] = v
-    for name in ("speed_kmh", "duration_s", "dt", "lead_in_s"):
-        if name in fields and isinstance(fields[name], (int, float)) and not math.isfinite(fields[name]):
-            raise UsageError(f"{name} must be finite")
-    sc = Scenario(**fields)
-    sc.make_road()  # validate the road spec now, before any work
-    return sc
+
+def scenario_fields(args: argparse.Namespace) -> dict[str, Any]:
+    """The Scenario fields given on the command line (none given: empty)."""
+    return {name: getattr(args, opt) for opt, name in SCENARIO_OPTIONS
+            if getattr(args, opt, None) is not None}
+
+
+def scenario_from(args: argparse.Namespace, base: dict[str, Any] | None = None) -> Scenario:
+    """A validated :class:`Scenario` (its road parsed) from CLI options over ``base`` fields."""
+    return ProblemSpec(scenario={**(base or {}), **scenario_fields(args)}).make_scenario()
 
 
 def add_model(parser: argparse.ArgumentParser, with_set: bool = True) -> None:
@@ -72,17 +72,6 @@ def parse_assignments(items: list[str], option: str) -> dict[str, str]:
             raise UsageError(f"{option} expects NAME=VALUE, got '{item}'")
         out[name.strip()] = value.strip()
     return out
-
-
-def to_float(value: Any, what: str) -> float:
-    """A finite float, or a one-line :class:`UsageError` naming ``what``."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise UsageError(f"{what} must be a number, got '{value}'") from None
-    if not math.isfinite(v):
-        raise UsageError(f"{what} must be finite, got '{value}'")
-    return v
 
 
 def model_and_params(args: argparse.Namespace) -> tuple[VehicleModel, dict[str, float]]:

@@ -444,13 +444,13 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
     tol = TOLERANCE if tolerance is None else tolerance
     tick = progress or (lambda _label: None)
     t_all = time.perf_counter()
-    if tradeoff not in problem.limits:
-        problem.limits[tradeoff] = problem.nominal[tradeoff]
-    problem.limit_source[tradeoff] = "sweep"
+    # new problems, each a copy: the caller's is unchanged
+    problem = problem.with_limits({tradeoff: problem.limits.get(tradeoff, problem.nominal[tradeoff])},
+                                  {tradeoff: "sweep"})
     tr = Transcription(problem, grid)
     limits = feasible_limits(problem, tr)
     others = {c: v for c, v in limits.items() if c != tradeoff}
-    problem.limits.update(others)
+    problem = problem.with_limits(others)
     timing = {"build_s": tr.build_s}
     info: dict[str, Any] = {}
     relaxed = None

@@ -1,33 +1,43 @@
-"""The design problem: what is tuned, within which bounds, against which limits."""
+"""The design problem: what is tuned, within which bounds, against which limits.
+
+A validated :class:`optimizer.spec.ProblemSpec` is resolved here, once, into a
+frozen :class:`DesignProblem`: every default filled in, the road parsed (its
+harmonics computed, a csv profile read) once, and the nominal design
+simulated once. Methods, the driver and the sweeps read it and never change
+it; a changed limit is a new problem (:meth:`DesignProblem.with_limits`).
+"""
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
+from qcar.models.road import Road
 from qcar.models.scenario import Scenario
-from qcar.models.simulate import simulate
-from qcar.models.vehicle import DEFAULT_MODEL, VehicleModel, get_model
+from qcar.models.simulate import Simulation, simulate
+from qcar.models.vehicle import DEFAULT_MODEL, VehicleModel
 
-from .errors import UsageError
 from .objectives import (
     CONSTRAINTS,
     DEFAULT_CONSTRAINTS,
     OBJECTIVES,
     applies,
-    check_constraint,
     measure_simulation,
+    objective_value,
     parse_objective,
 )
-from .options import to_float
+from .spec import BOUND_FACTORS, ProblemSpec
 
-#: Default bounds as multiples of the nominal value.
-BOUND_FACTORS = (0.5, 2.0)
+__all__ = ["BOUND_FACTORS", "DesignProblem", "build_problem", "resolve"]
+
+#: Every measure an objective or a constraint can use, and the signals they need.
+MEASURES = tuple(sorted(set(OBJECTIVES) | set(CONSTRAINTS)))
+MEASURED_SIGNALS = ("seat_acc", "seat_defl", "susp_defl", "tire_force")
 
 
-@dataclass
+@dataclass(frozen=True)
 class DesignProblem:
-    """A fully resolved design problem (every default filled in).
+    """A fully resolved design problem (every default filled in); never changed.
 
     Attributes
     ----------
@@ -37,6 +47,8 @@ class DesignProblem:
         Nominal vehicle parameters (SI), the starting design.
     scenario : Scenario
         Road, speed, duration and sampling.
+    road : Road
+        The scenario's road, parsed once.
     objective_spec : str
         The objective as given (``wrms``, ``weighted:...``).
     objective : tuple of (name, weight)
@@ -48,15 +60,22 @@ class DesignProblem:
     limits : dict
         ``constraint -> limit`` (m, or the dimensionless tyre-load ratio).
     limit_source : dict
-        ``constraint -> "nominal" | "user"``.
+        ``constraint -> "nominal" | "user" | "sweep"``.
     nominal : dict
         Every objective and constraint measure of the nominal design, from
         the exact simulator.
+    nominal_simulation : Simulation
+        That simulation, every output signal: the nominal CSV, the
+        collocation's state scales and the plots use it, nothing simulates
+        the nominal design again.
+    spec : ProblemSpec
+        The validated spec the problem was resolved from.
     """
 
     model: VehicleModel
     base: dict[str, float]
     scenario: Scenario
+    road: Road
     objective_spec: str
     objective: tuple[tuple[str, float], ...]
     design: tuple[str, ...]
@@ -64,6 +83,8 @@ class DesignProblem:
     limits: dict[str, float]
     limit_source: dict[str, str]
     nominal: dict[str, float] = field(default_factory=dict)
+    nominal_simulation: Simulation | None = field(default=None, repr=False, compare=False)
+    spec: ProblemSpec | None = field(default=None, repr=False, compare=False)
 
     @property
     def measures(self) -> tuple[str, ...]:
@@ -76,25 +97,61 @@ class DesignProblem:
         p.update({k: float(v) for k, v in values.items()})
         return p
 
+    def simulate(self, values: Mapping[str, Any] | None = None, outputs=None) -> Simulation:
+        """Exact simulation of a design (tuned ``values``, scalars or arrays of N designs)."""
+        kw = {} if outputs is None else {"outputs": outputs}
+        p = dict(self.base)
+        p.update(values or {})
+        return simulate(self.model, p, self.scenario, **kw)
+
     def evaluate(self, values: Mapping[str, float]) -> dict[str, float]:
         """Exact-simulator measures of a design (objective terms and constraints)."""
-        sim = simulate(self.model, self.params_for(values), self.scenario,
-                       outputs=("seat_acc", "seat_defl", "susp_defl", "tire_force"))
-        names = set(OBJECTIVES) | set(CONSTRAINTS)
-        return measure_simulation(sim, sorted(names))
+        return measure_simulation(self.simulate(values, MEASURED_SIGNALS), MEASURES)
 
-    def describe(self) -> dict[str, Any]:
-        """JSON-ready record of the resolved problem."""
-        return {
-            "model": self.model.name,
-            "objective": self.objective_spec,
-            "design": list(self.design),
-            "bounds": {k: list(v) for k, v in self.bounds.items()},
-            "limits": dict(self.limits),
-            "limit_source": dict(self.limit_source),
-            "scenario": self.scenario.to_dict(),
-            "vehicle": dict(self.base),
-        }
+    def objective_value(self, vals: Mapping[str, float]) -> float:
+        """The (weighted) objective from measure values ``vals``."""
+        return float(objective_value(self.objective, vals))
+
+    def with_limits(self, limits: Mapping[str, float],
+                    sources: Mapping[str, str] | None = None) -> DesignProblem:
+        """A copy with ``limits`` (and their ``sources``) set; this problem is unchanged."""
+        lim = {**self.limits, **{k: float(v) for k, v in limits.items()}}
+        src = {**self.limit_source, **(sources or {})}
+        for c in lim:
+            src.setdefault(c, "user")
+        return replace(self, limits=lim, limit_source=src)
+
+
+def resolve(spec: ProblemSpec, default_constraints: tuple[str, ...] = DEFAULT_CONSTRAINTS) -> DesignProblem:
+    """Validate ``spec`` and resolve every default into a :class:`DesignProblem`.
+
+    The default constraints that apply to the model take the nominal design's
+    own value on the same scenario; user limits are absolute.
+
+    Raises
+    ------
+    UsageError, ParameterError, ScenarioError, RoadError
+        From :meth:`optimizer.spec.ProblemSpec.validate`.
+    """
+    spec = spec.validate()
+    mdl = spec.vehicle()
+    base = mdl.params(spec.parameters)
+    scenario = spec.make_scenario()
+    road = scenario.make_road()
+    nominal_sim = simulate(mdl, base, scenario)
+    nominal = measure_simulation(nominal_sim, MEASURES)
+    limits: dict[str, float] = {}
+    source: dict[str, str] = {}
+    for c in dict.fromkeys([*(c for c in default_constraints if applies(c, mdl)), *spec.limits]):
+        if c in spec.limits:
+            limits[c], source[c] = spec.limits[c], "user"
+        else:
+            limits[c], source[c] = nominal[c], "nominal"
+    return DesignProblem(model=mdl, base=base, scenario=scenario, road=road,
+                         objective_spec=spec.objective, objective=parse_objective(spec.objective),
+                         design=spec.design, bounds=dict(spec.bounds), limits=limits,
+                         limit_source=source, nominal=nominal, nominal_simulation=nominal_sim,
+                         spec=spec)
 
 
 def build_problem(model: str | VehicleModel = DEFAULT_MODEL, parameters: Mapping[str, Any] | None = None,
@@ -103,7 +160,7 @@ def build_problem(model: str | VehicleModel = DEFAULT_MODEL, parameters: Mapping
                   bounds: Mapping[str, Any] | None = None,
                   limits: Mapping[str, Any] | None = None,
                   default_constraints: tuple[str, ...] = DEFAULT_CONSTRAINTS) -> DesignProblem:
-    """Validate the options and resolve every default.
+    """Validate the options and resolve every default (keyword form of :func:`resolve`).
 
     Parameters
     ----------
@@ -129,67 +186,8 @@ def build_problem(model: str | VehicleModel = DEFAULT_MODEL, parameters: Mapping
     UsageError
         On an unknown name, bounds with LO >= HI or a non-positive limit.
     """
-    mdl = model if isinstance(model, VehicleModel) else _model(model)
-    base = mdl.params(parameters)
-    scenario = scenario or Scenario()
-    scenario.make_road()
-    terms = parse_objective(objective)
-    tunable = mdl.tunable
-    if design is None:
-        names = tunable
-    else:
-        names = tuple(d.strip() for d in (design.split(",") if isinstance(design, str) else design))
-    if not names or any(not n for n in names):
-        raise UsageError("--design needs at least one of " + ", ".join(tunable))
-    for n in names:
-        if n not in tunable:
-            raise UsageError(f"unknown design variable '{n}' (tunable for {mdl.name}: {', '.join(tunable)})")
-    if len(set(names)) != len(names):
-        raise UsageError("--design lists a variable twice")
-    bnd: dict[str, tuple[float, float]] = {
-        n: (BOUND_FACTORS[0] * base[n], BOUND_FACTORS[1] * base[n]) for n in names}
-    for n, v in (bounds or {}).items():
-        if n not in tunable:
-            raise UsageError(f"unknown design variable '{n}' in bounds (tunable: {', '.join(tunable)})")
-        if n not in names:
-            raise UsageError(f"bounds given for '{n}', which is not a design variable")
-        if isinstance(v, str):
-            lo_s, sep, hi_s = v.partition(":")
-            if not sep:
-                raise UsageError(f"bounds for {n} must be LO:HI, got '{v}'")
-            v = (lo_s, hi_s)
-        try:
-            lo, hi = v
-        except (TypeError, ValueError):
-            raise UsageError(f"bounds for {n} must be a pair LO, HI") from None
-        lo, hi = to_float(lo, f"lower bound of {n}"), to_float(hi, f"upper bound of {n}")
-        if lo >= hi:
-            raise UsageError(f"bounds for {n}: LO must be < HI, got {lo:g}:{hi:g}")
-        if lo < 0:
-            raise UsageError(f"bounds for {n}: LO must be >= 0, got {lo:g}")
-        bnd[n] = (lo, hi)
-    active = [c for c in default_constraints if applies(c, mdl)]
-    user: dict[str, float] = {}
-    for c, v in (limits or {}).items():
-        check_constraint(c, mdl, "limit")
-        val = to_float(v, f"limit {c}")
-        if val <= 0:
-            raise UsageError(f"limit {c} must be > 0, got {val:g}")
-        user[c] = val
-    prob = DesignProblem(model=mdl, base=base, scenario=scenario, objective_spec=objective,
-                         objective=terms, design=names, bounds=bnd, limits={}, limit_source={})
-    nominal = prob.evaluate({})
-    prob.nominal = nominal
-    for c in dict.fromkeys([*active, *user]):
-        if c in user:
-            prob.limits[c], prob.limit_source[c] = user[c], "user"
-        else:
-            prob.limits[c], prob.limit_source[c] = nominal[c], "nominal"
-    return prob
-
-
-def _model(name: str) -> VehicleModel:
-    try:
-        return get_model(name)
-    except ValueError as exc:
-        raise UsageError(str(exc)) from None
+    name = model.name if isinstance(model, VehicleModel) else model
+    spec = ProblemSpec(model=name, parameters=dict(parameters or {}), scenario=scenario or {},
+                       objective=objective, design=design, bounds=dict(bounds or {}),
+                       limits=dict(limits or {}))
+    return resolve(spec, default_constraints)

@@ -44,7 +44,7 @@ class Shooting:
         self.step = step
         self.u = problem.scenario.road_samples()
         self.names = tuple(dict.fromkeys([n for n, _ in problem.objective] + list(problem.limits)))
-        self.f_nom = max(sum(w * problem.nominal[n] for n, w in problem.objective), 1e-300)
+        self.f_nom = max(problem.objective_value(problem.nominal), 1e-300)
         self._cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
         self.evaluations = 0
 
@@ -119,6 +119,6 @@ class Shooting:
         values = {n: float(theta[i] * self.scale[i]) for i, n in enumerate(self.problem.design)}
         return ShootingSolution(success=bool(res.success), status=str(res.message), values=values,
                                 measures=measures,
-                                objective=float(sum(w * measures[n] for n, w in self.problem.objective)),
+                                objective=self.problem.objective_value(measures),
                                 iterations=int(res.nit), wall_s=time.perf_counter() - t0,
                                 evaluations=self.evaluations)

@@ -1,25 +1,298 @@
 """The problem specification: what a user asks for, before anything is resolved.
 
 The command line, ``--config`` TOML files, study files and the Python API all
-build a :class:`ProblemSpec` and check it with one :meth:`ProblemSpec.validate`.
+build a :class:`ProblemSpec` and check it with the one
+:meth:`ProblemSpec.validate`, so that they accept and reject the same things
+with the same messages. A validated spec is then resolved into a frozen
+:class:`optimizer.problem.DesignProblem` (defaults filled in, the road parsed,
+the nominal design simulated).
+
+Adding a key
+------------
+A key is declared once, as a field of :class:`ProblemSpec` made with
+:func:`key` (its default, help text and where it is valid), and checked in
+one place, :meth:`ProblemSpec.validate`. The TOML key lists, the study's
+``[optimize]`` table and the recorded spec all follow from the fields.
 """
 from __future__ import annotations
 
+import math
 import sys
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
+from typing import Any
 
-from .errors import UsageError
+from qcar.models.road import RoadError
+from qcar.models.scenario import Scenario, ScenarioError
+from qcar.models.vehicle import DEFAULT_MODEL, MODELS, VehicleModel
+
+from .errors import UsageError, suggest
+from .objectives import check_constraint, parse_objective
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
 
+#: Solution methods by name (classes in :mod:`optimizer.methods`; a new method
+#: adds its name here).
+METHODS = ("collocation", "shooting")
+
+#: Fields of ``[scenario]`` (:class:`models.scenario.Scenario`), in order.
+SCENARIO_FIELDS = ("road", "speed_kmh", "duration_s", "seed", "dt", "lead_in_s")
+
+#: Keys of ``[grid]``: collocation intervals per second and Radau degree.
+GRID_FIELDS = ("intervals_per_s", "degree")
+GRID_RATE_RANGE = (1.0, 2000.0)
+DEGREE_RANGE = (1, 9)
+
+#: Default bounds as multiples of the nominal value.
+BOUND_FACTORS = (0.5, 2.0)
+
+
+def key(default: Any, help: str, *, table: tuple[str, ...] | None = None, study: bool = True) -> Any:
+    """A :class:`ProblemSpec` field: its default, what it means and where it is valid.
+
+    Parameters
+    ----------
+    default : value or callable
+        The default; a callable (``dict``) is a default factory.
+    help : str
+        One line for documentation and error messages.
+    table : tuple of str, optional
+        For a TOML table, the keys it may hold (None: any key; checked by
+        :meth:`ProblemSpec.validate`).
+    study : bool
+        Whether a study's ``[optimize]`` table may set it (the study's own
+        top-level keys give the model, scenario and parameters).
+    """
+    meta = {"help": help, "table": table, "study": study}
+    if callable(default):
+        return field(default_factory=default, metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+@dataclass
+class ProblemSpec:
+    """A design problem as asked for: names and plain values, SI units.
+
+    Build one from any front end (:meth:`from_mapping` for TOML tables, the
+    keyword arguments for the Python API, :func:`optimizer.commands.optimize.spec_from_args`
+    for the command line), then call :meth:`validate`.
+    """
+
+    model: str = key(DEFAULT_MODEL, "vehicle model name (models.vehicle.MODELS)", study=False)
+    parameters: dict[str, Any] = key(dict, "vehicle parameter overrides of the starting design (SI)",
+                                     study=False)
+    scenario: dict[str, Any] | Scenario = key(
+        dict, "scenario fields: road, speed_kmh (km/h), duration_s (s), seed, dt (s), lead_in_s (s)",
+        table=SCENARIO_FIELDS, study=False)
+    objective: str = key("wrms", "wrms | vdv | rms | tire-load | weighted:NAME=W,...")
+    design: tuple[str, ...] | None = key(None, "tuned parameters (default: the model's tunable ones)")
+    bounds: dict[str, Any] = key(dict, "name = [lo, hi] (SI) of a design variable; "
+                                       "default 0.5x-2x nominal")
+    limits: dict[str, Any] = key(dict, "constraint = absolute limit; default: the nominal "
+                                       "design's own peaks")
+    method: str = key("collocation", "collocation | shooting")
+    grid: dict[str, Any] = key(dict, "collocation grid: intervals_per_s (1/s), degree",
+                               table=GRID_FIELDS, study=False)
+
+    # ----------------------------------------------------------------- building
+    @classmethod
+    def keys(cls, study: bool = False) -> tuple[str, ...]:
+        """Every key of a config file (``study=True``: of a study's ``[optimize]`` table)."""
+        return tuple(f.name for f in fields(cls) if f.metadata["study"] or not study)
+
+    @classmethod
+    def from_mapping(cls, data: Mapping[str, Any], where: str = "", study: bool = False) -> ProblemSpec:
+        """A spec from a TOML table; an unknown key names the nearest valid one.
+
+        ``where`` prefixes error messages (a file name); ``study`` restricts
+        the keys to those of a study's ``[optimize]`` table.
+        """
+        valid = cls.keys(study)
+        tables = {f.name: f.metadata["table"] for f in fields(cls)}
+        pre = f"{where}: " if where else ""
+        scope = " in [optimize]" if study else ""
+        for k, v in data.items():
+            if k not in valid:
+                raise UsageError(f"{pre}unknown key '{k}'{scope}{suggest(k, valid)}")
+            default = cls.__dataclass_fields__[k].default
+            if cls.__dataclass_fields__[k].default_factory is dict:  # a table
+                if not isinstance(v, Mapping):
+                    raise UsageError(f"{pre}[{k}] must be a table")
+                sub = tables[k]
+                for kk in v if sub else ():
+                    if kk not in sub:
+                        raise UsageError(f"{pre}unknown key '{kk}' in [{k}]{suggest(kk, sub)}")
+            elif isinstance(default, str) and not isinstance(v, str):
+                raise UsageError(f"{pre}{k} must be a string")
+        return cls(**{k: (dict(v) if isinstance(v, Mapping) else v) for k, v in data.items()})
+
+    def merged(self, **changes: Any) -> ProblemSpec:
+        """This spec with ``changes`` applied: a value replaces, a mapping updates
+        the table key by key (an explicit command line wins over a file); None
+        changes nothing."""
+        out = {}
+        for k, v in changes.items():
+            if v is None:
+                continue
+            old = getattr(self, k)
+            if isinstance(old, Scenario):
+                old = old.to_dict()
+            out[k] = {**old, **v} if isinstance(old, dict) and isinstance(v, Mapping) else v
+        return replace(self, **out)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain values, for records and for a rerun."""
+        doc = asdict(self)  # a Scenario becomes the mapping of its fields
+        if doc["design"] is not None:
+            doc["design"] = list(doc["design"])
+        return doc
+
+    # --------------------------------------------------------------- validation
+    def validate(self) -> ProblemSpec:
+        """Check every key and return the spec normalised (floats, tuples, pairs).
+
+        Raises
+        ------
+        UsageError
+            Naming the key and, for an unknown name, the nearest valid one.
+        models.parameters.ParameterError, models.scenario.ScenarioError, models.road.RoadError
+            For vehicle parameters or scenario fields out of range.
+        """
+        model = self.vehicle()
+        params = {k: to_float(v, f"parameter {k}") for k, v in self.parameters.items()}
+        base = model.params(params)  # ParameterError names the parameter
+        scenario = self.make_scenario()
+        parse_objective(self.objective)
+        design = self._design(model)
+        bounds = self._bounds(model, base, design)
+        limits = {}
+        for c, v in self.limits.items():
+            check_constraint(c, model, "limit")
+            val = to_float(v, f"limit {c}")
+            if val <= 0:
+                raise UsageError(f"limit {c} must be > 0, got {val:g}")
+            limits[c] = val
+        if self.method not in METHODS:
+            raise UsageError(f"unknown method '{self.method}'{suggest(self.method, METHODS)}")
+        grid = self._grid()
+        return replace(self, parameters=params, scenario=scenario, design=design,
+                       bounds=bounds, limits=limits, grid=grid)
+
+    def vehicle(self) -> VehicleModel:
+        """The model named by :attr:`model`."""
+        if not isinstance(self.model, str) or self.model not in MODELS:
+            raise UsageError(f"unknown model '{self.model}'{suggest(self.model, MODELS)}")
+        return MODELS[self.model]
+
+    def make_scenario(self) -> Scenario:
+        """The :class:`Scenario` of :attr:`scenario` (a mapping of its fields, or a
+        Scenario, kept as it is), its road parsed (and cached by the Scenario) once."""
+        if isinstance(self.scenario, Scenario):
+            self.scenario.make_road()
+            return self.scenario
+        for k, v in self.scenario.items():
+            if k not in SCENARIO_FIELDS:
+                raise UsageError(f"unknown key '{k}' in [scenario]{suggest(k, SCENARIO_FIELDS)}")
+            if k not in ("road", "seed") and isinstance(v, float) and not math.isfinite(v):
+                raise UsageError(f"{k} must be finite")
+        try:
+            sc = Scenario(**self.scenario)
+            sc.make_road()
+        except (ScenarioError, RoadError):
+            raise
+        except TypeError as exc:  # a wrong type from a file
+            raise UsageError(f"[scenario]: {exc}") from None
+        return sc
+
+    def _design(self, model: VehicleModel) -> tuple[str, ...]:
+        tunable = model.tunable
+        d = self.design
+        if d is None:
+            return tunable
+        names = tuple(x.strip() if isinstance(x, str) else x
+                      for x in (d.split(",") if isinstance(d, str) else d))
+        if not names or any(not n for n in names):
+            raise UsageError("--design needs at least one of " + ", ".join(tunable))
+        for n in names:
+            if n not in tunable:
+                raise UsageError(f"unknown design variable '{n}' for {model.name}{suggest(n, tunable)}")
+        if len(set(names)) != len(names):
+            raise UsageError("--design lists a variable twice")
+        return names
+
+    def _bounds(self, model: VehicleModel, base: Mapping[str, float],
+                design: tuple[str, ...]) -> dict[str, tuple[float, float]]:
+        out = {n: (BOUND_FACTORS[0] * base[n], BOUND_FACTORS[1] * base[n]) for n in design}
+        for n, v in self.bounds.items():
+            if n not in model.tunable:
+                raise UsageError(f"unknown design variable '{n}' in bounds{suggest(n, model.tunable)}")
+            if n not in design:
+                raise UsageError(f"bounds given for '{n}', which is not a design variable")
+            out[n] = parse_pair(v, f"bounds for {n}", lo_min=0.0)
+        return out
+
+    def _grid(self) -> dict[str, Any]:
+        g = dict(self.grid)
+        for k in g:
+            if k not in GRID_FIELDS:
+                raise UsageError(f"unknown key '{k}' in [grid]{suggest(k, GRID_FIELDS)}")
+        out: dict[str, Any] = {}
+        if "intervals_per_s" in g:
+            rate = to_float(g["intervals_per_s"], "grid rate")
+            lo, hi = GRID_RATE_RANGE
+            if not lo <= rate <= hi:
+                raise UsageError(f"--grid-rate must be within {lo:g}..{hi:g} intervals per second, "
+                                 f"got {rate:g}")
+            out["intervals_per_s"] = rate
+        if "degree" in g:
+            deg = g["degree"]
+            lo, hi = DEGREE_RANGE
+            if isinstance(deg, bool) or not isinstance(deg, int) or not lo <= deg <= hi:
+                raise UsageError(f"--degree must be a whole number {lo}..{hi}, got {deg!r}")
+            out["degree"] = deg
+        return out
+
+
+def to_float(value: Any, what: str) -> float:
+    """A finite float, or a one-line :class:`UsageError` naming ``what``."""
+    if isinstance(value, bool):
+        raise UsageError(f"{what} must be a number, got '{value}'")
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise UsageError(f"{what} must be a number, got '{value}'") from None
+    if not math.isfinite(v):
+        raise UsageError(f"{what} must be finite, got '{value}'")
+    return v
+
+
+def parse_pair(value: Any, what: str, lo_min: float | None = None) -> tuple[float, float]:
+    """``"LO:HI"`` or a pair ``[lo, hi]`` to floats with ``lo < hi`` (and ``lo >= lo_min``)."""
+    if isinstance(value, str):
+        lo_s, sep, hi_s = value.partition(":")
+        if not sep:
+            raise UsageError(f"{what} must be LO:HI, got '{value}'")
+        value = (lo_s, hi_s)
+    try:
+        lo, hi = value
+    except (TypeError, ValueError):
+        raise UsageError(f"{what} must be a pair LO, HI") from None
+    lo, hi = to_float(lo, f"lower {what}"), to_float(hi, f"upper {what}")
+    if lo >= hi:
+        raise UsageError(f"{what}: LO must be < HI, got {lo:g}:{hi:g}")
+    if lo_min is not None and lo < lo_min:
+        raise UsageError(f"{what}: LO must be >= {lo_min:g}, got {lo:g}")
+    return lo, hi
+
 
 def read_toml(path: Path) -> dict:
     """Parse the TOML file; a missing or malformed file is a :class:`UsageError`."""
     try:
-        data = path.read_bytes()
+        data = Path(path).read_bytes()
     except FileNotFoundError:
         raise UsageError(f"{path}: no such file") from None
     except OSError as exc:

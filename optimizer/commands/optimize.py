@@ -63,47 +63,39 @@ def model_name(args: argparse.Namespace, cfg: dict) -> str:
     return args.model or cfg.get("model") or DEFAULT_MODEL
 
 
+def spec_from_args(args: argparse.Namespace, cfg: dict | None = None):
+    """The :class:`optimizer.spec.ProblemSpec` of the options over the loaded ``--config``
+    ``cfg``: every option given on the command line wins over the file."""
+    from ..config import spec_of
+    from ..options import parse_assignments, scenario_fields
+
+    spec = spec_of(cfg or {}, str(getattr(args, "config", "") or ""))
+    grid = {k: v for k, v in (("intervals_per_s", args.grid_rate), ("degree", args.degree)) if v is not None}
+    return spec.merged(
+        model=args.model, parameters=parse_assignments(args.set, "--set") or None,
+        scenario=scenario_fields(args) or None, objective=args.objective, design=args.design,
+        bounds=parse_assignments(args.bounds, "--bounds") or None,
+        limits=parse_assignments(args.limit, "--limit") or None,
+        method=getattr(args, "method", None), grid=grid or None)
+
+
+def grid_of(spec):
+    """The collocation :class:`Grid` of a validated spec (defaults where it says nothing)."""
+    from ..collocation import Grid
+
+    return Grid(intervals_per_s=spec.grid.get("intervals_per_s", Grid.intervals_per_s),
+                degree=spec.grid.get("degree", Grid.degree))
+
+
 def resolve(args: argparse.Namespace, allow_pareto: bool = False, cfg: dict | None = None):
     """Merge ``--config`` (or its already loaded ``cfg``) and the options into
     (problem, method, grid, config)."""
-    from qcar.models.parameters import ParameterError
-    from qcar.models.vehicle import MODELS
-
-    from ..collocation import Grid
-    from ..errors import UsageError, suggest
-    from ..options import parse_assignments, scenario_from, to_float
-    from ..problem import build_problem
+    from ..problem import resolve as resolve_spec
 
     if cfg is None:
         cfg = load_config(args, allow_pareto)
-    model = model_name(args, cfg)
-    if model not in MODELS:
-        raise UsageError(f"unknown model '{model}'{suggest(model, MODELS)}")
-    params = {k: to_float(v, f"parameter {k}") for k, v in (cfg.get("parameters") or {}).items()}
-    params.update({k: to_float(v, f"parameter {k}") for k, v in parse_assignments(args.set, "--set").items()})
-    scenario = scenario_from(args, cfg.get("scenario"))
-    objective = args.objective or cfg.get("objective", "wrms")
-    design = args.design or cfg.get("design")
-    bounds = dict(cfg.get("bounds") or {})
-    bounds.update(parse_assignments(args.bounds, "--bounds"))
-    limits = dict(cfg.get("limits") or {})
-    limits.update(parse_assignments(args.limit, "--limit"))
-    method = getattr(args, "method", None) or cfg.get("method", "collocation")
-    if method not in ("collocation", "shooting"):
-        raise UsageError(f"unknown method '{method}' (collocation, shooting)")
-    g = dict(cfg.get("grid") or {})
-    rate = args.grid_rate if args.grid_rate is not None else g.get("intervals_per_s", Grid.intervals_per_s)
-    degree = args.degree if args.degree is not None else g.get("degree", Grid.degree)
-    rate = to_float(rate, "grid rate")
-    if not (1 <= rate <= 2000):
-        raise UsageError(f"--grid-rate must be within 1..2000 intervals per second, got {rate:g}")
-    if not isinstance(degree, int) or not 1 <= degree <= 9:
-        raise UsageError(f"--degree must be a whole number 1..9, got {degree!r}")
-    try:
-        prob = build_problem(model, params, scenario, objective, design, bounds, limits)
-    except ParameterError:
-        raise
-    return prob, method, Grid(intervals_per_s=rate, degree=degree), cfg
+    spec = spec_from_args(args, cfg).validate()
+    return resolve_spec(spec), spec.method, grid_of(spec), cfg
 
 
 def write_comparison_plots(out, nominal, optimal, problem) -> None:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import itertools
 import math
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -20,15 +20,14 @@ from qcar.models.road import RoadError
 from qcar.models.scenario import Scenario, ScenarioError
 from qcar.models.vehicle import DEFAULT_MODEL, MODELS
 
-from ..errors import UsageError
+from ..errors import INPUT_ERRORS, UsageError
 from ..errors import suggest as _suggest
-from ..spec import read_toml
+from ..spec import SCENARIO_FIELDS, ProblemSpec, read_toml
 
 #: Study kinds run by this version.
 KINDS = ("variation", "grid", "sample", "optimize", "pareto")
 
-#: Scenario fields, their defaults and units (as :class:`models.scenario.Scenario`).
-SCENARIO_FIELDS = ("road", "speed_kmh", "duration_s", "seed", "dt", "lead_in_s")
+#: Units of the scenario fields (:data:`optimizer.spec.SCENARIO_FIELDS`).
 SCENARIO_UNITS = {"road": "", "speed_kmh": "km/h", "duration_s": "s", "seed": "-",
                   "dt": "s", "lead_in_s": "s"}
 
@@ -43,7 +42,7 @@ TOP_KEYS: dict[str, tuple[str, ...] | None] = {
     "pareto": ("pareto",),
 }
 VARY_KEYS = ("name", "values")
-OPTIMIZE_KEYS = ("objective", "design", "bounds", "limits", "method")
+OPTIMIZE_KEYS = ProblemSpec.keys(study=True)
 PARETO_KEYS = ("tradeoff", "points", "range", "intervals_per_s", "degree")
 SAMPLE_METHODS = ("lhs", "random")
 REFERENCES = ("paper",)
@@ -211,7 +210,7 @@ def load_study(path: str | Path) -> Study:
         sample = _sample(ctx, raw, known_fields, model)
     pareto = None
     if kind in ("optimize", "pareto"):
-        optimize = _optimize(ctx, raw.get("optimize", {}), model)
+        optimize = _optimize(ctx, raw.get("optimize", {}), model, base_scenario, overrides)
     if kind == "pareto":
         pareto = _pareto(ctx, raw.get("pareto"), model, optimize)
     reference = None
@@ -349,42 +348,22 @@ def _sample(ctx: _Ctx, raw: dict, known: tuple, model) -> dict[str, Any]:
     return {"n": n, "method": method, "seed": seed, "ranges": ranges}
 
 
-def _optimize(ctx: _Ctx, raw: Any, model) -> dict[str, Any]:
+def _optimize(ctx: _Ctx, raw: Any, model, scenario: dict, overrides: dict) -> dict[str, Any]:
+    """``[optimize]``: the keys of :class:`optimizer.spec.ProblemSpec` a study may set,
+    checked by its one :meth:`~optimizer.spec.ProblemSpec.validate` with the study's
+    model, scenario and parameters (as ``qcar optimize`` checks them)."""
     raw = ctx.table(raw, "[optimize]")
-    ctx.keys(raw, OPTIMIZE_KEYS, "[optimize]")
-    tunable = model.tunable
-    objective = ctx.string(raw.get("objective", "wrms"), "optimize.objective")
     try:
-        from ..objectives import OBJECTIVES
-    except ImportError:  # pragma: no cover - the optimizer checks it then
-        OBJECTIVES = None
-    if OBJECTIVES is not None and objective not in OBJECTIVES:
-        raise ctx.fail(f"unknown objective '{objective}'{_suggest(objective, OBJECTIVES)}")
-    design = raw.get("design", list(tunable))
-    if not isinstance(design, list) or not design:
-        raise ctx.fail("optimize.design must be a non-empty list of parameter names")
-    for d in design:
-        d = ctx.string(d, "optimize.design entry")
-        if d not in tunable:
-            raise ctx.fail(f"optimize.design: '{d}' is not tunable for {model.name}"
-                           f"{_suggest(d, tunable)}")
-    if len(set(design)) != len(design):
-        raise ctx.fail("optimize.design lists a parameter twice")
-    bounds: dict[str, list[float]] = {}
-    for k, v in ctx.table(raw.get("bounds", {}), "[optimize.bounds]").items():
-        if k not in design:
-            raise ctx.fail(f"unknown key '{k}' in [optimize.bounds]: not in design{_suggest(k, design)}")
-        if not isinstance(v, list) or len(v) != 2:
-            raise ctx.fail(f"optimize.bounds.{k} must be [lo, hi], got {v!r}")
-        lo, hi = (ctx.number(x, f"optimize.bounds.{k}") for x in v)
-        if not 0 <= lo < hi:
-            raise ctx.fail(f"optimize.bounds.{k}: need 0 <= lo < hi, got [{lo:g}, {hi:g}]")
-        bounds[k] = [lo, hi]
-    limits = {k: ctx.number(v, f"optimize.limits.{k}")
-              for k, v in ctx.table(raw.get("limits", {}), "[optimize.limits]").items()}
-    method = ctx.string(raw.get("method", "collocation"), "optimize.method")
-    return {"objective": objective, "design": list(design), "bounds": bounds, "limits": limits,
-            "method": method}
+        spec = ProblemSpec.from_mapping(raw, study=True)
+    except UsageError as exc:
+        raise ctx.fail(str(exc)) from None
+    try:
+        spec = replace(spec, model=model.name, parameters=dict(overrides), scenario=dict(scenario)).validate()
+    except INPUT_ERRORS as exc:
+        raise ctx.fail(f"[optimize]: {exc}") from None
+    return {"objective": spec.objective, "design": list(spec.design),
+            "bounds": {k: list(spec.bounds[k]) for k in raw.get("bounds", {})},
+            "limits": dict(spec.limits), "method": spec.method}
 
 
 def _pareto(ctx: _Ctx, raw: Any, model, optimize: dict[str, Any]) -> dict[str, Any]:
