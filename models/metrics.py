@@ -92,6 +92,18 @@ def stationary_metrics(model: VehicleModel, params: Mapping[str, Any] | None,
     return {f"stationary_{k}": st[k] for k in keys}
 
 
+def simulation_metrics(sim: Simulation, stationary: bool = True) -> dict[str, np.ndarray]:
+    """Flattened metrics (N,) of an existing simulation, plus the ``stationary_*``
+    values of its designs on an ISO 8608 road: what :func:`evaluate` gives, without
+    simulating again."""
+    out = batch_metrics(sim)
+    if stationary:
+        st = stationary_metrics(sim.model, sim.params, sim.scenario)
+        if st:
+            out.update(st)
+    return out
+
+
 def evaluate(model: VehicleModel, params: Mapping[str, Any] | None, scenario: Scenario,
              stationary: bool = True, road_samples: np.ndarray | None = None,
              chunk: int = 512) -> dict[str, np.ndarray]:

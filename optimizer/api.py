@@ -8,11 +8,11 @@ from qcar.models.scenario import Scenario
 from qcar.models.vehicle import DEFAULT_MODEL
 
 from .collocation import Grid
-from .driver import document
 from .driver import optimize as run_driver
 from .output import versions
 from .problem import resolve
 from .spec import ProblemSpec
+from .writers import optimum_document
 
 
 def optimize(model: str = DEFAULT_MODEL, parameters: Mapping[str, Any] | None = None,
@@ -54,4 +54,4 @@ def optimize(model: str = DEFAULT_MODEL, parameters: Mapping[str, Any] | None = 
                        objective=objective, design=design, bounds=dict(bounds or {}),
                        limits=dict(limits or {}), method=method).validate()
     res = run_driver(resolve(spec), method=spec.method, grid=grid)
-    return document(res, versions())
+    return optimum_document(res, versions())

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import os
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
@@ -31,6 +31,9 @@ from qcar.models.vehicle import StateSpace
 
 from .objectives import CONSTRAINTS, OBJECTIVES, objective_value
 from .problem import DesignProblem
+from .solution import Solution
+
+__all__ = ["IPOPT_OPTIONS", "WARM_MAX_ITER", "Grid", "Solution", "Transcription", "radau_coefficients"]
 
 THREADS = max(1, min(2, os.cpu_count() or 1))  # the grid map evaluates in parallel
 
@@ -105,23 +108,6 @@ def radau_coefficients(d: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.n
                 poly *= np.poly1d([1.0, -tau[r]]) / (tau[j] - tau[r])
         b[j] = np.polyint(poly)(1.0)
     return tau, c, dvec, b
-
-
-@dataclass
-class Solution:
-    """Raw result of one NLP solve."""
-
-    success: bool
-    status: str
-    values: dict[str, float]         # design parameters (SI)
-    measures: dict[str, float]       # collocation values of objective terms and constraints
-    objective: float                 # weighted objective (collocation)
-    iterations: int
-    wall_s: float
-    w: np.ndarray = field(repr=False)
-    lam_x: np.ndarray = field(repr=False)
-    lam_g: np.ndarray = field(repr=False)
-    constraint_activity: dict[str, float] = field(default_factory=dict)
 
 
 class Transcription:
@@ -223,7 +209,10 @@ class Transcription:
         continuous Wk cascade driven by its seat acceleration (filter states)."""
         model, sc = self.problem.model, self.problem.scenario
         names = tuple(f"{b}_disp" for b in model.bodies) + tuple(f"{b}_vel" for b in model.bodies)
-        sim = simulate(model, self.problem.params_for(values), sc, names + ("seat_acc",))
+        sim = self.problem.nominal_simulation
+        if sim is None or any(v != self.problem.base[n] for n, v in values.items()):
+            # a start other than the nominal design (clipped to the bounds): its own simulation
+            sim = simulate(model, self.problem.params_for(values), sc, names + ("seat_acc",))
         peaks = [np.abs(sim.signals[n][0]).max() for n in names]
         # The filter states (from rest at t = 0) by the simulator's exact first-order-hold
         # stepper, as scipy.signal.lsim did (equal to 1e-12), without importing scipy.signal.
@@ -426,6 +415,21 @@ class Transcription:
                         iterations=int(stats.get("iter_count", -1)), wall_s=wall, w=w,
                         lam_x=np.asarray(res["lam_x"]).reshape(-1), lam_g=lam_g,
                         constraint_activity=activity)
+
+    @property
+    def nlp(self) -> dict:
+        """The NLP as CasADi expressions ``{"x", "f", "g", "p"}`` (decision vector,
+        scaled objective, constraints, limit parameters), for special solves built
+        on the same transcription (see :mod:`optimizer.methods`)."""
+        return dict(self._nlp)
+
+    def guess(self, values: dict[str, float]) -> np.ndarray:
+        """Decision vector of the design ``values`` (tuned parameters, SI; clipped to
+        the bounds) and its collocation trajectory: a primal start for :meth:`solve`."""
+        full = {**self.problem.base, **values}
+        theta = np.array([full[n] for n in self.problem.design]) / self.scale_p
+        theta = np.clip(theta, self.lbp, self.ubp)
+        return self._initial_guess(theta, self._trajectory(theta))
 
     def _warm_solver(self):
         if not hasattr(self, "_warm"):

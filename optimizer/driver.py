@@ -15,42 +15,91 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
-from qcar.models.parameters import UNITS
+from qcar.models.simulate import Simulation
 
-from .collocation import Grid, Transcription
-from .objectives import CONSTRAINTS, OBJECTIVES
-from .problem import DesignProblem
-from .shooting import Shooting
+from .collocation import Grid
+from .methods import Method, make_method
+from .objectives import measure_simulation
+from .problem import MEASURES, DesignProblem
+from .solution import Solution
 
 TOLERANCE = 0.01
 INFEASIBLE_STATUSES = ("Infeasible_Problem_Detected", "Restoration_Failed", "Local_Infeasibility")
 
 
 @dataclass
-class OptimizationResult:
-    """Everything ``optimum.json`` reports."""
+class VerifiedResult:
+    """A solution checked by the exact simulator, with the simulation it ran.
+
+    Attributes
+    ----------
+    problem : DesignProblem
+        The problem, with the limits the solution was held to.
+    solution : Solution
+        What the method returned.
+    status, message : str
+        ``optimal``, ``infeasible`` or ``failed`` and why (:func:`classify`).
+    resim : dict
+        Every objective and constraint measure of the design, re-simulated.
+    solver_values : dict
+        The same measures as the method saw them, where it has them.
+    objective_resim : float
+        The (weighted) objective, re-simulated.
+    active : dict
+        Per constraint, whether it binds (within 0.1 %).
+    simulation : Simulation
+        The design's exact simulation, every output signal: the files are
+        written from it, nothing simulates the design again.
+    tolerance : float
+        The relative excess over a limit that was accepted.
+    """
 
     problem: DesignProblem
-    method: str
+    solution: Solution
     status: str
     message: str
-    values: dict[str, float]
-    solver_values: dict[str, float]     # objective terms and constraints as the solver saw them
-    resim: dict[str, float]             # the same from the exact simulator
-    objective_solver: float
+    resim: dict[str, float]
+    solver_values: dict[str, float]
     objective_resim: float
-    iterations: int
-    wall_s: float
-    build_s: float
-    nlp_variables: int
-    solver_status: str
-    active: dict[str, bool] = field(default_factory=dict)
-    extra: dict[str, Any] = field(default_factory=dict)
+    active: dict[str, bool]
+    simulation: Simulation = field(repr=False)
+    tolerance: float = TOLERANCE
 
     @property
     def ok(self) -> bool:
         """True only for status ``optimal``."""
         return self.status == "optimal"
+
+    @property
+    def values(self) -> dict[str, float]:
+        """The design parameters (SI)."""
+        return dict(self.solution.values)
+
+    @property
+    def objective_solver(self) -> float:
+        """The objective as the method saw it."""
+        return float(self.solution.objective)
+
+    @property
+    def iterations(self) -> int:
+        """Solver iterations."""
+        return int(self.solution.iterations)
+
+    @property
+    def solver_status(self) -> str:
+        """The solver's own status text."""
+        return self.solution.status
+
+
+@dataclass
+class OptimizationResult(VerifiedResult):
+    """A verified result and what ``optimum.json`` records of the method that found it."""
+
+    method: str = ""
+    wall_s: float = 0.0
+    build_s: float = 0.0
+    nlp_variables: int = 0
+    extra: dict[str, Any] = field(default_factory=dict)
 
 
 def objective_value(problem: DesignProblem, vals: dict[str, float]) -> float:
@@ -58,15 +107,9 @@ def objective_value(problem: DesignProblem, vals: dict[str, float]) -> float:
     return problem.objective_value(vals)
 
 
-def feasible_limits(problem: DesignProblem, tr: Transcription) -> dict[str, float]:
-    """Default (nominal-sourced) limits raised to the collocation's own nominal
-    value where that is larger, so the nominal design is feasible in both."""
-    nominal_c = tr.measure(tr.w_nominal)
-    out = dict(problem.limits)
-    for c, src in problem.limit_source.items():
-        if src == "nominal":
-            out[c] = max(out[c], nominal_c[c])
-    return out
+def feasible_limits(problem: DesignProblem, method: Method) -> dict[str, float]:
+    """The limits ``method`` holds ``problem`` to (see :meth:`optimizer.methods.Method.limits`)."""
+    return method.limits()
 
 
 def classify(converged: bool, solver_status: str, resim: dict[str, float],
@@ -94,6 +137,42 @@ def classify(converged: bool, solver_status: str, resim: dict[str, float],
                       "--limit values or another --grid-rate")
 
 
+def verify(problem: DesignProblem, solution: Solution, tolerance: float = TOLERANCE,
+           compare_nominal: bool = True) -> VerifiedResult:
+    """Re-simulate ``solution``'s design once with the exact stepper and decide its status.
+
+    Parameters
+    ----------
+    problem : DesignProblem
+        The problem with the limits the solution was held to.
+    solution : Solution
+        A method's result.
+    tolerance : float
+        Relative excess over a limit accepted on re-simulation.
+    compare_nominal : bool
+        A converged design worse than a feasible nominal design is ``failed``
+        (``qcar optimize``); a sweep point that costs comfort by design is not.
+    """
+    sim = problem.simulate(solution.values)
+    resim = measure_simulation(sim, MEASURES)
+    obj_resim = problem.objective_value(resim)
+    solver_vals = {n: solution.measures[n] for n in problem.measures if n in solution.measures}
+    active = {c: bool(solver_vals.get(c, resim[c]) >= lim * (1 - 1e-3)) for c, lim in problem.limits.items()}
+    status, msg = classify(solution.success, solution.status, resim, problem.limits, tolerance)
+    if compare_nominal:
+        nominal_ok = all(problem.nominal[c] <= lim * (1 + tolerance) for c, lim in problem.limits.items())
+        worse = obj_resim > problem.objective_value(problem.nominal) * (1 + 1e-9)
+        if status == "optimal" and nominal_ok and worse:
+            # a converged local optimum worse than a feasible start is not a success
+            status, msg = "failed", "the solver converged to a design worse than nominal"
+        elif status == "optimal" and not nominal_ok:
+            # limits tighter than the nominal design's own values: the optimum may cost comfort
+            msg += " (the nominal design does not meet these limits, so the optimum may be worse than it)"
+    return VerifiedResult(problem=problem, solution=solution, status=status, message=msg, resim=resim,
+                          solver_values=solver_vals, objective_resim=obj_resim, active=active,
+                          simulation=sim, tolerance=tolerance)
+
+
 def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | None = None,
              tolerance: float = TOLERANCE) -> OptimizationResult:
     """Solve ``problem`` and verify the optimum with the exact simulator.
@@ -101,7 +180,7 @@ def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | N
     Parameters
     ----------
     problem : DesignProblem
-        The resolved problem (see :func:`optimizer.problem.build_problem`).
+        The resolved problem (see :func:`optimizer.problem.resolve`); it is not changed.
     method : {"collocation", "shooting"}
         Direct collocation with IPOPT, or SLSQP over the exact simulator.
     grid : Grid, optional
@@ -110,139 +189,16 @@ def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | N
         Relative excess over a limit accepted on re-simulation.
     """
     t0 = time.perf_counter()
-    extra: dict[str, Any] = {}
+    m = make_method(method, problem, grid)
+    problem = problem.with_limits(m.limits())  # a new problem: the caller's is unchanged
+    sol = m.solve(problem.limits)
+    res = verify(problem, sol, tolerance)
+    extra = dict(m.record())
+    extra.pop("ipopt_options", None)  # recorded by the writer, from the method's module
     if method == "collocation":
-        tr = Transcription(problem, grid)
-        limits = feasible_limits(problem, tr)
-        problem = problem.with_limits(limits)  # a new problem: the caller's is unchanged
-        sol = tr.solve(limits)
-        build_s, nv = tr.build_s, tr.nlp_variables
-        converged = sol.success
-        solver_status = sol.status
-        extra["grid"] = {"intervals_per_s": tr.grid.intervals_per_s, "degree": tr.grid.degree,
-                         "scheme": "radau", "intervals": tr.k, "lead_in_intervals": tr.k_lead}
-        extra["nlp_constraints"] = tr.nlp_constraints
         extra["solve_s"] = sol.wall_s
-        extra["transcription"] = tr
-        extra["solution"] = sol
-    elif method == "shooting":
-        sh = Shooting(problem).solve()
-        sol = sh
-        build_s, nv = 0.0, len(problem.design)
-        converged = sh.success
-        solver_status = sh.status
-        extra["simulations"] = sh.evaluations
-    else:
-        from .errors import UsageError
-
-        raise UsageError(f"unknown method '{method}' (collocation, shooting)")
-    resim = problem.evaluate(sol.values)
-    obj_resim = objective_value(problem, resim)
-    solver_vals = {n: sol.measures[n] for n in problem.measures if n in sol.measures}
-    active = {c: bool(solver_vals.get(c, resim[c]) >= lim * (1 - 1e-3)) for c, lim in problem.limits.items()}
-    status, msg = classify(converged, solver_status, resim, problem.limits, tolerance)
-    nominal_ok = all(problem.nominal[c] <= lim * (1 + tolerance) for c, lim in problem.limits.items())
-    worse = obj_resim > objective_value(problem, problem.nominal) * (1 + 1e-9)
-    if status == "optimal" and nominal_ok and worse:
-        # a converged local optimum worse than a feasible start is not a success
-        status, msg = "failed", "the solver converged to a design worse than nominal"
-    elif status == "optimal" and not nominal_ok:
-        # limits tighter than the nominal design's own values: the optimum may cost comfort
-        msg += " (the nominal design does not meet these limits, so the optimum may be worse than it)"
-    return OptimizationResult(
-        problem=problem, method=method, status=status, message=msg, values=dict(sol.values),
-        solver_values=solver_vals, resim=resim, objective_solver=float(sol.objective),
-        objective_resim=obj_resim, iterations=int(sol.iterations), wall_s=time.perf_counter() - t0,
-        build_s=build_s, nlp_variables=int(nv), solver_status=solver_status, active=active, extra=extra)
-
-
-def document(res: OptimizationResult, versions: dict[str, str] | None = None) -> dict[str, Any]:
-    """The ``optimum.json`` document of a result."""
-    prob = res.problem
-    nominal_obj = objective_value(prob, prob.nominal)
-    unit = OBJECTIVES[prob.objective[0][0]].unit if len(prob.objective) == 1 else "-"
-    rel = abs(res.objective_solver - res.objective_resim) / max(abs(res.objective_resim), 1e-300)
-    cons = []
-    for c, lim in prob.limits.items():
-        m = CONSTRAINTS[c]
-        cons.append({
-            "name": c, "unit": m.unit, "description": m.help, "limit": lim,
-            "limit_source": prob.limit_source[c], "nominal": prob.nominal[c],
-            "optimal": res.resim[c], "solver": res.solver_values.get(c),
-            "active": res.active[c],
-            "rel_error": (abs(res.solver_values[c] - res.resim[c]) / max(res.resim[c], 1e-300)
-                          if c in res.solver_values else None),
-            "ok": res.resim[c] <= lim * (1 + TOLERANCE),
-        })
-    solver = {"method": res.method, "iterations": res.iterations, "wall_s": res.wall_s,
-              "nlp_variables": res.nlp_variables, "status": res.solver_status,
-              "build_s": res.build_s}
-    for key in ("grid", "nlp_constraints", "solve_s", "simulations"):
-        if key in res.extra:
-            solver[key] = res.extra[key]
-    if res.method == "collocation":
-        solver["ipopt_options"] = {k.removeprefix("ipopt."): v for k, v in
-                                   __import__("qcar.optimizer.collocation", fromlist=["IPOPT_OPTIONS"])
-                                   .IPOPT_OPTIONS.items() if k.startswith("ipopt.")}
-    doc = {
-        "status": res.status,
-        "message": res.message,
-        "objective": {"name": prob.objective_spec, "unit": unit, "nominal": nominal_obj,
-                      "optimal": res.objective_resim,
-                      "improvement_pct": 100.0 * (1.0 - res.objective_resim / nominal_obj)
-                      if nominal_obj else None},
-        "parameters": {n: res.values.get(n, prob.base[n]) for n in prob.model.tunable},
-        "nominal_parameters": {n: prob.base[n] for n in prob.model.tunable},
-        "constraints": cons,
-        "verification": {"objective_resimulated": res.objective_resim,
-                         "objective_solver": res.objective_solver, "rel_error": rel,
-                         "constraints_ok": all(c["ok"] for c in cons), "tolerance": TOLERANCE,
-                         "simulator": "exact LTI (matrix exponential, first-order hold), dt = "
-                                      f"{prob.scenario.dt:g} s"},
-        "solver": solver,
-        "design": list(prob.design),
-        "bounds": {k: list(v) for k, v in prob.bounds.items()},
-        "scenario": prob.scenario.to_dict(),
-        "model": prob.model.name,
-        "vehicle": dict(prob.base),
-        "measures": {"nominal": dict(prob.nominal), "optimal": dict(res.resim)},
-    }
-    if not res.ok:
-        # nothing may look like an optimum: the solver's last point is kept apart
-        doc["last_iterate"] = {"objective": doc["objective"]["optimal"], "parameters": doc["parameters"],
-                               "constraints": {c["name"]: c["optimal"] for c in cons}}
-        doc["objective"]["optimal"] = None
-        doc["objective"]["improvement_pct"] = None
-        doc["parameters"] = None
-        for c in cons:
-            c["optimal"] = None
-    if versions:
-        doc["versions"] = versions
-    return doc
-
-
-def improvement_table(doc: dict[str, Any]) -> str:
-    """Before/after table of the objective, parameters and constraints.
-
-    For a result that is not optimal the second column is the solver's last
-    point, and says so.
-    """
-    ok = doc["status"] == "optimal"
-    last = doc.get("last_iterate") or {}
-    label = "optimal" if ok else "last point"
-    lines = [f"  {'':<22s} {'nominal':>12s} {label:>12s} {'change':>9s}"]
-
-    def row(name, a, b, unit=""):
-        ch = f"{100 * (b / a - 1):+.1f}%" if a else ""
-        lines.append(f"  {name:<22s} {a:>12.5g} {b:>12.5g} {ch:>9s} {unit}")
-
-    o = doc["objective"]
-    row(f"objective {o['name']}", o["nominal"], o["optimal"] if ok else last["objective"], o["unit"])
-    params = doc["parameters"] if ok else last["parameters"]
-    for n, v in params.items():
-        row(n, doc["nominal_parameters"][n], v, UNITS[n])
-    for c in doc["constraints"]:
-        tag = "active" if (ok and c["active"]) else ("VIOLATED" if not c["ok"] else "")
-        val = c["optimal"] if ok else last["constraints"][c["name"]]
-        row(f"{c['name']} (<= {c['limit']:.4g})", c["nominal"], val, f"{c['unit']} {tag}")
-    return "\n".join(lines)
+        extra["transcription"] = m.transcription
+    extra["solution"] = sol
+    fields_ = {k: getattr(res, k) for k in VerifiedResult.__dataclass_fields__}
+    return OptimizationResult(**fields_, method=method, wall_s=time.perf_counter() - t0,
+                              build_s=m.build_s, nlp_variables=m.nlp_variables, extra=extra)

@@ -9,7 +9,6 @@ which makes it an independent cross-check of the optimum.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 
 import numpy as np
 from qcar.models.simulate import simulate
@@ -17,22 +16,9 @@ from scipy.optimize import minimize
 
 from .objectives import CONSTRAINTS, OBJECTIVES
 from .problem import DesignProblem
+from .solution import Solution
 
 _SIGNALS = ("seat_acc", "seat_defl", "susp_defl", "tire_force")
-
-
-@dataclass
-class ShootingSolution:
-    """Result of the SLSQP reference solve."""
-
-    success: bool
-    status: str
-    values: dict[str, float]
-    measures: dict[str, float]
-    objective: float
-    iterations: int
-    wall_s: float
-    evaluations: int
 
 
 class Shooting:
@@ -47,6 +33,7 @@ class Shooting:
         self.f_nom = max(problem.objective_value(problem.nominal), 1e-300)
         self._cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
         self.evaluations = 0
+        self.limits = dict(problem.limits)
 
     def _simulate(self, thetas: np.ndarray):
         p = dict(self.problem.base)
@@ -77,7 +64,7 @@ class Shooting:
             m = table[name]
             f += w * np.array([m.from_samples(sim.signals[m.signal][i], dt) for i in range(thetas.shape[0])])
         parts = []
-        for c, lim in self.problem.limits.items():
+        for c, lim in self.limits.items():
             m = CONSTRAINTS[c]
             sig = sim.signals[m.signal] / (sim.static_load[:, None] if m.per_static_load else 1.0)
             if m.power == 0:
@@ -100,14 +87,21 @@ class Shooting:
             self._cache = {key: (f[0], df, c[0], dc)}
         return self._cache[key]
 
-    def solve(self, max_iter: int = 200) -> ShootingSolution:
-        """Run SLSQP from the nominal design."""
+    def solve(self, limits: dict[str, float] | None = None, start: dict[str, float] | None = None,
+              max_iter: int = 200) -> Solution:
+        """Run SLSQP under ``limits`` (default the problem's) from the design ``start``
+        (tuned values; default the nominal design)."""
         t0 = time.perf_counter()
+        if limits is not None:
+            self.limits = dict(limits)
+            self.names = tuple(dict.fromkeys([n for n, _ in self.problem.objective] + list(self.limits)))
+            self._cache = {}
         lb = np.array([self.problem.bounds[n][0] for n in self.problem.design]) / self.scale
         ub = np.array([self.problem.bounds[n][1] for n in self.problem.design]) / self.scale
-        x0 = np.clip(np.array([self.problem.base[n] for n in self.problem.design]) / self.scale, lb, ub)
+        first = {**self.problem.base, **(start or {})}
+        x0 = np.clip(np.array([first[n] for n in self.problem.design]) / self.scale, lb, ub)
         cons = []
-        if self.problem.limits:
+        if self.limits:
             cons = [{"type": "ineq", "fun": lambda x: self._evaluate(x)[2],
                      "jac": lambda x: self._evaluate(x)[3]}]
         res = minimize(lambda x: self._evaluate(x)[0], x0, jac=lambda x: self._evaluate(x)[1],
@@ -117,7 +111,7 @@ class Shooting:
         vals = self._measures(theta[None, :])[0]
         measures = dict(zip(self.names, vals.tolist()))
         values = {n: float(theta[i] * self.scale[i]) for i, n in enumerate(self.problem.design)}
-        return ShootingSolution(success=bool(res.success), status=str(res.message), values=values,
+        return Solution(success=bool(res.success), status=str(res.message), values=values,
                                 measures=measures,
                                 objective=self.problem.objective_value(measures),
                                 iterations=int(res.nit), wall_s=time.perf_counter() - t0,

@@ -181,3 +181,39 @@ def test_models_declare_tunables_masses_and_constraints():
         assert m.static_wheel_load(p) == pytest.approx(9.80665 * sum(p[k] for k in m.masses))
         # every mass parameter of the model is carried by the tyre
         assert set(m.masses) == {k for k in m.parameters if UNITS[k] == "kg"}
+
+
+#: The layers, bottom up (README "Architecture"): a module may import its own layer and
+#: the layers below, never one above. The package roots hold the version only.
+LAYERS = [
+    ("roots", ["qcar", "qcar.optimizer"]),
+    ("models", ["qcar.models"]),
+    ("problem and objectives", ["errors", "solution", "objectives", "spec", "problem", "config", "options"]),
+    ("methods", ["collocation", "shooting", "methods"]),
+    ("driver and sweeps", ["driver", "executor", "pareto"]),
+    ("outputs", ["writers", "output", "plots", "pareto.writers"]),
+    ("study, commands and the Python API", ["study", "commands", "api"]),
+    ("command line", ["cli", "qcar.__main__"]),
+]
+
+
+def _layer(name: str) -> int:
+    best, rank = -1, None
+    for i, (_, members) in enumerate(LAYERS):
+        for m in members:
+            full = m if m.startswith("qcar") else f"qcar.optimizer.{m}"
+            if (name == full or name.startswith(full + ".")) and len(full) > best:
+                best, rank = len(full), i
+    assert rank is not None, f"{name} is in no layer: add it to LAYERS"
+    return rank
+
+
+def test_layers_point_one_way():
+    bad = [f"{a} ({LAYERS[_layer(a)][0]}) imports {b} ({LAYERS[_layer(b)][0]})"
+           for a, deps in sorted(GRAPH.items()) for b in sorted(deps) if _layer(b) > _layer(a)]
+    assert bad == []
+
+
+def test_layer_check_sees_an_upward_import():
+    assert _layer("qcar.optimizer.writers") > _layer("qcar.optimizer.driver")
+    assert _layer("qcar.optimizer.pareto.writers") > _layer("qcar.optimizer.pareto.sweep")

@@ -139,22 +139,21 @@ def run(args: argparse.Namespace) -> int:
     """Run ``qcar optimize``."""
     import sys
 
-    from qcar.models.simulate import simulate
-
-    from ..driver import document, improvement_table, optimize
+    from ..driver import optimize
     from ..output import OutputDir, default_out, versions, write_json
-    from .simulate import timeseries_columns, write_csv
+    from ..writers import improvement_table, optimum_document, timeseries_columns, write_csv
 
     prob, method, grid, _ = resolve(args)
     out_dir = args.out or default_out("optimize")
     res = optimize(prob, method=method, grid=grid)
-    doc = document(res, versions())
-    nominal = simulate(prob.model, prob.base, prob.scenario)
+    doc = optimum_document(res, versions())
+    # the simulations the problem and the verification ran: nothing is simulated again
+    nominal = prob.nominal_simulation
     with OutputDir(out_dir) as out:
         write_json(out.path("optimum.json"), doc)
         write_csv(timeseries_columns(nominal), out.path("nominal.csv"))
         if res.ok:
-            optimal = simulate(prob.model, prob.params_for(res.values), prob.scenario)
+            optimal = res.simulation
             write_csv(timeseries_columns(optimal), out.path("optimal.csv"))
             write_comparison_plots(out, nominal, optimal, prob)
         target = out.commit()

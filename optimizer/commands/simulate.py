@@ -4,6 +4,11 @@ from __future__ import annotations
 import argparse
 
 from ..options import add_model, add_scenario
+from ..writers import TIMESERIES_COLUMNS as COLUMNS
+from ..writers import timeseries_columns
+
+__all__ = ["COLUMNS", "DESCRIPTION", "add_arguments", "run", "summary_table", "timeseries_columns",
+           "write_plots"]
 
 DESCRIPTION = (
     "Simulate the quarter car over a road with the exact LTI time stepper. Writes "
@@ -12,42 +17,12 @@ DESCRIPTION = (
     "tire_force N (dynamic)), DIR/metrics.json and PNG plots."
 )
 
-#: Column order of ``timeseries.csv``.
-COLUMNS = ("t", "road", "seat_disp", "seat_vel", "seat_acc", "seat_wacc",
-           "body_disp", "body_vel", "body_acc", "body_wacc",
-           "wheel_disp", "wheel_vel", "wheel_acc",
-           "seat_defl", "susp_defl", "tire_defl", "tire_force")
-
-
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Options of ``qcar simulate``."""
     add_scenario(p)
     add_model(p)
     p.add_argument("--out", metavar="DIR", default=None,
                    help="output folder (default: a new folder under results/)")
-
-
-def timeseries_columns(sim, index: int = 0) -> dict:
-    """The ``timeseries.csv`` columns (SI, :data:`COLUMNS` order) of design ``index``."""
-    cols = {"t": sim.t, "road": sim.road}
-    for c in COLUMNS[2:]:
-        cols[c] = sim.signals[c][index]
-    return cols
-
-
-def write_csv(columns, path) -> None:
-    """CSV of ``columns`` with 10 significant digits, written atomically."""
-    from ..output import csv_text, write_text
-
-    write_text(path, csv_text(columns))
-
-
-def record(model, params, scenario) -> dict:
-    """The provenance block every result file carries."""
-    from ..output import versions
-
-    return {"model": model.name, "scenario": scenario.to_dict(),
-            "parameters": {k: float(v) for k, v in params.items()}, "versions": versions()}
 
 
 def write_plots(out, sim, label_suffix: str = "") -> None:
@@ -98,6 +73,7 @@ def run(args: argparse.Namespace) -> int:
 
     from ..options import model_and_params, scenario_from
     from ..output import OutputDir, default_out, write_json
+    from ..writers import record, timeseries_columns, write_csv
 
     scenario = scenario_from(args)
     model, params = model_and_params(args)

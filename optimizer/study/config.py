@@ -22,6 +22,7 @@ from qcar.models.vehicle import DEFAULT_MODEL, MODELS
 
 from ..errors import INPUT_ERRORS, UsageError
 from ..errors import suggest as _suggest
+from ..pareto.settings import DEFAULT_POINTS, check_settings
 from ..spec import SCENARIO_FIELDS, ProblemSpec, read_toml
 
 #: Study kinds run by this version.
@@ -368,8 +369,6 @@ def _optimize(ctx: _Ctx, raw: Any, model, scenario: dict, overrides: dict) -> di
 
 def _pareto(ctx: _Ctx, raw: Any, model, optimize: dict[str, Any]) -> dict[str, Any]:
     """``[pareto]``: tradeoff, points, range = [lo, hi], intervals_per_s, degree."""
-    from ..pareto import DEFAULT_POINTS, check_settings
-
     if raw is None:
         raise ctx.fail("a pareto study needs a [pareto] table with tradeoff = \"NAME\"")
     raw = ctx.table(raw, "[pareto]")

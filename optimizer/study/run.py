@@ -7,9 +7,10 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import UsageError
+from ..executor import Executor
 from . import report
 from .config import Study
-from .runner import Executor, finalise, run_cases
+from .runner import finalise, run_cases
 
 
 def _recorded(study: Study, executor: Executor, counts: dict | None, status: str,
@@ -46,7 +47,7 @@ def run_study(study: Study, out: str | Path | None = None, jobs: int | None = No
 
     out = check_out(out if out is not None else Path("results") / study.name)
     if study.kind == "pareto":  # one NLP, two warm-started chains: see optimizer/pareto.py
-        from ..pareto import run_study as run_pareto
+        from .pareto import run_study as run_pareto
 
         if scheduler:
             raise UsageError("a pareto study runs on this machine (two warm-started chains of one "
@@ -55,13 +56,6 @@ def run_study(study: Study, out: str | Path | None = None, jobs: int | None = No
             raise UsageError("a pareto study has no cases to resume (one front, written at the "
                              "end); run it again without --resume")
         return run_pareto(study, out, quiet=quiet, jobs=jobs)
-    if study.kind == "optimize":
-        try:
-            from .. import api  # noqa: F401
-        except ImportError as exc:
-            from ..errors import SolverFailure
-
-            raise SolverFailure(f"optimize studies need optimizer.api, not available: {exc}") from None
     if resume:
         check_resume(study, out)
     executor = Executor(jobs, scheduler)  # connects to Dask before anything is written

@@ -17,9 +17,8 @@ from __future__ import annotations
 import csv
 import io
 import os
-import signal
 import sys
-from collections.abc import Callable, Iterable
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -28,10 +27,11 @@ import numpy as np
 from qcar.models.metrics import METRIC_COLUMNS, STATIONARY_COLUMNS, metric_rows
 
 from ..errors import UsageError
+from ..executor import Executor
 from ..writers import fmt
 from .config import SCENARIO_FIELDS, Study
 
-__all__ = ["METRIC_COLUMNS", "STATIONARY_COLUMNS", "fmt", "metric_rows"]
+__all__ = ["METRIC_COLUMNS", "STATIONARY_COLUMNS", "Executor", "fmt", "metric_rows"]
 
 
 def columns(study: Study) -> list[str]:
@@ -124,27 +124,32 @@ def run_task(task: Task) -> list[tuple[int, dict[str, Any]]]:
 
 
 def _optimize_case(model, params: dict, scenario, opt: dict) -> dict[str, Any]:
-    try:
-        from .. import api
+    """One optimisation, as ``qcar optimize`` runs it; its metrics come from the
+    verification's own simulation of the optimum (nothing is simulated again)."""
+    from qcar.models.metrics import simulation_metrics
 
-        doc = api.optimize(model=model.name, parameters=params, scenario=scenario,
+    from ..driver import optimize
+    from ..problem import resolve
+    from ..spec import ProblemSpec
+    from ..writers import optimum_document
+
+    try:
+        spec = ProblemSpec(model=model.name, parameters=dict(params), scenario=scenario,
                            objective=opt["objective"], design=tuple(opt["design"]),
-                           bounds=opt["bounds"] or None, limits=opt["limits"] or None,
-                           method=opt["method"])
-        row: dict[str, Any] = {"status": doc.get("status")}
-        obj = doc.get("objective") or {}
-        row.update(objective=obj.get("name"), objective_nominal=obj.get("nominal"),
-                   objective_optimal=obj.get("optimal"))
-        best = doc.get("parameters") or {}
+                           bounds=dict(opt["bounds"]), limits=dict(opt["limits"]), method=opt["method"])
+        res = optimize(resolve(spec), method=opt["method"])
+        doc = optimum_document(res)
+        row: dict[str, Any] = {"status": doc["status"]}
+        obj = doc["objective"]
+        row.update(objective=obj["name"], objective_nominal=obj["nominal"], objective_optimal=obj["optimal"])
         for d in opt["design"]:
-            row[f"opt_{d}"] = best.get(d)
-        ver = doc.get("verification") or {}
-        row["rel_error"] = ver.get("rel_error")
-        row["constraints_ok"] = ver.get("constraints_ok")
-        row["iterations"] = (doc.get("solver") or {}).get("iterations")
-        if best and all(best.get(d) is not None for d in opt["design"]):
-            full = {**params, **{d: float(best[d]) for d in opt["design"]}}
-            row.update(_metrics_rows(model, [full], scenario)[0])
+            row[f"opt_{d}"] = res.values[d] if res.ok else None
+        row["rel_error"] = doc["verification"]["rel_error"]
+        row["constraints_ok"] = doc["verification"]["constraints_ok"]
+        row["iterations"] = res.iterations
+        if res.ok:
+            sim = res.simulation
+            row.update(metric_rows(simulation_metrics(sim), sim.static_load)[0])
         return row
     except Exception as exc:
         return {"error": _error_text(exc)}
@@ -208,84 +213,6 @@ class CaseFile:
             os.fsync(f.fileno())
 
 
-# --------------------------------------------------------------------------- execution
-def _ignore_sigint() -> None:  # worker initialiser: Ctrl-C is handled by the parent
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-class Executor:
-    """Local processes (``--jobs``), in-process (one job) or a Dask cluster."""
-
-    def __init__(self, jobs: int | None = None, scheduler: str | None = None) -> None:
-        self.jobs = jobs or os.cpu_count() or 1
-        self.scheduler = scheduler
-        self.client = None
-        if scheduler:
-            try:
-                from distributed import Client
-            except ImportError:
-                raise UsageError("--scheduler needs Dask: pip install 'qcar[distributed]'") from None
-            try:
-                self.client = Client(scheduler, timeout="10s")
-            except Exception as exc:
-                raise UsageError(f"cannot connect to the Dask scheduler at {scheduler}: "
-                                 f"{' '.join(str(exc).split())}") from None
-
-    def describe(self) -> str:
-        """Where the work runs, for the progress line."""
-        if self.client is not None:
-            return f"dask scheduler {self.scheduler}"
-        return f"{self.jobs} local process(es)"
-
-    def run(self, tasks: list[Task], done: Callable[[Task, list | None, BaseException | None], None]):
-        """Run ``tasks``; call ``done(task, result, error)`` as each finishes."""
-        if not tasks:
-            return
-        if self.client is not None:
-            from distributed import as_completed
-
-            futures = {self.client.submit(run_task, t, pure=False): t for t in tasks}
-            try:
-                for fut in as_completed(futures):
-                    t = futures[fut]
-                    try:
-                        res = fut.result()
-                    except Exception as exc:  # a lost worker: the cases stay missing
-                        done(t, None, exc)
-                        continue
-                    done(t, res, None)
-            finally:
-                self.client.cancel(list(futures))
-            return
-        if self.jobs <= 1 or len(tasks) == 1:
-            for t in tasks:
-                done(t, run_task(t), None)
-            return
-        import multiprocessing as mp
-        from concurrent.futures import ProcessPoolExecutor, as_completed
-
-        ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
-        pool = ProcessPoolExecutor(max_workers=min(self.jobs, len(tasks)), mp_context=ctx,
-                                   initializer=_ignore_sigint)
-        try:
-            futures = {pool.submit(run_task, t): t for t in tasks}
-            for fut in as_completed(futures):
-                t = futures[fut]
-                try:
-                    res = fut.result()
-                except Exception as exc:  # a killed worker process: the cases stay missing
-                    done(t, None, exc)
-                    continue
-                done(t, res, None)
-        finally:
-            pool.shutdown(wait=False, cancel_futures=True)
-
-    def close(self) -> None:
-        """Shut the Dask client down, if any."""
-        if self.client is not None:
-            self.client.close()
-
-
 def run_cases(study: Study, out: Path, executor: Executor, resume: bool = False,
               quiet: bool = False) -> dict[str, Any]:
     """Run the study's missing cases into ``out/cases.csv``; returns counts."""
@@ -323,7 +250,7 @@ def run_cases(study: Study, out: Path, executor: Executor, resume: bool = False,
         bar.update(len(rows))
 
     try:
-        executor.run(pending, done)
+        executor.run(run_task, pending, done)
     finally:
         bar.close()
     return counts

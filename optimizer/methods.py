@@ -1,0 +1,184 @@
+"""Solution methods behind one protocol: ``solve(limits, start) -> Solution``.
+
+A method is built once for a :class:`optimizer.problem.DesignProblem` and then
+solved as often as needed, with other limits (a Pareto sweep, a back-off
+loop) and other starts (a warm start from an earlier solution, a design from
+a global phase). The driver (:mod:`optimizer.driver`) verifies what it
+returns; nothing here simulates for verification.
+
+* :class:`Collocation`: direct collocation (:mod:`optimizer.collocation`), IPOPT.
+* :class:`Shooting`: SLSQP over the exact simulator (:mod:`optimizer.shooting`),
+  the independent reference.
+
+A new method implements :class:`Method`, adds its name to
+:data:`optimizer.spec.METHODS` and its class to :data:`METHODS` here.
+"""
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from .collocation import IPOPT_OPTIONS, Grid, Transcription
+from .errors import SolverFailure, UsageError
+from .problem import DesignProblem
+from .shooting import Shooting as _SLSQP
+from .solution import Solution
+
+#: A start: None (the nominal design), an earlier :class:`Solution` (a warm start
+#: where the method can use one), or a design ``{name: value}`` (SI).
+Start = Solution | Mapping[str, float] | None
+
+
+@runtime_checkable
+class Method(Protocol):
+    """What the driver and the sweeps need of a method."""
+
+    name: str
+    problem: DesignProblem
+
+    def limits(self) -> dict[str, float]:
+        """The limits to hold the problem to with this method (its defaults resolved)."""
+
+    def solve(self, limits: Mapping[str, float], start: Start = None) -> Solution:
+        """Minimise the objective under ``limits`` from ``start``."""
+
+    def record(self) -> dict[str, Any]:
+        """What ``optimum.json``'s ``solver`` section records of the method (no wall times)."""
+
+
+def ipopt_options() -> dict[str, Any]:
+    """The IPOPT options of every collocation solve, as recorded in result files."""
+    return {k.removeprefix("ipopt."): v for k, v in IPOPT_OPTIONS.items() if k.startswith("ipopt.")}
+
+
+class Collocation:
+    """Direct collocation: the NLP built once (:class:`optimizer.collocation.Transcription`)."""
+
+    name = "collocation"
+
+    def __init__(self, problem: DesignProblem, grid: Grid | None = None) -> None:
+        self.problem = problem
+        self.transcription = Transcription(problem, grid)
+        self.build_s = self.transcription.build_s
+        self.nlp_variables = int(self.transcription.nlp_variables)
+
+    def limits(self) -> dict[str, float]:
+        """Nominal-sourced limits raised to the collocation's own nominal value where
+        that is larger, so that the nominal design is feasible in both."""
+        tr = self.transcription
+        nominal_c = tr.measure(tr.w_nominal)
+        out = dict(self.problem.limits)
+        for c, src in self.problem.limit_source.items():
+            if src == "nominal":
+                out[c] = max(out[c], nominal_c[c])
+        return out
+
+    def solve(self, limits: Mapping[str, float], start: Start = None) -> Solution:
+        """One IPOPT solve; a :class:`Solution` with multipliers starts warm (primal and dual)."""
+        tr = self.transcription
+        if isinstance(start, Solution) and start.w is not None and start.lam_x is not None:
+            return tr.solve(dict(limits), start.w, start.lam_x, start.lam_g)
+        if isinstance(start, Solution):
+            return tr.solve(dict(limits), tr.guess(start.values))
+        if isinstance(start, np.ndarray):  # a decision vector of this transcription
+            return tr.solve(dict(limits), start)
+        if start is not None:
+            return tr.solve(dict(limits), tr.guess(dict(start)))
+        return tr.solve(dict(limits))
+
+    def minimise_limit(self, limits: Mapping[str, float], name: str) -> tuple[float, np.ndarray, dict]:
+        """The smallest value of constraint ``name`` that the other limits and the bounds
+        allow: the same NLP with that limit made a variable ``E`` and minimised
+        (epigraph form). Returns ``(value, primal point, {status, iterations, wall_s})``.
+
+        Raises
+        ------
+        SolverFailure
+            If that solve does not converge.
+        """
+        import casadi as ca
+
+        tr = self.transcription
+        names = tr.peak_names + tr.rms_names
+        j = names.index(name)
+        scale = max(self.problem.nominal[name], 1e-12)
+        nlp = tr.nlp
+        w, par = nlp["x"], nlp["p"]
+        g_of = ca.Function("g_of", [w, par], [nlp["g"]])
+        e = ca.MX.sym("E")
+        par_e = ca.vertcat(*[e * scale if i == j else par[i] for i in range(par.numel())])
+        solver = ca.nlpsol("colloc_epigraph", "ipopt",
+                           {"x": ca.vertcat(w, e), "f": e, "g": g_of(w, par_e), "p": par},
+                           dict(IPOPT_OPTIONS))
+        e0 = tr.measure(tr.w_nominal)[name] / scale * 1.001
+        t0 = time.perf_counter()
+        res = solver(x0=np.append(tr.w_nominal, e0), lbx=np.append(tr.lbw, 1e-6),
+                     ubx=np.append(tr.ubw, np.inf), lbg=tr.lbg, ubg=tr.ubg,
+                     p=tr.limit_vector(dict(limits)))
+        st = solver.stats()
+        x = np.asarray(res["x"]).reshape(-1)
+        info = {"status": str(st.get("return_status")), "iterations": int(st.get("iter_count", -1)),
+                "wall_s": time.perf_counter() - t0}
+        if not st.get("success", False):
+            raise SolverFailure(
+                f"cannot find the tightest feasible {name} limit (solver: {info['status']}); "
+                "the other limits may be infeasible within the bounds: loosen them, widen --bounds "
+                "or give --range LO:HI")
+        return float(x[-1] * scale), x[:-1], info
+
+    def measure(self, start: Start = None) -> dict[str, float]:
+        """The collocation's values of every measure at the nominal design (``start`` None)."""
+        tr = self.transcription
+        return tr.measure(tr.w_nominal if start is None else start)
+
+    def grid_record(self) -> dict[str, Any]:
+        """The grid, as result files record it."""
+        tr = self.transcription
+        return {"intervals_per_s": tr.grid.intervals_per_s, "degree": tr.grid.degree,
+                "scheme": "radau", "intervals": tr.k, "lead_in_intervals": tr.k_lead}
+
+    def record(self) -> dict[str, Any]:
+        """Grid, NLP size and IPOPT options."""
+        return {"grid": self.grid_record(), "nlp_constraints": int(self.transcription.nlp_constraints),
+                "ipopt_options": ipopt_options()}
+
+
+class Shooting:
+    """SLSQP over the exact simulator, central-difference gradients (the reference)."""
+
+    name = "shooting"
+
+    def __init__(self, problem: DesignProblem, grid: Grid | None = None) -> None:
+        self.problem = problem
+        self.build_s = 0.0
+        self.nlp_variables = len(problem.design)
+        self._slsqp = _SLSQP(problem)
+
+    def limits(self) -> dict[str, float]:
+        """The problem's limits, as they are (the simulator is the verifier's own)."""
+        return dict(self.problem.limits)
+
+    def solve(self, limits: Mapping[str, float], start: Start = None) -> Solution:
+        """One SLSQP run from ``start`` (a solution's design, a design, or nominal)."""
+        values = start.values if isinstance(start, Solution) else (dict(start) if start else None)
+        return self._slsqp.solve(dict(limits), values)
+
+    def record(self) -> dict[str, Any]:
+        """Designs simulated by the method (gradients included)."""
+        return {"simulations": self._slsqp.evaluations}
+
+
+#: Methods by name (the names are :data:`optimizer.spec.METHODS`).
+METHODS: dict[str, type] = {"collocation": Collocation, "shooting": Shooting}
+
+
+def make_method(name: str, problem: DesignProblem, grid: Grid | None = None) -> Method:
+    """Build method ``name`` for ``problem`` (the NLP, if any, is built here, once)."""
+    try:
+        cls = METHODS[name]
+    except KeyError:
+        raise UsageError(f"unknown method '{name}' ({', '.join(METHODS)})") from None
+    return cls(problem, grid)

@@ -1,0 +1,93 @@
+"""Result types of a sweep: its points and the front, and the dominance rule."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+#: Relative difference below which two points are equal in a coordinate.
+DOMINANCE_RTOL = 1e-6
+
+
+@dataclass
+class Point:
+    """One point of the front."""
+
+    index: int
+    limit: float
+    start: str                       # "epigraph", "warm", "cold", "relaxed", "warm, cold restart"
+    converged: bool
+    solver_status: str
+    iterations: int
+    wall_s: float
+    values: dict[str, float]         # design parameters (SI)
+    solver_measures: dict[str, float]
+    resim: dict[str, float] = field(default_factory=dict)
+    metrics: dict[str, float] = field(default_factory=dict)
+    objective: float = math.nan      # re-simulated
+    status: str = ""
+    message: str = ""
+    dominated: bool | None = None
+
+    @property
+    def ok(self) -> bool:
+        """True for a verified point (status ``optimal``)."""
+        return self.status == "optimal"
+
+
+@dataclass
+class Front:
+    """A computed front and everything ``pareto.json`` records."""
+
+    problem: Any
+    tradeoff: str
+    points: list[Point]
+    range: tuple[float, float]
+    range_source: str
+    limits: dict[str, float]                 # the other constraints' limits used
+    range_info: dict[str, Any]
+    nominal_metrics: dict[str, float]
+    nominal_objective: float
+    grid: dict[str, Any]
+    nlp_variables: int
+    nlp_constraints: int
+    timing: dict[str, float]
+
+    @property
+    def front(self) -> list[Point]:
+        """The verified, non-dominated points, by increasing limit."""
+        return [p for p in self.points if p.ok and not p.dominated]
+
+
+def mark_dominated(xs: list[float], ys: list[float], ok: list[bool],
+                   rtol: float = DOMINANCE_RTOL) -> list[bool | None]:
+    """For each point, whether another verified point is at least as good in both
+    coordinates and better (beyond ``rtol``) in one; ``None`` for unverified points."""
+    out: list[bool | None] = []
+    for i in range(len(xs)):
+        if not ok[i]:
+            out.append(None)
+            continue
+        dom = False
+        for j in range(len(xs)):
+            if j == i or not ok[j]:
+                continue
+            le = xs[j] <= xs[i] * (1 + rtol) and ys[j] <= ys[i] * (1 + rtol)
+            lt = xs[j] < xs[i] * (1 - rtol) or ys[j] < ys[i] * (1 - rtol)
+            if le and lt:
+                dom = True
+                break
+        out.append(dom)
+    return out
+
+
+def front_status(front: Front) -> str:
+    """``complete`` (every point verified), ``partial`` (some), else ``infeasible``
+    (every point infeasible) or ``failed``: a front without a verified point never
+    reads like a result."""
+    st = [p.status for p in front.points]
+    if all(x == "optimal" for x in st):
+        return "complete"
+    if "optimal" in st:
+        return "partial"
+    return "infeasible" if all(x == "infeasible" for x in st) else "failed"

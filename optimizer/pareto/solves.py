@@ -1,0 +1,53 @@
+"""The two special solves that find a sweep's range, on the sweep's collocation method.
+
+* the *loose end*: the optimum with the trade-off constraint relaxed (ten times
+  its nominal value, raised again while it is still active); its value of the
+  trade-off measure is where the constraint stops being active;
+* the *tight end*: the smallest value of the trade-off measure that the other
+  limits and the bounds allow (:meth:`optimizer.methods.Collocation.minimise_limit`,
+  the epigraph form of the same NLP).
+"""
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from ..errors import SolverFailure
+from ..methods import Collocation
+from ..solution import Solution
+
+#: The trade-off limit of the relaxed solve, as a multiple of its nominal value.
+RELAX_FACTOR = 10.0
+
+
+def loosest(method: Collocation, limits: Mapping[str, float], tradeoff: str) -> tuple[Solution, float]:
+    """Optimum with the trade-off constraint relaxed, and the relaxed limit used.
+
+    Raises
+    ------
+    SolverFailure
+        If the relaxed optimisation does not converge.
+    """
+    nominal = max(method.problem.nominal[tradeoff], method.measure()[tradeoff])
+    relax = RELAX_FACTOR * nominal
+    for _ in range(3):
+        lim = dict(limits)
+        lim[tradeoff] = relax
+        sol = method.solve(lim)
+        if not sol.success:
+            raise SolverFailure(
+                f"cannot find where the {tradeoff} limit stops being active: the optimisation "
+                f"without it stopped with '{sol.status}'; check the other limits and --bounds, "
+                "or give --range LO:HI")
+        if sol.measures[tradeoff] < relax * (1 - 1e-3):
+            return sol, relax
+        relax *= RELAX_FACTOR
+    return sol, relax
+
+
+def tightest(method: Collocation, limits: Mapping[str, float],
+             tradeoff: str) -> tuple[float, np.ndarray, dict[str, Any]]:
+    """Smallest feasible trade-off value, the primal point there, and the solve's record."""
+    return method.minimise_limit(limits, tradeoff)

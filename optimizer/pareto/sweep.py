@@ -1,0 +1,216 @@
+"""The epsilon-constraint sweep: one NLP, two warm-started chains, one batched verification."""
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from qcar.models.metrics import METRIC_SIGNALS, batch_metrics, metric_rows
+from qcar.models.simulate import simulate
+
+from ..driver import TOLERANCE, classify
+from ..errors import SolverFailure
+from ..executor import Executor, report
+from ..methods import Collocation
+from ..objectives import CONSTRAINTS, OBJECTIVES, measure_simulation
+from .front import Front, Point, mark_dominated
+from .settings import DEFAULT_POINTS
+from .solves import loosest, tightest
+
+#: The tight end point's limit, relative to the smallest feasible value.
+TIGHT_MARGIN = 1e-3
+
+
+def resimulate(problem, designs: list[dict[str, float]]) -> tuple[list[dict], list[dict]]:
+    """Exact-simulator measures and flattened metrics of many designs (one batch)."""
+    names = sorted(set(OBJECTIVES) | set(CONSTRAINTS))
+    full = [problem.params_for(d) for d in designs]
+    arrays = {k: np.array([p[k] for p in full], float) for k in full[0]}
+    outputs = tuple(dict.fromkeys(METRIC_SIGNALS + ("seat_acc", "seat_defl", "susp_defl", "tire_force")))
+    sim = simulate(problem.model, arrays, problem.scenario, outputs=outputs)
+    metrics = metric_rows(batch_metrics(sim), sim.static_load)
+    for row in metrics:
+        row["tire_load_rms_ratio"] = row["tire_load_rms"] / row["tire_static_load"]
+    measures = [measure_simulation(sim, names, index=i) for i in range(len(designs))]
+    return measures, metrics
+
+
+#: At most this many processes solve at once (two range solves, then two chains).
+MAX_JOBS = 2
+
+#: State of a solving process: the sweep's collocation method. Set in the parent
+#: before the executor's worker processes fork, so they inherit the built NLP.
+_WORKER: dict[str, Any] = {}
+
+
+def default_jobs() -> int:
+    """Processes used by default: :data:`MAX_JOBS`, or fewer CPUs."""
+    return max(1, min(MAX_JOBS, os.cpu_count() or 1))
+
+
+def _task(call):
+    """Run one ``(function, args)`` task in a worker (or here, for one job)."""
+    fn, args = call
+    return fn(*args)
+
+
+def _task_loosest(limits, tradeoff):
+    out = loosest(_WORKER["method"], limits, tradeoff)
+    report("loose end")
+    return out
+
+
+def _task_tightest(limits, tradeoff):
+    out = tightest(_WORKER["method"], limits, tradeoff)
+    report("tight end")
+    return out
+
+
+def _task_chain(limits, tradeoff, todo, seed):
+    """Solve ``todo`` [(index, limit)] in order, each point warm-started (primal
+    and dual) from the last converged one. The first starts from ``seed``: a
+    converged :class:`Solution` (the relaxed optimum: warm), a primal point
+    (an array: the epigraph optimum), or, if None, the nominal design (cold).
+    A warm solve that does not converge within
+    :data:`optimizer.collocation.WARM_MAX_ITER` iterations is restarted cold
+    from the nominal design."""
+    method = _WORKER["method"]
+    last = None if seed is None or isinstance(seed, np.ndarray) else seed
+    out = []
+    for i, lim_val in todo:
+        lim = dict(limits)
+        lim[tradeoff] = lim_val
+        if last is not None:
+            sol, start = method.solve(lim, last), "warm"
+            if not sol.success:  # a bad start: restart cold, count both
+                warm = sol
+                sol = method.solve(lim)
+                sol.iterations += warm.iterations
+                sol.wall_s += warm.wall_s
+                start = "warm, cold restart"
+        elif seed is not None:
+            sol, start = method.solve(lim, seed), "epigraph"
+        else:
+            sol, start = method.solve(lim), "cold"
+        if sol.success:
+            last = sol
+        out.append((i, sol, start))
+        report(f"point {i}")
+    return out
+
+
+def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
+            range_: tuple[float, float] | None = None, grid=None,
+            progress: Callable[[str], None] | None = None, tolerance: float | None = None,
+            jobs: int | None = None) -> Front:
+    """Compute the front of ``problem``'s objective against ``tradeoff``.
+
+    Parameters
+    ----------
+    problem : DesignProblem
+        The resolved problem (:func:`optimizer.problem.build_problem`); the
+        trade-off constraint is added to its limits if it is not there.
+    tradeoff : str
+        A constraint name (:data:`optimizer.objectives.CONSTRAINTS`).
+    points : int
+        Number of points (>= 2), equally spaced in the limit.
+    range_ : (lo, hi), optional
+        Limits of the tightest and loosest point; found automatically if None.
+    grid : Grid, optional
+        Collocation grid.
+    progress : callable, optional
+        Called with a short label after each solve (for a progress bar).
+    tolerance : float, optional
+        Relative excess over a limit accepted on re-simulation (default the
+        driver's, 1 %).
+    jobs : int, optional
+        Processes for the solves (default: :data:`MAX_JOBS` or the number of
+        CPUs if fewer). The two range solves, then the two chains, run side by
+        side; the front is the same for any value.
+
+    Raises
+    ------
+    SolverFailure
+        When the range cannot be found (the other limits are infeasible, or
+        the trade-off measure does not conflict with the objective).
+    """
+    tol = TOLERANCE if tolerance is None else tolerance
+    tick = progress or (lambda _label: None)
+    t_all = time.perf_counter()
+    # new problems, each a copy: the caller's is unchanged
+    problem = problem.with_limits({tradeoff: problem.limits.get(tradeoff, problem.nominal[tradeoff])},
+                                  {tradeoff: "sweep"})
+    method = Collocation(problem, grid)
+    limits = method.limits()
+    others = {c: v for c, v in limits.items() if c != tradeoff}
+    problem = problem.with_limits(others)
+    timing = {"build_s": method.build_s}
+    info: dict[str, Any] = {}
+    relaxed = None
+    w_start = None
+    _WORKER.clear()
+    _WORKER["method"] = method  # before the executor forks its workers: they inherit the NLP
+    executor = Executor(default_jobs() if jobs is None else jobs)
+    try:
+        t0 = time.perf_counter()
+        if range_ is None:
+            (relaxed, relax), (lo_min, w_start, epi) = executor.map(
+                _task, [(_task_loosest, (limits, tradeoff)), (_task_tightest, (limits, tradeoff))], tick)
+            hi = float(relaxed.measures[tradeoff])
+            lo = lo_min * (1 + TIGHT_MARGIN)
+            info = {"source": "auto", "tightest_feasible": lo_min, "tight_margin": TIGHT_MARGIN,
+                    "loosest_active": hi, "relaxed_limit": relax,
+                    "relaxed_solve": {"status": relaxed.status, "iterations": relaxed.iterations},
+                    "epigraph_solve": {k: v for k, v in epi.items() if k != "wall_s"}}
+            if not hi > lo * (1 + 1e-6):
+                raise SolverFailure(
+                    f"no trade-off: with the other limits, the smallest feasible {tradeoff} "
+                    f"({lo_min:.6g}) is already its value at the optimum ({hi:.6g}); the "
+                    f"{tradeoff} constraint never binds. Loosen the other limits or give --range LO:HI")
+            source = "auto"
+        else:
+            lo, hi = range_
+            info = {"source": "user"}
+            source = "user"
+        timing["range_s"] = time.perf_counter() - t0
+        grid_limits = [float(v) for v in np.linspace(lo, hi, points)]
+        t0 = time.perf_counter()
+        todo = list(enumerate(grid_limits))
+        if relaxed is not None:
+            todo = todo[:-1]             # the relaxed solve is the last point
+        half = (len(todo) + 1) // 2
+        chains = [(_task_chain, (limits, tradeoff, todo[:half], w_start)),
+                  (_task_chain, (limits, tradeoff, todo[half:][::-1], relaxed))]
+        solved = [r for chain in executor.map(_task, chains, tick) for r in chain]
+    finally:
+        executor.close()
+        _WORKER.clear()
+    if relaxed is not None:
+        solved.append((points - 1, relaxed, "relaxed"))
+    pts: list[Point] = []
+    for i, sol, start in sorted(solved, key=lambda r: r[0]):
+        pts.append(Point(index=i, limit=grid_limits[i], start=start, converged=bool(sol.success),
+                         solver_status=sol.status, iterations=int(sol.iterations),
+                         wall_s=float(sol.wall_s), values=dict(sol.values),
+                         solver_measures=dict(sol.measures)))
+    timing["sweep_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    measures, metrics = resimulate(problem, [p.values for p in pts] + [{}])
+    for p, m, row in zip(pts, measures, metrics):
+        p.resim, p.metrics = m, row
+        p.objective = problem.objective_value(m)
+        p.status, p.message = classify(p.converged, p.solver_status, m, {**others, tradeoff: p.limit},
+                                       tol)
+    flags = mark_dominated([p.resim[tradeoff] for p in pts], [p.objective for p in pts],
+                           [p.ok for p in pts])
+    for p, f in zip(pts, flags):
+        p.dominated = f
+    timing["resim_s"] = time.perf_counter() - t0
+    timing["total_s"] = time.perf_counter() - t_all
+    return Front(problem=problem, tradeoff=tradeoff, points=pts, range=(float(lo), float(hi)),
+                 range_source=source, limits=others, range_info=info,
+                 nominal_metrics=metrics[-1], nominal_objective=problem.objective_value(measures[-1]),
+                 grid=method.grid_record(), nlp_variables=method.nlp_variables,
+                 nlp_constraints=int(method.transcription.nlp_constraints), timing=timing)

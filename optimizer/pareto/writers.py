@@ -1,0 +1,224 @@
+"""The files of a front: ``pareto.csv``, ``pareto.json``, ``pareto.png``, and its terminal lines.
+
+Pure functions of a computed :class:`optimizer.pareto.front.Front`: nothing here
+solves or simulates.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import math
+import sys
+from typing import Any
+
+from qcar.models.metrics import METRIC_COLUMNS
+from qcar.models.parameters import UNITS
+from qcar.models.vehicle import ALL_TUNABLE
+
+from .. import plots
+from ..driver import TOLERANCE
+from ..methods import ipopt_options
+from ..objectives import CONSTRAINTS, OBJECTIVES
+from ..output import OutputDir, write_json, write_text
+from ..writers import fmt, simulator_text
+from .front import DOMINANCE_RTOL, Front, front_status
+
+#: Metric columns that lead the CSV (as issue 5 names them), then the rest.
+LEAD_METRICS = ("seat_wrms", "suspension_defl_max", "seat_suspension_defl_max", "tire_load_ratio_max")
+#: Parameter columns of the CSV: every tunable parameter of any model (empty
+#: where the front's model has no such parameter), so that fronts of every model
+#: share one layout.
+PARAM_COLUMNS = ALL_TUNABLE
+
+
+def metric_columns() -> tuple[str, ...]:
+    """Every re-simulated metric column (flattened metric names), in CSV order."""
+    rest = tuple(c for c in METRIC_COLUMNS if c not in LEAD_METRICS)
+    return LEAD_METRICS + rest + ("tire_load_rms_ratio",)
+
+
+def csv_columns() -> list[str]:
+    """The header of ``pareto.csv``."""
+    return ["point", "tradeoff_limit", "objective", *metric_columns(), *PARAM_COLUMNS,
+            "status", "dominated"]
+
+
+def _unit(problem) -> str:
+    return OBJECTIVES[problem.objective[0][0]].unit if len(problem.objective) == 1 else "-"
+
+
+def rows(front: Front) -> list[dict[str, Any]]:
+    """One dict per point with the CSV's columns."""
+    out = []
+    for p in front.points:
+        row: dict[str, Any] = {"point": p.index, "tradeoff_limit": p.limit, "objective": p.objective}
+        row.update({c: p.metrics.get(c) for c in metric_columns()})
+        row.update({n: p.values.get(n, front.problem.base.get(n)) for n in PARAM_COLUMNS})
+        row["status"] = p.status
+        row["dominated"] = p.dominated
+        out.append(row)
+    return out
+
+
+def csv_text(front: Front) -> str:
+    """``pareto.csv`` (fixed float format: the same front gives the same bytes)."""
+    cols = csv_columns()
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(cols)
+    for r in rows(front):
+        w.writerow([fmt(r.get(c)) for c in cols])
+    return buf.getvalue()
+
+
+def document(front: Front, versions: dict[str, str] | None = None) -> dict[str, Any]:
+    """The ``pareto.json`` document (no wall times: the same inputs give the same file)."""
+    prob = front.problem
+    t = CONSTRAINTS[front.tradeoff]
+    nominal_params = {n: prob.base[n] for n in PARAM_COLUMNS if n in prob.base}
+    statuses = [p.status for p in front.points]
+    doc: dict[str, Any] = {
+        "status": front_status(front),
+        "objective": {"name": prob.objective_spec, "unit": _unit(prob),
+                      "metric": OBJECTIVES[prob.objective[0][0]].metric if len(prob.objective) == 1
+                      else None,
+                      "nominal": front.nominal_objective},
+        "tradeoff": {"name": front.tradeoff, "unit": t.unit, "metric": t.metric,
+                     "description": t.help, "range": list(front.range),
+                     "range_source": front.range_source, **{k: v for k, v in front.range_info.items()
+                                                            if k not in ("source",)}},
+        "points": len(front.points),
+        "counts": {s: statuses.count(s) for s in ("optimal", "infeasible", "failed")}
+        | {"non_dominated": len(front.front)},
+        "front": [{"point": p.index, "tradeoff_limit": p.limit, "objective": p.objective,
+                   "tradeoff_value": p.resim.get(front.tradeoff),
+                   "parameters": {n: p.values.get(n, prob.base.get(n)) for n in nominal_params},
+                   "status": p.status, "message": p.message, "dominated": p.dominated}
+                  for p in front.points],
+        "nominal": {"parameters": nominal_params, "objective": front.nominal_objective,
+                    "tradeoff_value": front.nominal_metrics.get(t.metric),
+                    "metrics": dict(front.nominal_metrics)},
+        "limits": [{"name": c, "unit": CONSTRAINTS[c].unit, "limit": v,
+                    "limit_source": prob.limit_source.get(c), "nominal": prob.nominal[c]}
+                   for c, v in front.limits.items()],
+        "design": list(prob.design),
+        "bounds": {k: list(v) for k, v in prob.bounds.items()},
+        "scenario": prob.scenario.to_dict(),
+        "model": prob.model.name,
+        "vehicle": dict(prob.base),
+        "solver": {
+            "method": "collocation", "nlp_variables": front.nlp_variables,
+            "nlp_constraints": front.nlp_constraints, "grid": front.grid,
+            "nlp_builds": 1,
+            "iterations_total": int(sum(p.iterations for p in front.points if p.start != "relaxed")
+                                    + sum(front.range_info.get(k, {}).get("iterations", 0)
+                                          for k in ("relaxed_solve", "epigraph_solve"))),
+            "sweep": "two chains, from the tight end and from the loose end to the middle; each "
+                     "point warm-starts (primal and dual) from the last converged neighbour in "
+                     "its chain",
+            "points": [{"point": p.index, "limit": p.limit, "start": p.start,
+                        "iterations": p.iterations, "status": p.solver_status}
+                       for p in front.points],
+            "ipopt_options": ipopt_options(),
+        },
+        "verification": {"simulator": simulator_text(prob.scenario.dt), "tolerance": TOLERANCE,
+                         "dominance_rtol": DOMINANCE_RTOL},
+        "files": ["pareto.csv", "pareto.json", "pareto.png"],
+    }
+    if versions:
+        doc["versions"] = versions
+    return doc
+
+
+_AXIS = {
+    "susp_defl": "peak suspension deflection |x2 − x3|",
+    "seat_defl": "peak seat deflection |x1 − x2|",
+    "tire_load": "peak dynamic tyre load / static wheel load",
+    "susp_defl_rms": "r.m.s. suspension deflection x2 − x3",
+    "seat_defl_rms": "r.m.s. seat deflection x1 − x2",
+    "tire_load_rms": "r.m.s. dynamic tyre load / static wheel load",
+}
+_OBJ_AXIS = {"wrms": "Wk-weighted r.m.s. seat acceleration", "vdv": "seat VDV",
+             "rms": "r.m.s. seat acceleration", "tire-load": "r.m.s. dynamic tyre force"}
+
+
+def plot(front: Front, path) -> None:
+    """The front, dominated and failed points, the nominal design, a few labels (SI axes)."""
+    prob = front.problem
+    t = CONSTRAINTS[front.tradeoff]
+    unit = _unit(prob)
+    fig, ax = plots.subplots(figsize=(8, 5))
+    fr = front.front
+    x = [p.resim[front.tradeoff] for p in fr]
+    y = [p.objective for p in fr]
+    ax.plot(x, y, "o-", color="C0", lw=1.2, ms=5, label="non-dominated (re-simulated)")
+    dom = [p for p in front.points if p.ok and p.dominated]
+    if dom:
+        ax.plot([p.resim[front.tradeoff] for p in dom], [p.objective for p in dom], "o",
+                mfc="none", color="C1", label="dominated")
+    bad = [p for p in front.points if not p.ok and p.resim and math.isfinite(p.objective)]
+    if bad:
+        ax.plot([p.resim[front.tradeoff] for p in bad], [p.objective for p in bad], "x",
+                color="C3", label="infeasible / failed")
+    xn = front.nominal_metrics[t.metric]
+    ax.plot([xn], [front.nominal_objective], "*", ms=13, color="k", label="nominal design")
+    ax.annotate("nominal", (xn, front.nominal_objective), textcoords="offset points",
+                xytext=(6, 6), fontsize=8)
+    if fr:
+        picks = sorted({0, len(fr) // 2, len(fr) - 1})
+        lines = []
+        for k in picks:
+            p = fr[k]
+            ax.annotate(f"#{p.index}", (x[k], y[k]), textcoords="offset points", xytext=(5, 5),
+                        fontsize=8, color="C0")
+            lines.append(f"#{p.index}: " + ", ".join(
+                f"{n} = {p.values[n]:.4g} {UNITS[n]}" for n in prob.design))
+        ax.text(0.98, 0.62, "\n".join(lines), transform=ax.transAxes, ha="right", va="top",
+                fontsize=7, family="monospace",
+                bbox={"boxstyle": "round", "fc": "white", "ec": "0.7", "alpha": 0.9})
+    ax.set_xlabel(f"{_AXIS[front.tradeoff]} ({t.unit})")
+    o = prob.objective[0][0] if len(prob.objective) == 1 else None
+    ax.set_ylabel(f"{_OBJ_AXIS.get(o, prob.objective_spec)} ({unit})")
+    ax.set_title(f"Trade-off: {prob.objective_spec} vs {front.tradeoff} "
+                 f"({len(fr)} of {len(front.points)} points on the front)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper right", fontsize=8)
+    plots.save(fig, path)
+
+
+def write(front: Front, out_dir, versions: dict[str, str] | None = None):
+    """Write ``pareto.csv``, ``pareto.json`` and ``pareto.png`` into ``out_dir`` atomically."""
+    with OutputDir(out_dir) as out:
+        write_text(out.path("pareto.csv"), csv_text(front))
+        write_json(out.path("pareto.json"), document(front, versions))
+        plot(front, out.path("pareto.png"))
+        return out.commit()
+
+
+def progress_bar(total: int, desc: str, quiet: bool):
+    """A tqdm bar on stderr, as the study runner's; returns (bar, tick)."""
+    from tqdm import tqdm  # deferred: only the commands draw bars
+
+    bar = tqdm(total=total, desc=desc, unit="solve", file=sys.stderr, disable=quiet,
+               dynamic_ncols=True, smoothing=0.1)
+
+    def tick(label: str) -> None:
+        bar.set_postfix_str(label, refresh=False)
+        bar.update(1)
+
+    return bar, tick
+
+
+def summary_lines(front: Front) -> list[str]:
+    """A small table of the points for the terminal."""
+    prob = front.problem
+    t = CONSTRAINTS[front.tradeoff]
+    lines = [f"  {'point':>5s} {'limit':>11s} {front.tradeoff:>13s} {prob.objective_spec:>12s} "
+             f"{'status':>10s}  front"]
+    for p in front.points:
+        tag = "" if p.dominated is None else ("dominated" if p.dominated else "yes")
+        lines.append(f"  {p.index:>5d} {p.limit:>11.5g} {p.resim.get(front.tradeoff, math.nan):>13.5g} "
+                     f"{p.objective:>12.5g} {p.status:>10s}  {tag}")
+    lines.append(f"  {'nominal':>5s} {'':>11s} {front.nominal_metrics[t.metric]:>13.5g} "
+                 f"{front.nominal_objective:>12.5g}")
+    return lines
