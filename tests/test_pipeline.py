@@ -8,7 +8,8 @@ import json
 import numpy as np
 import pytest
 
-sim_mod = importlib.import_module("qcar.models.simulate")  # the module (qcar.models.simulate is also a function)
+# the module: the name qcar.models.simulate is also the function
+sim_mod = importlib.import_module("qcar.models.simulate")
 
 SHORT = ["--duration", "0.5", "--lead-in", "0.2", "--grid-rate", "50"]
 
