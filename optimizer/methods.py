@@ -171,6 +171,12 @@ class Shooting:
         return {"simulations": self._slsqp.evaluations}
 
 
+def grid_of(keys: Mapping[str, Any]) -> Grid:
+    """The collocation :class:`Grid` of a validated spec's ``grid`` table (defaults where it is silent)."""
+    return Grid(intervals_per_s=keys.get("intervals_per_s", Grid.intervals_per_s),
+                degree=keys.get("degree", Grid.degree))
+
+
 #: Methods by name (the names are :data:`optimizer.spec.METHODS`).
 METHODS: dict[str, type] = {"collocation": Collocation, "shooting": Shooting}
 

@@ -164,3 +164,59 @@ def improvement_table(doc: dict[str, Any]) -> str:
         val = c["optimal"] if ok else last["constraints"][c["name"]]
         row(f"{c['name']} (<= {c['limit']:.4g})", c["nominal"], val, f"{c['unit']} {tag}")
     return "\n".join(lines)
+
+
+def write_comparison_plots(out, nominal, optimal, problem) -> None:
+    """Seat acceleration, weighted transmissibility, suspension deflection, tyre force."""
+    from qcar.models import weighting
+
+    from . import plots
+
+    t = nominal.t
+    plots.stacked(out.path("seat_acceleration.png"), t, [
+        ("seat acceleration (m/s²)", [("nominal", nominal.signals["seat_acc"][0]),
+                                      ("optimal", optimal.signals["seat_acc"][0])]),
+        ("Wk-weighted (m/s²)", [("nominal", nominal.signals["seat_wacc"][0]),
+                                ("optimal", optimal.signals["seat_wacc"][0])]),
+    ], "Seat acceleration: nominal vs optimal")
+    plots.time_series(out.path("suspension_deflection.png"), t,
+                      [("nominal", nominal.signals["susp_defl"][0] * 1e3),
+                       ("optimal", optimal.signals["susp_defl"][0] * 1e3)],
+                      "suspension deflection x2 - x3 (mm)", "Suspension deflection")
+    plots.time_series(out.path("tire_force.png"), t,
+                      [("nominal", nominal.signals["tire_force"][0]),
+                       ("optimal", optimal.signals["tire_force"][0])],
+                      "dynamic tyre force (N)", "Dynamic tyre force")
+    f = np.logspace(-1, 2, 400)
+    fig, ax = plots.subplots(figsize=(7, 3.6))
+    for label, sim in (("nominal", nominal), ("optimal", optimal)):
+        ss = problem.model.matrices(sim.params, ("seat_acc",))
+        a, b, c = ss.A[0], ss.B0[0], ss.C[0, 0]
+        h = np.array([c @ np.linalg.solve(2j * np.pi * fi * np.eye(a.shape[0]) - a, b) for fi in f])
+        ax.loglog(f, np.abs(h) * weighting.magnitude(f), label=label)
+    ax.set_xlabel("frequency f (Hz)")
+    ax.set_ylabel("|Wk · a_seat / x_road| (1/s²)")
+    ax.set_title("Wk-weighted seat acceleration transmissibility")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    plots.save(fig, out.path("weighted_transmissibility.png"))
+
+
+def write_optimize_files(out_dir, res: OptimizationResult, doc: dict[str, Any]):
+    """``optimum.json``, ``nominal.csv`` and, for an optimum, ``optimal.csv`` and the
+    comparison plots, into ``out_dir`` (appearing only when complete); returns the folder.
+
+    The CSVs and plots come from the simulations the problem and the verification
+    already ran: nothing is simulated again.
+    """
+    from .output import OutputDir, write_json
+
+    prob = res.problem
+    nominal = prob.nominal_simulation
+    with OutputDir(out_dir) as out:
+        write_json(out.path("optimum.json"), doc)
+        write_csv(timeseries_columns(nominal), out.path("nominal.csv"))
+        if res.ok:
+            write_csv(timeseries_columns(res.simulation), out.path("optimal.csv"))
+            write_comparison_plots(out, nominal, res.simulation, prob)
+        return out.commit()

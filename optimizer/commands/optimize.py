@@ -79,60 +79,16 @@ def spec_from_args(args: argparse.Namespace, cfg: dict | None = None):
         method=getattr(args, "method", None), grid=grid or None)
 
 
-def grid_of(spec):
-    """The collocation :class:`Grid` of a validated spec (defaults where it says nothing)."""
-    from ..collocation import Grid
-
-    return Grid(intervals_per_s=spec.grid.get("intervals_per_s", Grid.intervals_per_s),
-                degree=spec.grid.get("degree", Grid.degree))
-
-
 def resolve(args: argparse.Namespace, allow_pareto: bool = False, cfg: dict | None = None):
     """Merge ``--config`` (or its already loaded ``cfg``) and the options into
     (problem, method, grid, config)."""
+    from ..methods import grid_of
     from ..problem import resolve as resolve_spec
 
     if cfg is None:
         cfg = load_config(args, allow_pareto)
     spec = spec_from_args(args, cfg).validate()
-    return resolve_spec(spec), spec.method, grid_of(spec), cfg
-
-
-def write_comparison_plots(out, nominal, optimal, problem) -> None:
-    """Seat acceleration, weighted transmissibility, suspension deflection, tyre force."""
-    import numpy as np
-    from qcar.models import weighting
-
-    from .. import plots
-
-    t = nominal.t
-    plots.stacked(out.path("seat_acceleration.png"), t, [
-        ("seat acceleration (m/s²)", [("nominal", nominal.signals["seat_acc"][0]),
-                                      ("optimal", optimal.signals["seat_acc"][0])]),
-        ("Wk-weighted (m/s²)", [("nominal", nominal.signals["seat_wacc"][0]),
-                                ("optimal", optimal.signals["seat_wacc"][0])]),
-    ], "Seat acceleration: nominal vs optimal")
-    plots.time_series(out.path("suspension_deflection.png"), t,
-                      [("nominal", nominal.signals["susp_defl"][0] * 1e3),
-                       ("optimal", optimal.signals["susp_defl"][0] * 1e3)],
-                      "suspension deflection x2 - x3 (mm)", "Suspension deflection")
-    plots.time_series(out.path("tire_force.png"), t,
-                      [("nominal", nominal.signals["tire_force"][0]),
-                       ("optimal", optimal.signals["tire_force"][0])],
-                      "dynamic tyre force (N)", "Dynamic tyre force")
-    f = np.logspace(-1, 2, 400)
-    fig, ax = plots.subplots(figsize=(7, 3.6))
-    for label, sim in (("nominal", nominal), ("optimal", optimal)):
-        ss = problem.model.matrices(sim.params, ("seat_acc",))
-        a, b, c = ss.A[0], ss.B0[0], ss.C[0, 0]
-        h = np.array([c @ np.linalg.solve(2j * np.pi * fi * np.eye(a.shape[0]) - a, b) for fi in f])
-        ax.loglog(f, np.abs(h) * weighting.magnitude(f), label=label)
-    ax.set_xlabel("frequency f (Hz)")
-    ax.set_ylabel("|Wk · a_seat / x_road| (1/s²)")
-    ax.set_title("Wk-weighted seat acceleration transmissibility")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
-    plots.save(fig, out.path("weighted_transmissibility.png"))
+    return resolve_spec(spec), spec.method, grid_of(spec.grid), cfg
 
 
 def run(args: argparse.Namespace) -> int:
@@ -140,23 +96,14 @@ def run(args: argparse.Namespace) -> int:
     import sys
 
     from ..driver import optimize
-    from ..output import OutputDir, default_out, versions, write_json
-    from ..writers import improvement_table, optimum_document, timeseries_columns, write_csv
+    from ..output import default_out, versions
+    from ..writers import improvement_table, optimum_document, write_optimize_files
 
     prob, method, grid, _ = resolve(args)
     out_dir = args.out or default_out("optimize")
     res = optimize(prob, method=method, grid=grid)
     doc = optimum_document(res, versions())
-    # the simulations the problem and the verification ran: nothing is simulated again
-    nominal = prob.nominal_simulation
-    with OutputDir(out_dir) as out:
-        write_json(out.path("optimum.json"), doc)
-        write_csv(timeseries_columns(nominal), out.path("nominal.csv"))
-        if res.ok:
-            optimal = res.simulation
-            write_csv(timeseries_columns(optimal), out.path("optimal.csv"))
-            write_comparison_plots(out, nominal, optimal, prob)
-        target = out.commit()
+    target = write_optimize_files(out_dir, res, doc)
     print(f"{prob.model.title}: minimise {prob.objective_spec} over {', '.join(prob.design)} "
           f"({method}, {res.nlp_variables} variables, {res.iterations} iterations, {res.wall_s:.2f} s)")
     print(improvement_table(doc))

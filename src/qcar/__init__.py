@@ -4,5 +4,47 @@ The installed distribution holds this one import package. Its physics lives in
 :mod:`qcar.models` (the repository's ``models/`` folder) and its optimizer,
 drivers and command line in :mod:`qcar.optimizer` (``optimizer/``); the
 mapping is declared once, in ``pyproject.toml``.
+
+The Python API (:mod:`qcar.optimizer.api`)::
+
+    import qcar
+    sim = qcar.simulate(duration_s=1.0)          # -> Simulation: .metrics, .to_frame(), .plot()
+    res = qcar.optimize(duration_s=1.0)          # -> OptimizationResult: .status, .success, .parameters, ...
+    front = qcar.pareto("susp_defl", points=5)   # -> Front: .to_frame()
+    study = qcar.run_study("studies/paper_variation.toml")   # -> StudyResult
+
+``import qcar`` stays cheap: these names load their modules (and NumPy, SciPy,
+CasADi) on first use.
 """
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
 __version__ = "0.1.0"
+
+#: Public names and the module each lives in, loaded on first access (PEP 562).
+_API = {
+    "simulate": "qcar.optimizer.api", "optimize": "qcar.optimizer.api", "pareto": "qcar.optimizer.api",
+    "run_study": "qcar.optimizer.api", "Simulation": "qcar.optimizer.api",
+    "OptimizationResult": "qcar.optimizer.api", "Front": "qcar.optimizer.api",
+    "StudyResult": "qcar.optimizer.api", "ProblemSpec": "qcar.optimizer.spec",
+    "UsageError": "qcar.optimizer.errors", "Scenario": "qcar.models.scenario",
+    "MODELS": "qcar.models.vehicle",
+}
+
+__all__ = ["__version__", *_API]
+
+
+def __getattr__(name: str) -> Any:
+    """Load a public name from its module on first access."""
+    mod = _API.get(name)
+    if mod is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(mod), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
