@@ -50,6 +50,12 @@ def main(argv: list[str] | None = None) -> int:
     # after parsing: the error types come with the models (numpy), which --help does not need
     from .errors import INPUT_ERRORS, SolverFailure
 
+    # Process-wide settings are made here, at the entry, and nowhere else. CasADi's own
+    # OpenBLAS (loaded with the IPOPT plugin at the first solve) serves MUMPS, whose fronts
+    # on the banded KKT system are too small for BLAS threads: measured, its idle threads
+    # spinning beside two solving processes cost qcar pareto 12 % of its wall time (35.7 s
+    # against 31.8 s) and qcar optimize nothing. A user's own setting wins.
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     debug = os.environ.get("QCAR_DEBUG") == "1"
     try:
         return int(args._run(args) or 0)

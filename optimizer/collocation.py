@@ -37,11 +37,7 @@ __all__ = ["IPOPT_OPTIONS", "WARM_MAX_ITER", "Grid", "Solution", "Transcription"
 
 THREADS = max(1, min(2, os.cpu_count() or 1))  # the grid map evaluates in parallel
 
-# CasADi's own OpenBLAS (loaded with the IPOPT plugin, after numpy's) serves MUMPS,
-# whose fronts on this banded KKT system are too small for BLAS threads: measured,
-# its idle threads spinning beside two solving processes cost qcar pareto 12 % of
-# its wall time (35.7 s against 31.8 s) and qcar optimize nothing. A user's setting wins.
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+# CasADi's OpenBLAS threads: a process-wide setting, made at the CLI entry (optimizer/cli.py).
 
 IPOPT_OPTIONS = {
     # Measured on this problem: MUMPS' default permuting scaling took 38 s, without it 0.9 s.

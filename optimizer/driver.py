@@ -58,8 +58,8 @@ class VerifiedResult:
     solution: Solution
     status: str
     message: str
-    resim: dict[str, float]
-    solver_values: dict[str, float]
+    resim: dict[str, float]             # objective terms and constraints, exact simulator
+    solver_values: dict[str, float]     # the same as the method saw them
     objective_resim: float
     active: dict[str, bool]
     simulation: Simulation = field(repr=False)
