@@ -3,7 +3,7 @@
 Status rules (never optimistic):
 
 * ``optimal``: the solver converged and the exact re-simulation meets every
-  limit within ``tolerance`` (default 1 %);
+  limit within ``tolerance`` (default 0.1 %);
 * ``infeasible``: the solver proved or ended in local infeasibility; the
   constraints still violated at its last point are named;
 * ``failed``: any other solver failure, or a converged design that violates
@@ -12,18 +12,24 @@ Status rules (never optimistic):
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from qcar.models.simulate import Simulation
 
+from . import globalsearch
+from .backoff import over, solve_with_backoff
 from .collocation import Grid
-from .methods import Method, make_method
+from .errors import UsageError
+from .methods import METHODS, make_method
 from .objectives import measure_simulation
 from .problem import MEASURES, DesignProblem
 from .solution import Solution
 
-TOLERANCE = 0.01
+#: Relative excess over a limit accepted on exact re-simulation. The peak limits
+#: are razor-sharp (0.12 % of slack in the tyre-load limit moved the default
+#: optimum by 1.3 %), so only a strict tolerance gives an honest answer.
+TOLERANCE = 0.001
 INFEASIBLE_STATUSES = ("Infeasible_Problem_Detected", "Restoration_Failed", "Local_Infeasibility")
 
 
@@ -107,11 +113,6 @@ def objective_value(problem: DesignProblem, vals: dict[str, float]) -> float:
     return problem.objective_value(vals)
 
 
-def feasible_limits(problem: DesignProblem, method: Method) -> dict[str, float]:
-    """The limits ``method`` holds ``problem`` to (see :meth:`optimizer.methods.Method.limits`)."""
-    return method.limits()
-
-
 def classify(converged: bool, solver_status: str, resim: dict[str, float],
              limits: dict[str, float], tolerance: float = TOLERANCE) -> tuple[str, str]:
     """Status and message of a solve from its re-simulated constraint values.
@@ -138,7 +139,8 @@ def classify(converged: bool, solver_status: str, resim: dict[str, float],
 
 
 def verify(problem: DesignProblem, solution: Solution, tolerance: float = TOLERANCE,
-           compare_nominal: bool = True) -> VerifiedResult:
+           compare_nominal: bool = True, simulation=None,
+           active_limits: dict[str, float] | None = None) -> VerifiedResult:
     """Re-simulate ``solution``'s design once with the exact stepper and decide its status.
 
     Parameters
@@ -152,12 +154,19 @@ def verify(problem: DesignProblem, solution: Solution, tolerance: float = TOLERA
     compare_nominal : bool
         A converged design worse than a feasible nominal design is ``failed``
         (``qcar optimize``); a sweep point that costs comfort by design is not.
+    simulation : Simulation, optional
+        The design's exact simulation if one was already run for this check
+        (the back-off's): it is not simulated again.
+    active_limits : dict, optional
+        The limits the method saw (calibrated or backed off): a constraint is
+        active when its method value is within 0.1 % of these (default the true ones).
     """
-    sim = problem.simulate(solution.values)
+    sim = simulation if simulation is not None else problem.simulate(solution.values)
     resim = measure_simulation(sim, MEASURES)
     obj_resim = problem.objective_value(resim)
     solver_vals = {n: solution.measures[n] for n in problem.measures if n in solution.measures}
-    active = {c: bool(solver_vals.get(c, resim[c]) >= lim * (1 - 1e-3)) for c, lim in problem.limits.items()}
+    seen = active_limits if active_limits is not None else problem.limits
+    active = {c: bool(solver_vals.get(c, resim[c]) >= seen[c] * (1 - 1e-3)) for c in problem.limits}
     status, msg = classify(solution.success, solution.status, resim, problem.limits, tolerance)
     if compare_nominal:
         nominal_ok = all(problem.nominal[c] <= lim * (1 + tolerance) for c, lim in problem.limits.items())
@@ -173,8 +182,27 @@ def verify(problem: DesignProblem, solution: Solution, tolerance: float = TOLERA
                           simulation=sim, tolerance=tolerance)
 
 
+def calibrated_limits(limits: dict[str, float], solver: dict[str, float],
+                      exact: dict[str, float]) -> dict[str, float]:
+    """Limits for a solver whose measures at a design are ``solver`` where the
+    exact simulator gives ``exact``: each limit scaled by that ratio, so that a
+    design on a limit in the exact simulator is on it in the solver too.
+
+    Collocation sees a peak at its collocation points only; at the default
+    optimum its tyre-load peak reads 0.09 % above the exact one. Given the exact
+    limits, the NLP then pushes the design off the exact optimum (from the
+    shooting optimum 0.30842 m/s² to a local optimum 0.31134 m/s², measured).
+    """
+    out = {}
+    for c, lim in limits.items():
+        ok = exact.get(c, 0.0) > 0 and solver.get(c, 0.0) > 0
+        out[c] = lim * solver[c] / exact[c] if ok else lim
+    return out
+
+
 def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | None = None,
-             tolerance: float = TOLERANCE) -> OptimizationResult:
+             tolerance: float = TOLERANCE, starts: int = globalsearch.DEFAULT_STARTS,
+             global_phase: bool = True) -> OptimizationResult:
     """Solve ``problem`` and verify the optimum with the exact simulator.
 
     Parameters
@@ -187,18 +215,79 @@ def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | N
         Collocation grid (intervals per second, degree).
     tolerance : float
         Relative excess over a limit accepted on re-simulation.
+    starts : int
+        Local solves of the global phase (:func:`optimizer.globalsearch.search`).
+    global_phase : bool
+        Run the global phase first; without it the local solve starts from the
+        nominal design.
     """
+    if method not in METHODS:
+        raise UsageError(f"unknown method '{method}' ({', '.join(METHODS)})")
     t0 = time.perf_counter()
+    extra: dict[str, Any] = {}
+    gs = globalsearch.search(problem, starts) if global_phase else None
+    if gs is not None:
+        extra["global"] = gs.describe()
+    # every exact simulation of a design, every output signal: the back-off's checks and
+    # the verification share them, and the files are written from them
+    sims: dict[tuple, Any] = {}
+
+    def evaluate(values):
+        key = _design_key(values)
+        if key not in sims:
+            sims[key] = problem.simulate(values)
+        return measure_simulation(sims[key], MEASURES)
+
     m = make_method(method, problem, grid)
-    problem = problem.with_limits(m.limits())  # a new problem: the caller's is unchanged
-    sol = m.solve(problem.limits)
-    res = verify(problem, sol, tolerance)
-    extra = dict(m.record())
-    extra.pop("ipopt_options", None)  # recorded by the writer, from the method's module
     if method == "collocation":
-        extra["solve_s"] = sol.wall_s
-        extra["transcription"] = m.transcription
+        tr = m.transcription
+        w_start, nlp0 = None, None
+        if gs is not None:
+            # start from the best candidate, with the limits corrected by the
+            # collocation's bias measured there; back-off handles what remains
+            w_start = tr.guess(gs.best.solution.values)
+            nlp0 = calibrated_limits(problem.limits, tr.measure(w_start), gs.best.solution.measures)
+
+        def solve(nlp_limits, previous):
+            if previous is None:
+                return tr.solve(nlp_limits, start=w_start)
+            return m.solve(nlp_limits, previous)  # warm: primal and dual
+
+        bo = solve_with_backoff(solve, evaluate, problem.limits, tolerance, nlp_limits=nlp0)
+        sol, resim, nlp = bo.solution, bo.resim, bo.nlp_limits
+        iterations = sum(h["iterations"] for h in bo.history)
+        extra["backoff_rounds"] = bo.rounds
+        extra["backoff"] = [{k: h[k] for k in ("nlp_limits", "excess", "iterations")} for h in bo.history]
+        extra["nlp_limits"] = nlp
+        extra.update({k: v for k, v in m.record().items() if k != "ipopt_options"})
+        extra["solve_s"] = sum(h["wall_s"] for h in bo.history)
+        extra["transcription"] = tr
+        extra["result_from"] = "collocation"
+        if gs is not None:
+            cand = gs.best
+            col_ok = sol.success and not over(resim, problem.limits, tolerance)
+            cand_ok = cand.solution.success and cand.excess <= tolerance
+            if cand_ok and (not col_ok or cand.objective < problem.objective_value(resim)):
+                # the exact-simulator candidate is verified and better: keep it
+                sol, iterations = cand.solution, cand.solution.iterations
+                nlp = dict(problem.limits)
+                extra["result_from"] = "global phase (shooting)"
+    else:
+        sol = gs.best.solution if gs is not None else m.solve(problem.limits)
+        iterations = sol.iterations
+        extra["simulations"] = gs.simulations if gs is not None else m.record()["simulations"]
+        extra["backoff_rounds"] = 0  # it solves on the exact simulator itself
+        extra["result_from"] = "global phase (shooting)" if gs is not None else "shooting"
+        nlp = dict(problem.limits)
+    evaluate(sol.values)  # (a no-op when the back-off already simulated this design)
+    # the record counts every solve of the back-off
+    sol = replace(sol, iterations=int(iterations))
     extra["solution"] = sol
+    res = verify(problem, sol, tolerance, simulation=sims[_design_key(sol.values)], active_limits=nlp)
     fields_ = {k: getattr(res, k) for k in VerifiedResult.__dataclass_fields__}
     return OptimizationResult(**fields_, method=method, wall_s=time.perf_counter() - t0,
                               build_s=m.build_s, nlp_variables=m.nlp_variables, extra=extra)
+
+
+def _design_key(values) -> tuple:
+    return tuple(sorted((k, float(v)) for k, v in values.items()))

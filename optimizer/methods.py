@@ -66,27 +66,23 @@ class Collocation:
         self.nlp_variables = int(self.transcription.nlp_variables)
 
     def limits(self) -> dict[str, float]:
-        """Nominal-sourced limits raised to the collocation's own nominal value where
-        that is larger, so that the nominal design is feasible in both."""
-        tr = self.transcription
-        nominal_c = tr.measure(tr.w_nominal)
-        out = dict(self.problem.limits)
-        for c, src in self.problem.limit_source.items():
-            if src == "nominal":
-                out[c] = max(out[c], nominal_c[c])
-        return out
+        """The problem's exact limits: the collocation's bias at a peak is corrected by
+        calibration and back-off (:mod:`optimizer.backoff`), not by loosening them."""
+        return dict(self.problem.limits)
 
     def solve(self, limits: Mapping[str, float], start: Start = None) -> Solution:
-        """One IPOPT solve; a :class:`Solution` with multipliers starts warm (primal and dual)."""
+        """One IPOPT solve; a :class:`Solution` with multipliers starts warm (primal and dual),
+        a design (or another method's solution) from its own trajectory with
+        :data:`optimizer.collocation.STARTED_OPTIONS`."""
         tr = self.transcription
         if isinstance(start, Solution) and start.w is not None and start.lam_x is not None:
             return tr.solve(dict(limits), start.w, start.lam_x, start.lam_g)
-        if isinstance(start, Solution):
-            return tr.solve(dict(limits), tr.guess(start.values))
+        if isinstance(start, Solution):  # another method's design: IPOPT kept near it
+            return tr.solve(dict(limits), start=tr.guess(start.values))
         if isinstance(start, np.ndarray):  # a decision vector of this transcription
             return tr.solve(dict(limits), start)
-        if start is not None:
-            return tr.solve(dict(limits), tr.guess(dict(start)))
+        if start is not None:  # a design: its trajectory, IPOPT kept near it
+            return tr.solve(dict(limits), start=tr.guess(dict(start)))
         return tr.solve(dict(limits))
 
     def minimise_limit(self, limits: Mapping[str, float], name: str) -> tuple[float, np.ndarray, dict]:

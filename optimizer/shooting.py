@@ -18,6 +18,9 @@ from .objectives import CONSTRAINTS, OBJECTIVES
 from .problem import DesignProblem
 from .solution import Solution
 
+#: The shooting result is the one :class:`optimizer.solution.Solution` type.
+ShootingSolution = Solution
+
 _SIGNALS = ("seat_acc", "seat_defl", "susp_defl", "tire_force")
 
 

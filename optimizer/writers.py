@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from qcar.models.parameters import UNITS
 
+from .backoff import margins
 from .objectives import CONSTRAINTS, OBJECTIVES
 
 if TYPE_CHECKING:
@@ -82,6 +83,7 @@ def optimum_document(res: OptimizationResult, versions: dict[str, str] | None = 
     unit = OBJECTIVES[prob.objective[0][0]].unit if len(prob.objective) == 1 else "-"
     rel = abs(res.objective_solver - res.objective_resim) / max(abs(res.objective_resim), 1e-300)
     cons = []
+    margin = margins(res.resim, prob.limits)
     for c, lim in prob.limits.items():
         m = CONSTRAINTS[c]
         cons.append({
@@ -92,11 +94,13 @@ def optimum_document(res: OptimizationResult, versions: dict[str, str] | None = 
             "rel_error": (abs(res.solver_values[c] - res.resim[c]) / max(res.resim[c], 1e-300)
                           if c in res.solver_values else None),
             "ok": res.resim[c] <= lim * (1 + res.tolerance),
+            "margin": margin[c],
         })
     solver = {"method": res.method, "iterations": res.iterations, "wall_s": res.wall_s,
               "nlp_variables": res.nlp_variables, "status": res.solver_status,
               "build_s": res.build_s}
-    for key in ("grid", "nlp_constraints", "solve_s", "simulations"):
+    for key in ("grid", "nlp_constraints", "solve_s", "simulations", "backoff_rounds", "backoff",
+                "nlp_limits", "result_from", "global"):
         if key in res.extra:
             solver[key] = res.extra[key]
     if res.method == "collocation":

@@ -28,6 +28,8 @@ class Point:
     status: str = ""
     message: str = ""
     dominated: bool | None = None
+    backoff_rounds: int = 0
+    margins: dict[str, float] = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -52,6 +54,8 @@ class Front:
     nlp_variables: int
     nlp_constraints: int
     timing: dict[str, float]
+    global_search: dict[str, Any] | None = None   # the global phase (no wall time)
+    nlp_limits: dict[str, float] = field(default_factory=dict)  # the other limits as the NLP saw them
 
     @property
     def front(self) -> list[Point]:

@@ -22,8 +22,10 @@ from ..solution import Solution
 RELAX_FACTOR = 10.0
 
 
-def loosest(method: Collocation, limits: Mapping[str, float], tradeoff: str) -> tuple[Solution, float]:
+def loosest(method: Collocation, limits: Mapping[str, float], tradeoff: str,
+            start: np.ndarray | None = None) -> tuple[Solution, float]:
     """Optimum with the trade-off constraint relaxed, and the relaxed limit used.
+    ``start``: a decision vector to start from (the global phase's candidate).
 
     Raises
     ------
@@ -35,7 +37,7 @@ def loosest(method: Collocation, limits: Mapping[str, float], tradeoff: str) -> 
     for _ in range(3):
         lim = dict(limits)
         lim[tradeoff] = relax
-        sol = method.solve(lim)
+        sol = method.transcription.solve(lim, start=start)
         if not sol.success:
             raise SolverFailure(
                 f"cannot find where the {tradeoff} limit stops being active: the optimisation "

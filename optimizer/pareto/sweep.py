@@ -1,4 +1,5 @@
-"""The epsilon-constraint sweep: one NLP, two warm-started chains, one batched verification."""
+"""The epsilon-constraint sweep: one NLP, two warm-started chains, one batched verification,
+and the back-off of points over a limit (:mod:`optimizer.backoff`)."""
 from __future__ import annotations
 
 import os
@@ -10,14 +11,16 @@ import numpy as np
 from qcar.models.metrics import METRIC_SIGNALS, batch_metrics, metric_rows
 from qcar.models.simulate import simulate
 
-from ..driver import TOLERANCE, classify
+from .. import globalsearch
+from ..backoff import margins, over, solve_with_backoff
+from ..driver import TOLERANCE, calibrated_limits, classify
 from ..errors import SolverFailure
 from ..executor import Executor, report
 from ..methods import Collocation
 from ..objectives import CONSTRAINTS, OBJECTIVES, measure_simulation
 from .front import Front, Point, mark_dominated
 from .settings import DEFAULT_POINTS
-from .solves import loosest, tightest
+from .solves import RELAX_FACTOR, loosest, tightest
 
 #: The tight end point's limit, relative to the smallest feasible value.
 TIGHT_MARGIN = 1e-3
@@ -56,8 +59,8 @@ def _task(call):
     return fn(*args)
 
 
-def _task_loosest(limits, tradeoff):
-    out = loosest(_WORKER["method"], limits, tradeoff)
+def _task_loosest(limits, tradeoff, start=None):
+    out = loosest(_WORKER["method"], limits, tradeoff, start)
     report("loose end")
     return out
 
@@ -104,14 +107,14 @@ def _task_chain(limits, tradeoff, todo, seed):
 def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
             range_: tuple[float, float] | None = None, grid=None,
             progress: Callable[[str], None] | None = None, tolerance: float | None = None,
-            jobs: int | None = None) -> Front:
+            jobs: int | None = None, global_phase: bool = True, starts: int | None = None) -> Front:
     """Compute the front of ``problem``'s objective against ``tradeoff``.
 
     Parameters
     ----------
     problem : DesignProblem
-        The resolved problem (:func:`optimizer.problem.build_problem`); the
-        trade-off constraint is added to its limits if it is not there.
+        The resolved problem (:func:`optimizer.problem.resolve`); it is not
+        changed (the trade-off constraint is added to a copy's limits).
     tradeoff : str
         A constraint name (:data:`optimizer.objectives.CONSTRAINTS`).
     points : int
@@ -124,11 +127,18 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
         Called with a short label after each solve (for a progress bar).
     tolerance : float, optional
         Relative excess over a limit accepted on re-simulation (default the
-        driver's, 1 %).
+        driver's, 0.1 %); a converged point over it is backed off first.
     jobs : int, optional
         Processes for the solves (default: :data:`MAX_JOBS` or the number of
         CPUs if fewer). The two range solves, then the two chains, run side by
         side; the front is the same for any value.
+    global_phase : bool
+        Run :func:`optimizer.globalsearch.search` with the trade-off relaxed
+        first: the loose end starts from its best candidate, and every NLP
+        limit of the other constraints is calibrated there (see
+        :func:`optimizer.driver.calibrated_limits`). Only with an automatic range.
+    starts : int, optional
+        Local solves of the global phase (default its own).
 
     Raises
     ------
@@ -139,17 +149,20 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
     tol = TOLERANCE if tolerance is None else tolerance
     tick = progress or (lambda _label: None)
     t_all = time.perf_counter()
-    # new problems, each a copy: the caller's is unchanged
+    # a new problem, a copy: the caller's is unchanged
     problem = problem.with_limits({tradeoff: problem.limits.get(tradeoff, problem.nominal[tradeoff])},
                                   {tradeoff: "sweep"})
     method = Collocation(problem, grid)
     limits = method.limits()
     others = {c: v for c, v in limits.items() if c != tradeoff}
-    problem = problem.with_limits(others)
     timing = {"build_s": method.build_s}
     info: dict[str, Any] = {}
     relaxed = None
     w_start = None
+    gs, w_loose = None, None
+    if global_phase and range_ is None:
+        gs, w_loose, limits = _global_start(problem, method, limits, tradeoff, starts)
+        timing["global_s"] = gs.wall_s
     _WORKER.clear()
     _WORKER["method"] = method  # before the executor forks its workers: they inherit the NLP
     executor = Executor(default_jobs() if jobs is None else jobs)
@@ -157,7 +170,8 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
         t0 = time.perf_counter()
         if range_ is None:
             (relaxed, relax), (lo_min, w_start, epi) = executor.map(
-                _task, [(_task_loosest, (limits, tradeoff)), (_task_tightest, (limits, tradeoff))], tick)
+                _task, [(_task_loosest, (limits, tradeoff, w_loose)), (_task_tightest, (limits, tradeoff))],
+                tick)
             hi = float(relaxed.measures[tradeoff])
             lo = lo_min * (1 + TIGHT_MARGIN)
             info = {"source": "auto", "tightest_feasible": lo_min, "tight_margin": TIGHT_MARGIN,
@@ -188,9 +202,11 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
         executor.close()
         _WORKER.clear()
     if relaxed is not None:
-        solved.append((points - 1, relaxed, "relaxed"))
+        solved.append((points - 1, relaxed, "relaxed" if w_loose is None else "relaxed, global candidate"))
     pts: list[Point] = []
+    sols = {}
     for i, sol, start in sorted(solved, key=lambda r: r[0]):
+        sols[i] = sol
         pts.append(Point(index=i, limit=grid_limits[i], start=start, converged=bool(sol.success),
                          solver_status=sol.status, iterations=int(sol.iterations),
                          wall_s=float(sol.wall_s), values=dict(sol.values),
@@ -198,11 +214,20 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
     timing["sweep_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     measures, metrics = resimulate(problem, [p.values for p in pts] + [{}])
+    backed = _backoff(method, problem, pts, sols, measures, others, tradeoff, tol, limits)
+    if backed:  # the backed-off points' metrics, in one more batch
+        m2, r2 = resimulate(problem, [pts[k].values for k in backed])
+        for k, m, row in zip(backed, m2, r2):
+            measures[k], metrics[k] = m, row
+    if gs is not None and relaxed is not None:
+        _keep_candidate(problem, pts[-1], gs.best, measures, metrics, len(pts) - 1,
+                        {**others, tradeoff: pts[-1].limit}, tol)
     for p, m, row in zip(pts, measures, metrics):
         p.resim, p.metrics = m, row
         p.objective = problem.objective_value(m)
-        p.status, p.message = classify(p.converged, p.solver_status, m, {**others, tradeoff: p.limit},
-                                       tol)
+        own = {**others, tradeoff: p.limit}
+        p.margins = margins(m, own)
+        p.status, p.message = classify(p.converged, p.solver_status, m, own, tol)
     flags = mark_dominated([p.resim[tradeoff] for p in pts], [p.objective for p in pts],
                            [p.ok for p in pts])
     for p, f in zip(pts, flags):
@@ -213,4 +238,66 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
                  range_source=source, limits=others, range_info=info,
                  nominal_metrics=metrics[-1], nominal_objective=problem.objective_value(measures[-1]),
                  grid=method.grid_record(), nlp_variables=method.nlp_variables,
-                 nlp_constraints=int(method.transcription.nlp_constraints), timing=timing)
+                 nlp_constraints=int(method.transcription.nlp_constraints), timing=timing,
+                 global_search=None if gs is None else {k: v for k, v in gs.describe().items()
+                                                        if k != "wall_s"},
+                 nlp_limits={c: v for c, v in limits.items() if c != tradeoff})
+
+
+def _global_start(problem, method: Collocation, limits, tradeoff, starts):
+    """The global phase with the trade-off relaxed: (its result, the loose end's
+    start vector, the NLP limits with the other constraints calibrated at the
+    best candidate)."""
+    relaxed = dict(limits)
+    relaxed[tradeoff] = RELAX_FACTOR * problem.nominal[tradeoff]
+    gs = globalsearch.search(problem.with_limits(relaxed),
+                             globalsearch.DEFAULT_STARTS if starts is None else starts)
+    best = gs.best.solution
+    tr = method.transcription
+    w = tr.guess(best.values)
+    others = {c: v for c, v in limits.items() if c != tradeoff}
+    nlp = calibrated_limits(others, tr.measure(w), best.measures)
+    nlp[tradeoff] = limits[tradeoff]
+    return gs, w, nlp
+
+
+def _keep_candidate(problem, p, cand, measures, metrics, k, own, tol) -> None:
+    """Replace point ``p`` (index ``k``) by the global phase's exact-simulator
+    candidate when that holds the point's own limits and is better: collocation
+    from the candidate can still end in a worse verified optimum (measured on the
+    1 s default front: 0.2663 against the candidate's 0.2653, after back-off of a
+    tyre-load peak that the grid under-read by 0.46 %)."""
+    if not (cand.solution.success and not over(cand.solution.measures, own, tol)):
+        return
+    if cand.objective >= problem.objective_value(measures[k]) * (1 - 1e-9):
+        return
+    m, r = resimulate(problem, [cand.solution.values])
+    p.values, p.solver_measures = dict(cand.solution.values), dict(cand.solution.measures)
+    p.converged, p.solver_status = True, cand.solution.status
+    p.start += ", kept the global candidate"
+    measures[k], metrics[k] = m[0], r[0]
+
+
+def _backoff(method: Collocation, problem, pts, sols, measures, others, tradeoff, tol,
+             nlp_limits) -> list[int]:
+    """Back off every converged point that exceeds a limit on re-simulation
+    (:mod:`optimizer.backoff`), in place, from the NLP limits it was solved with;
+    the indices of the points changed."""
+    changed = []
+    for k, p in enumerate(pts):
+        own = {**others, tradeoff: p.limit}
+        if not p.converged or not over(measures[k], own, tol):
+            continue
+
+        def solve(nlp, prev):
+            return method.solve(nlp, prev)  # warm: primal and dual
+
+        bo = solve_with_backoff(solve, problem.evaluate, own, tol, first=sols[p.index],
+                                first_resim=measures[k], nlp_limits={**nlp_limits, tradeoff: p.limit})
+        sol = bo.solution
+        p.backoff_rounds = bo.rounds
+        p.iterations += sum(h["iterations"] for h in bo.history[1:])
+        p.converged, p.solver_status = bool(sol.success), sol.status
+        p.values, p.solver_measures = dict(sol.values), dict(sol.measures)
+        changed.append(k)
+    return changed

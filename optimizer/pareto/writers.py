@@ -37,10 +37,17 @@ def metric_columns() -> tuple[str, ...]:
     return LEAD_METRICS + rest + ("tire_load_rms_ratio",)
 
 
-def csv_columns() -> list[str]:
-    """The header of ``pareto.csv``."""
-    return ["point", "tradeoff_limit", "objective", *metric_columns(), *PARAM_COLUMNS,
+def csv_columns(margins: list[str] | tuple[str, ...] = ()) -> list[str]:
+    """The header of ``pareto.csv``, with the ``margins`` columns (see
+    :func:`margin_columns`) after the metrics."""
+    return ["point", "tradeoff_limit", "objective", *metric_columns(), *margins, *PARAM_COLUMNS,
             "status", "dominated"]
+
+
+def margin_columns(front: Front) -> list[str]:
+    """``<limit>_margin`` columns of ``pareto.csv``: each limit's re-simulated
+    margin ``1 - value / limit`` (the trade-off's against the point's own limit)."""
+    return [f"{c}_margin" for c in (*front.limits, front.tradeoff)]
 
 
 def _unit(problem) -> str:
@@ -56,13 +63,14 @@ def rows(front: Front) -> list[dict[str, Any]]:
         row.update({n: p.values.get(n, front.problem.base.get(n)) for n in PARAM_COLUMNS})
         row["status"] = p.status
         row["dominated"] = p.dominated
+        row.update({f"{c}_margin": p.margins.get(c) for c in (*front.limits, front.tradeoff)})
         out.append(row)
     return out
 
 
 def csv_text(front: Front) -> str:
     """``pareto.csv`` (fixed float format: the same front gives the same bytes)."""
-    cols = csv_columns()
+    cols = csv_columns(margin_columns(front))
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(cols)
@@ -93,7 +101,8 @@ def document(front: Front, versions: dict[str, str] | None = None) -> dict[str, 
         "front": [{"point": p.index, "tradeoff_limit": p.limit, "objective": p.objective,
                    "tradeoff_value": p.resim.get(front.tradeoff),
                    "parameters": {n: p.values.get(n, prob.base.get(n)) for n in nominal_params},
-                   "status": p.status, "message": p.message, "dominated": p.dominated}
+                   "status": p.status, "message": p.message, "dominated": p.dominated,
+                   "margins": dict(p.margins), "backoff_rounds": p.backoff_rounds}
                   for p in front.points],
         "nominal": {"parameters": nominal_params, "objective": front.nominal_objective,
                     "tradeoff_value": front.nominal_metrics.get(t.metric),
@@ -117,8 +126,11 @@ def document(front: Front, versions: dict[str, str] | None = None) -> dict[str, 
                      "point warm-starts (primal and dual) from the last converged neighbour in "
                      "its chain",
             "points": [{"point": p.index, "limit": p.limit, "start": p.start,
-                        "iterations": p.iterations, "status": p.solver_status}
+                        "iterations": p.iterations, "status": p.solver_status,
+                        "backoff_rounds": p.backoff_rounds}
                        for p in front.points],
+            "nlp_limits": dict(front.nlp_limits),
+            "global": front.global_search,
             "ipopt_options": ipopt_options(),
         },
         "verification": {"simulator": simulator_text(prob.scenario.dt), "tolerance": TOLERANCE,
