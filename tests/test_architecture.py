@@ -190,7 +190,7 @@ LAYERS = [
     ("models", ["qcar.models"]),
     ("problem and objectives", ["errors", "solution", "objectives", "spec", "problem", "config", "options"]),
     ("methods", ["collocation", "shooting", "methods"]),
-    ("driver and sweeps", ["driver", "executor", "pareto"]),
+    ("driver and sweeps", ["driver", "executor", "backoff", "globalsearch", "pareto"]),
     ("outputs", ["writers", "output", "plots", "pareto.writers"]),
     ("study, commands and the Python API", ["study", "commands", "api"]),
     ("command line", ["cli", "qcar.__main__"]),
