@@ -44,18 +44,25 @@ def _run(args, capsys):
     return code, cap.out, cap.err
 
 
-def test_optimize_simulates_each_design_once(tmp_path, capsys, simulations):
-    """State scales, verification and the CSVs share one simulation per design: the
-    nominal design once (the problem's), the optimum once (the verification's)."""
+@pytest.mark.parametrize("global_phase", ["off", "on"])
+def test_optimize_simulates_each_design_once(tmp_path, capsys, simulations, global_phase):
+    """State scales, back-off checks, verification and the CSVs share one simulation per
+    design: the nominal design once (the problem's), the optimum once (the verification's).
+    The global phase's SLSQP runs simulate for their own purpose (solving), on their own
+    few signals."""
     out = tmp_path / "o"
-    code, _, err = _run(["optimize", *SHORT, "--out", str(out)], capsys)
+    code, _, err = _run(["optimize", *SHORT, "--global", global_phase, "--out", str(out)], capsys)
     assert code == 0, err
-    designs = [d for ds, _ in simulations for d in ds]
-    assert len(simulations) == 2 and len(set(designs)) == 2, simulations
     doc = json.loads((out / "optimum.json").read_text())
     nominal = tuple(doc["nominal_parameters"][n] for n in doc["design"])
     optimum = tuple(doc["parameters"][n] for n in doc["design"])
-    assert designs == [nominal, optimum]
+    full = [d for ds, outs in simulations if set(outs) >= {"seat_disp", "tire_force", "wheel_vel"}
+            for d in ds]
+    # every signal: each design once (the problem's nominal first, the verified optimum last;
+    # between them any design the back-off checked or the global candidate replaced)
+    assert len(full) == len(set(full)) and full[0] == nominal and full[-1] == optimum, full
+    if global_phase == "off":  # nothing else is simulated at all
+        assert len(simulations) == len(full), simulations
     # and the files hold those simulations: the optimal CSV's peak is the re-simulated one
     rows = list(csv.DictReader(io.StringIO((out / "optimal.csv").read_text())))
     peak = max(abs(float(r["susp_defl"])) for r in rows)
