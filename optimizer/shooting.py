@@ -12,7 +12,6 @@ import time
 
 import numpy as np
 from qcar.models.simulate import simulate
-from scipy.optimize import minimize
 
 from .objectives import CONSTRAINTS, OBJECTIVES
 from .problem import DesignProblem
@@ -107,6 +106,9 @@ class Shooting:
         if self.limits:
             cons = [{"type": "ineq", "fun": lambda x: self._evaluate(x)[2],
                      "jac": lambda x: self._evaluate(x)[3]}]
+        # deferred: scipy.optimize costs 0.4 s to import, and collocation runs never need it
+        from scipy.optimize import minimize
+
         res = minimize(lambda x: self._evaluate(x)[0], x0, jac=lambda x: self._evaluate(x)[1],
                        method="SLSQP", bounds=list(zip(lb, ub)), constraints=cons,
                        options={"maxiter": max_iter, "ftol": 1e-10})

@@ -189,7 +189,7 @@ LAYERS = [
     ("roots", ["qcar", "qcar.optimizer"]),
     ("models", ["qcar.models"]),
     ("problem and objectives", ["errors", "solution", "objectives", "spec", "problem", "config", "options"]),
-    ("methods", ["collocation", "shooting", "methods"]),
+    ("methods", ["collocation", "start_state", "shooting", "methods"]),
     ("driver and sweeps", ["driver", "executor", "backoff", "globalsearch", "pareto"]),
     ("outputs", ["writers", "output", "plots", "pareto.writers"]),
     ("study, commands and the Python API", ["study", "commands", "api"]),
