@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from . import comfort
+from . import comfort, weighting
 from .road import ISO8608Road
 from .scenario import Scenario
 from .simulate import Simulation, simulate
@@ -55,6 +55,16 @@ def _mx(y: np.ndarray) -> np.ndarray:
     return np.abs(y).max(axis=-1)
 
 
+def settle_s(scenario: Scenario) -> float:
+    """Start-up of the seat's Wk filter (s) not covered by the lead-in.
+
+    The simulator starts the filter at rest at ``-lead_in_s``; the MTVV and the
+    crest factor skip what remains of :func:`weighting.settling_time` after
+    t = 0 (0 s with the default 5 s lead-in). See :mod:`qcar.models.comfort`.
+    """
+    return max(0.0, weighting.settling_time("wk") - scenario.lead_steps * scenario.dt)
+
+
 def batch_metrics(sim: Simulation) -> dict[str, np.ndarray]:
     """Flattened metrics (``section_field``) of every design, as arrays (N,).
 
@@ -62,11 +72,13 @@ def batch_metrics(sim: Simulation) -> dict[str, np.ndarray]:
     """
     s, dt = sim.signals, sim.scenario.dt
     aw = s["seat_wacc"]
+    settle = settle_s(sim.scenario)
     out = {
         "seat_acc_max": _mx(s["seat_acc"]), "seat_acc_rms": comfort.rms(s["seat_acc"], dt),
         "seat_disp_max": _mx(s["seat_disp"]), "seat_disp_rms": comfort.rms(s["seat_disp"], dt),
         "seat_wrms": comfort.rms(aw, dt), "seat_vdv": comfort.vdv(aw, dt),
-        "seat_mtvv": comfort.mtvv(aw, dt), "seat_crest_factor": comfort.crest_factor(aw, dt),
+        "seat_mtvv": comfort.mtvv(aw, dt, settle_s=settle),
+        "seat_crest_factor": comfort.crest_factor(aw, dt, settle),
         "body_acc_max": _mx(s["body_acc"]), "body_acc_rms": comfort.rms(s["body_acc"], dt),
         "body_disp_max": _mx(s["body_disp"]), "body_disp_rms": comfort.rms(s["body_disp"], dt),
         "body_wrms": comfort.rms(s["body_wacc"], dt),
@@ -153,7 +165,7 @@ def metrics_document(sim: Simulation, index: int = 0) -> dict:
     written as null.
     """
     flat = {k: v[index] for k, v in batch_metrics(sim).items()}
-    seat = comfort.summary(sim.signals["seat_wacc"][index], sim.scenario.dt)
+    seat = comfort.summary(sim.signals["seat_wacc"][index], sim.scenario.dt, settle_s(sim.scenario))
     doc = {
         "seat": {"acc_max": _f(flat["seat_acc_max"]), "acc_rms": _f(flat["seat_acc_rms"]),
                  "disp_max": _f(flat["seat_disp_max"]), "disp_rms": _f(flat["seat_disp_rms"]),
@@ -172,6 +184,38 @@ def metrics_document(sim: Simulation, index: int = 0) -> dict:
     return doc
 
 
+#: Metrics (flattened names) that may be undefined without anything being wrong:
+#: the MTVV of a record shorter than its 1 s window, the crest factor of a zero
+#: record, and (see :func:`may_be_undefined`) every stationary value: there is no
+#: stationary state without damping, and the tyre-load r.m.s. is infinite with
+#: tyre damping.
+MAY_BE_UNDEFINED = ("seat_mtvv", "seat_crest_factor", "seat_note", "seat_comfort")
+
+
+def may_be_undefined(name: str) -> bool:
+    """Whether the flattened metric ``name`` may be NaN/null in a valid result."""
+    return name in MAY_BE_UNDEFINED or name.startswith("stationary_")
+
+
+def non_finite(doc: Mapping[str, Any]) -> list[str]:
+    """Names (``section.field``) of the metrics of a ``metrics.json``-like
+    document that are NaN, infinite or null although they must be defined.
+
+    A result with any of them must not be written or labelled: the simulation
+    overflowed (e.g. ``kt = 1e300``) or the input was not representable.
+    """
+    bad = []
+    for section, fields in doc.items():
+        items = fields.items() if isinstance(fields, Mapping) else [(None, fields)]
+        for k, v in items:
+            name = section if k is None else f"{section}.{k}"
+            if may_be_undefined(name.replace(".", "_")):
+                continue
+            if v is None or (isinstance(v, (float, np.floating)) and not np.isfinite(v)):
+                bad.append(name)
+    return bad
+
+
 def flatten(doc: Mapping[str, Any]) -> dict[str, Any]:
     """``metrics.json`` sections flattened to ``section_field`` keys."""
     out: dict[str, Any] = {}
@@ -184,7 +228,9 @@ def flatten(doc: Mapping[str, Any]) -> dict[str, Any]:
 
 def metric_rows(flat: dict[str, np.ndarray], static_load) -> list[dict[str, Any]]:
     """One row per design from flattened metric arrays (N,), with the comfort label
-    and the static wheel load (N, scalar or per design) added."""
+    and the static wheel load (N, scalar or per design) added. A design whose
+    time-domain metrics are not finite (an overflow) gets no label and an
+    ``error`` naming the first such metric."""
     n = len(flat["seat_wrms"])
     static = np.broadcast_to(np.asarray(static_load, float), (n,))
     rows = []
@@ -192,5 +238,9 @@ def metric_rows(flat: dict[str, np.ndarray], static_load) -> list[dict[str, Any]
         row = {k: float(v[i]) for k, v in flat.items()}
         row["seat_comfort"] = comfort.comfort_label(row["seat_wrms"])
         row["tire_static_load"] = float(static[i])
+        bad = [k for k, v in row.items()
+               if isinstance(v, float) and not np.isfinite(v) and not may_be_undefined(k)]
+        if bad:
+            row["error"] = f"metric {bad[0]} is not finite (the response overflowed)"
         rows.append(row)
     return rows

@@ -194,7 +194,11 @@ class OptimizationResult(dict):
         """Write the files ``qcar optimize`` writes into ``out_dir``; returns the folder."""
         if self._result is None:
             raise ValueError("this result holds no simulations to write (it was loaded, not computed)")
-        return write_optimize_files(out_dir, self._result, self.to_dict())
+        from .output import OutputDir
+
+        with OutputDir(out_dir) as out:
+            write_optimize_files(out, self._result, self.to_dict())
+            return out.commit()
 
     def __repr__(self) -> str:
         obj = self["objective"]
@@ -210,6 +214,8 @@ def optimize(model: str = DEFAULT_MODEL, parameters: Mapping[str, Any] | None = 
              design: tuple[str, ...] | list[str] | str | None = None,
              bounds: Mapping[str, Any] | None = None, limits: Mapping[str, Any] | None = None,
              method: str = "collocation", grid: Grid | Mapping[str, Any] | None = None,
+             statistic: str = "record", sigma: float = 3.0, validate: int = 10,
+             scenarios: list | None = None, aggregate: str = "mean",
              **scenario_fields: Any) -> OptimizationResult:
     """Solve one design problem, as ``qcar optimize`` does.
 
@@ -232,6 +238,17 @@ def optimize(model: str = DEFAULT_MODEL, parameters: Mapping[str, Any] | None = 
     method : {"collocation", "shooting"}
     grid : Grid or mapping, optional
         Collocation grid: ``{"intervals_per_s": 150, "degree": 3}`` by default.
+    statistic : {"record", "stationary"}
+        Measures on the scenario's record, or stationary (Lyapunov) on its
+        ISO 8608 road; a stationary problem is solved by the Lyapunov NLP.
+    sigma : float
+        K of ``K sigma <= limit`` for peak limits (stationary only).
+    validate : int
+        Unseen road seeds on which a record optimum is checked (0 = off).
+    scenarios : list of dict, optional
+        Load cases (``[[scenarios]]`` entries, see :mod:`optimizer.scenarios`).
+    aggregate : {"mean", "max"}
+        Weighted mean or worst case of the load cases' objectives.
 
     Returns
     -------
@@ -245,8 +262,11 @@ def optimize(model: str = DEFAULT_MODEL, parameters: Mapping[str, Any] | None = 
     """
     spec = _spec(model, parameters, scenario, scenario_fields, objective=objective, design=design,
                  bounds=dict(bounds or {}), limits=dict(limits or {}), method=method,
-                 grid=_grid_keys(grid))
-    res = run_driver(resolve(spec), method=spec.method, grid=grid_of(spec.grid))
+                 grid=_grid_keys(grid), statistic=statistic, sigma=sigma,
+                 scenarios=None if scenarios is None else list(scenarios), aggregate=aggregate)
+    prob = resolve(spec)
+    res = run_driver(prob, method=spec.method, grid=grid_of(spec.grid),
+                     validate=validate if prob.statistic == "record" else 0)
     return OptimizationResult(optimum_document(res, versions()), res)
 
 

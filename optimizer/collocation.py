@@ -34,6 +34,7 @@ from qcar.models.vehicle import StateSpace
 
 from .objectives import CONSTRAINTS, OBJECTIVES, objective_value
 from .problem import DesignProblem
+from .process import check_interrupt
 from .solution import Solution
 from .start_state import MAX_RECENTRES, RADIUS, StartModel
 
@@ -53,6 +54,9 @@ IPOPT_OPTIONS = {
     "ipopt.max_iter": 500,
     "ipopt.sb": "yes",
     "print_time": False,
+    # a NaN at a trial point is IPOPT's business (it cuts the step); CasADi's
+    # "NaN detected" line on stderr is noise in a successful run (issue 11)
+    "show_eval_warnings": False,
 }
 
 
@@ -67,6 +71,12 @@ WARM_MAX_ITER = 60
 #: near the start instead of pushing it into the interior first (measured by the
 #: speed engineer: 12 iterations from a shooting optimum).
 STARTED_OPTIONS = {"ipopt.mu_init": 1e-4, "ipopt.bound_push": 1e-6, "ipopt.bound_frac": 1e-6}
+
+
+#: Most collocation points (intervals x degree) of one NLP: about a million NLP
+#: variables (the default problem has 1,800 points).
+MAX_POINTS = 60_000
+VARIABLES_PER_POINT = 16
 
 
 @dataclass(frozen=True)
@@ -115,9 +125,12 @@ def radau_coefficients(d: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.n
 class Transcription:
     """The collocation NLP of a :class:`DesignProblem`, built once, solved many times."""
 
-    def __init__(self, problem: DesignProblem, grid: Grid | None = None) -> None:
+    def __init__(self, problem: DesignProblem, grid: Grid | None = None, progress=None) -> None:
+        """Build the NLP; ``progress(iteration, objective, infeasibility)`` is called by IPOPT
+        after every iteration of the cold solver when given (see :mod:`optimizer.progress`)."""
         t0 = time.perf_counter()
         self.problem = problem
+        self._progress = progress
         self.grid = grid or Grid()
         sc = problem.scenario
         d = self.grid.degree
@@ -129,6 +142,12 @@ class Transcription:
         if abs(self.k_eval * self.h - sc.duration_s) > 1e-9:
             raise UsageError("the duration must be a whole multiple of the collocation "
                              f"step {self.h:g} s (see --grid-rate)")
+        points = self.k_eval * d
+        if points > MAX_POINTS:  # before anything is allocated
+            raise UsageError(f"the collocation grid has {self.k_eval} intervals x degree {d} "
+                             f"= {points:,} points (about {points * VARIABLES_PER_POINT / 1e6:.2g} million "
+                             f"NLP variables); at most {MAX_POINTS:,}: lower --grid-rate or shorten "
+                             "the drive")
         self.k = self.k_eval
         self.hk = np.full(self.k, self.h)
         t_start = self.h * np.arange(self.k)
@@ -343,7 +362,16 @@ class Transcription:
         self.nlp_variables = int(w.numel())
         self.nlp_constraints = int(g.numel())
         self._nlp = {"x": w, "f": obj, "g": g, "p": ca.vertcat(par, pstart)}
-        self.solver = ca.nlpsol("colloc", "ipopt", self._nlp, IPOPT_OPTIONS)
+        self._callback_opts: dict = {}
+        if self._progress is not None:
+            from .progress import ipopt_callback
+
+            # kept on self: CasADi holds only a reference to the callback object; every
+            # solver of this NLP (cold, started, warm) reports through it
+            self._callback = ipopt_callback(int(w.numel()), int(g.numel()), self.lbg, self.ubg,
+                                            self._progress)
+            self._callback_opts = {"iteration_callback": self._callback}
+        self.solver = ca.nlpsol("colloc", "ipopt", self._nlp, {**IPOPT_OPTIONS, **self._callback_opts})
         self._jac_g = self.solver.get_function("nlp_jac_g")
         # the measures read the collocation points only, not the start state; the
         # parameter input is there because the grid map's outputs share its inputs
@@ -459,10 +487,11 @@ class Transcription:
         elif started:
             if not hasattr(self, "_started"):
                 self._started = ca.nlpsol("colloc_started", "ipopt", self._nlp,
-                                          {**IPOPT_OPTIONS, **STARTED_OPTIONS})
+                                          {**IPOPT_OPTIONS, **STARTED_OPTIONS, **self._callback_opts})
             solver = self._started
         t0 = time.perf_counter()
         res = solver(**args)
+        check_interrupt()  # CasADi turns Ctrl-C into an IPOPT failure status: not a failure
         return res, solver.stats(), time.perf_counter() - t0
 
     @property
@@ -486,5 +515,5 @@ class Transcription:
             opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-9,
                          "ipopt.warm_start_mult_bound_push": 1e-9, "ipopt.mu_init": 1e-6,
                          "ipopt.max_iter": WARM_MAX_ITER})
-            self._warm = ca.nlpsol("colloc_warm", "ipopt", self._nlp, opts)
+            self._warm = ca.nlpsol("colloc_warm", "ipopt", self._nlp, {**opts, **self._callback_opts})
         return self._warm

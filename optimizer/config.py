@@ -1,12 +1,13 @@
 """Config files (TOML) for ``qcar optimize`` and ``qcar pareto``.
 
-The keys are those of :class:`optimizer.spec.ProblemSpec` (``model``,
-``objective``, ``design`` (list or comma string), ``method``, ``[scenario]``
-(road, speed_kmh, duration_s, seed, dt, lead_in_s), ``[parameters]``
-(vehicle overrides, SI), ``[bounds]`` (name = [lo, hi]), ``[limits]``
-(name = value), ``[grid]`` (intervals_per_s, degree)) and, for pareto,
-``[pareto]`` (tradeoff, points, range = [lo, hi]). Command-line options
-override the file.
+Keys: ``model``, ``objective``, ``design`` (list or comma string), ``method``,
+``statistic`` (record or stationary), ``sigma`` (K of the stationary K sigma limits),
+``[[scenarios]]`` load cases and ``aggregate`` (mean or max; see :mod:`optimizer.scenarios`),
+``[scenario]`` (road, speed_kmh, duration_s, seed, dt, lead_in_s),
+``[parameters]`` (vehicle overrides, SI), ``[bounds]`` (name = [lo, hi]),
+``[limits]`` (name = value), ``[grid]`` (intervals_per_s, degree) and, for
+pareto, ``[pareto]`` (tradeoff, points, range = [lo, hi]). Command-line
+options override the file.
 """
 from __future__ import annotations
 
@@ -37,6 +38,12 @@ def load(path: str, allow_pareto: bool = False) -> dict[str, Any]:
         for kk in data["pareto"]:
             if kk not in PARETO_KEYS:
                 raise UsageError(f"{p}: unknown key '{kk}' in [pareto]{suggest(kk, PARETO_KEYS)}")
+    if "scenarios" in data:
+        from .scenarios import check_entries
+
+        data["scenarios"] = check_entries(data["scenarios"], str(p))
+    if "aggregate" in data and "scenarios" not in data:
+        raise UsageError(f"{p}: aggregate applies to [[scenarios]] only")
     spec_of(data, str(p))  # checks the problem's keys and types now, before any work
     return data
 

@@ -16,12 +16,13 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 from qcar.models.simulate import Simulation
+from qcar.models.validity import LIFT_OFF
 
 from . import globalsearch
 from .backoff import over, solve_with_backoff
 from .collocation import Grid
 from .errors import UsageError
-from .methods import METHODS, make_method
+from .methods import make_method
 from .objectives import measure_simulation
 from .problem import MEASURES, DesignProblem
 from .solution import Solution
@@ -54,8 +55,10 @@ class VerifiedResult:
     active : dict
         Per constraint, whether it binds (within 0.1 %).
     simulation : Simulation
-        The design's exact simulation, every output signal: the files are
-        written from it, nothing simulates the design again.
+        The design's exact simulation of the scenario's record, every output
+        signal: the files are written from it, nothing simulates the design
+        again (under the stationary statistic the verification's measures are
+        the numpy Lyapunov values; this record is for the files).
     tolerance : float
         The relative excess over a limit that was accepted.
     """
@@ -113,6 +116,21 @@ def objective_value(problem: DesignProblem, vals: dict[str, float]) -> float:
     return problem.objective_value(vals)
 
 
+def cap_lift_off(problem: DesignProblem, tolerance: float = TOLERANCE) -> DesignProblem:
+    """The problem with its tyre-load limit held below lift-off, whatever the user or the
+    nominal design set (the same problem when it already is).
+
+    A linear tyre that pulls on the road is not valid beyond a ratio of 1, so
+    the limit is at most ``LIFT_OFF / (1 + tolerance)``: within the
+    re-simulation tolerance the optimum stays below 1, and :func:`classify`
+    rejects any design at or above it.
+    """
+    cap = LIFT_OFF / (1.0 + tolerance)
+    if problem.limits.get("tire_load", 0.0) > cap:
+        return problem.with_limits({"tire_load": cap}, {"tire_load": "lift-off (hard limit)"})
+    return problem
+
+
 def classify(converged: bool, solver_status: str, resim: dict[str, float],
              limits: dict[str, float], tolerance: float = TOLERANCE) -> tuple[str, str]:
     """Status and message of a solve from its re-simulated constraint values.
@@ -120,10 +138,16 @@ def classify(converged: bool, solver_status: str, resim: dict[str, float],
     ``optimal`` only when the solver converged and every limit holds on exact
     re-simulation within ``tolerance`` (relative); ``infeasible`` when the
     solver reports infeasibility or stopped with a limit violated; ``failed``
-    otherwise. Never optimistic.
+    otherwise. Never optimistic. A design whose tyre lifts off (peak tyre-load
+    ratio >= 1) is never ``optimal``, whatever the limits.
     """
     excess = {c: resim[c] / lim - 1.0 for c, lim in limits.items()}
     violated = [c for c, e in excess.items() if e > tolerance]
+    lift = resim.get("tire_load")
+    if converged and not violated and lift is not None and lift >= LIFT_OFF:
+        return "failed", (f"the tyre lifts off the road (peak tyre-load ratio {lift:.3g} >= 1) on "
+                          "exact re-simulation: the linear model is not valid there, and lift-off is "
+                          "a hard limit; tighten --limit tire_load or choose a smoother road")
     if converged and not violated:
         return "optimal", "converged; the re-simulated design meets every limit"
     if converged:
@@ -162,7 +186,10 @@ def verify(problem: DesignProblem, solution: Solution, tolerance: float = TOLERA
         active when its method value is within 0.1 % of these (default the true ones).
     """
     sim = simulation if simulation is not None else problem.simulate(solution.values)
-    resim = measure_simulation(sim, MEASURES)
+    if problem.statistic == "stationary":
+        resim = problem.evaluate(solution.values)  # the numpy Lyapunov values
+    else:
+        resim = measure_simulation(sim, MEASURES)
     obj_resim = problem.objective_value(resim)
     solver_vals = {n: solution.measures[n] for n in problem.measures if n in solution.measures}
     seen = active_limits if active_limits is not None else problem.limits
@@ -202,15 +229,18 @@ def calibrated_limits(limits: dict[str, float], solver: dict[str, float],
 
 def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | None = None,
              tolerance: float = TOLERANCE, starts: int = globalsearch.DEFAULT_STARTS,
-             global_phase: bool = True) -> OptimizationResult:
+             global_phase: bool = True, validate: int = 0,
+             start: dict[str, float] | None = None, progress=None) -> OptimizationResult:
     """Solve ``problem`` and verify the optimum with the exact simulator.
 
     Parameters
     ----------
     problem : DesignProblem
         The resolved problem (see :func:`optimizer.problem.resolve`); it is not changed.
-    method : {"collocation", "shooting"}
-        Direct collocation with IPOPT, or SLSQP over the exact simulator.
+    method : {"collocation", "shooting", "lyapunov"}
+        Direct collocation with IPOPT, or SLSQP over the exact simulator, for
+        the record statistic. A stationary problem is always solved by the
+        Lyapunov NLP (:mod:`optimizer.lyapunov`); ``collocation`` then means it.
     grid : Grid, optional
         Collocation grid (intervals per second, degree).
     tolerance : float
@@ -219,30 +249,59 @@ def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | N
         Local solves of the global phase (:func:`optimizer.globalsearch.search`).
     global_phase : bool
         Run the global phase first; without it the local solve starts from the
-        nominal design.
+        nominal design. The record statistic only: the stationary NLP starts
+        from the nominal design.
+    validate : int
+        Unseen road seeds on which a record optimum is checked
+        (:mod:`optimizer.validation`); 0 turns it off.
+    start : dict, optional
+        Starting values of the design variables (SI, ``qcar optimize --start``);
+        given, the local solve starts there and the global phase is skipped.
+    progress : callable, optional
+        ``progress(iteration, objective, infeasibility)`` after every solver
+        iteration (:mod:`optimizer.progress`).
     """
-    if method not in METHODS:
-        raise UsageError(f"unknown method '{method}' ({', '.join(METHODS)})")
+    if problem.cases:
+        from .multicase import optimize_cases
+
+        return optimize_cases(problem, method, tolerance, classify, OptimizationResult, grid)
+    if problem.statistic == "stationary":
+        # the stationary statistic has one method, the Lyapunov NLP
+        if method not in ("collocation", "lyapunov"):
+            raise UsageError(f"--method {method} solves the record statistic only; "
+                             "--statistic stationary uses the Lyapunov NLP")
+        method = "lyapunov"
+    elif method not in ("collocation", "shooting"):
+        raise UsageError(f"unknown method '{method}' (collocation, shooting)")
     t0 = time.perf_counter()
     extra: dict[str, Any] = {}
-    gs = globalsearch.search(problem, starts) if global_phase else None
+    problem = cap_lift_off(problem, tolerance)
+    # a user's start (qcar optimize --start) replaces the global phase
+    gs = (globalsearch.search(problem, starts) if global_phase and method != "lyapunov" and not start
+          else None)
     if gs is not None:
-        extra["global"] = gs.describe()
+        extra["global"] = {k: v for k, v in gs.describe().items() if k != "wall_s"}  # timings.json
+        extra["global_s"] = gs.wall_s
     # every exact simulation of a design, every output signal: the back-off's checks and
     # the verification share them, and the files are written from them
     sims: dict[tuple, Any] = {}
 
-    def evaluate(values):
+    def simulation(values) -> Simulation:
         key = _design_key(values)
         if key not in sims:
             sims[key] = problem.simulate(values)
-        return measure_simulation(sims[key], MEASURES)
+        return sims[key]
 
-    m = make_method(method, problem, grid)
+    def evaluate(values):
+        return measure_simulation(simulation(values), MEASURES)
+
+    m = make_method(method, problem, grid, progress)
     if method == "collocation":
         tr = m.transcription
         w_start, nlp0 = None, None
-        if gs is not None:
+        if start:
+            w_start = tr.guess(start)  # the user's start (qcar optimize --start); no global phase
+        elif gs is not None:
             # start from the best candidate, with the limits corrected by the
             # collocation's bias measured there; back-off handles what remains
             w_start = tr.guess(gs.best.solution.values)
@@ -272,19 +331,52 @@ def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | N
                 sol, iterations = cand.solution, cand.solution.iterations
                 nlp = dict(problem.limits)
                 extra["result_from"] = "global phase (shooting)"
+    elif method == "lyapunov":
+        sol = m.solve(problem.limits)
+        iterations = sol.iterations
+        extra.update({k: v for k, v in m.record().items() if k != "ipopt_options"})
+        extra["solve_s"] = sol.wall_s
+        extra["transcription"] = m.nlp
+        extra["result_from"] = "lyapunov"
+        nlp = dict(problem.limits)
     else:
-        sol = gs.best.solution if gs is not None else m.solve(problem.limits)
+        sol = gs.best.solution if gs is not None else m.solve(problem.limits, start)
         iterations = sol.iterations
         extra["simulations"] = gs.simulations if gs is not None else m.record()["simulations"]
         extra["backoff_rounds"] = 0  # it solves on the exact simulator itself
         extra["result_from"] = "global phase (shooting)" if gs is not None else "shooting"
         nlp = dict(problem.limits)
-    evaluate(sol.values)  # (a no-op when the back-off already simulated this design)
     # the record counts every solve of the back-off
     sol = replace(sol, iterations=int(iterations))
     extra["solution"] = sol
-    res = verify(problem, sol, tolerance, simulation=sims[_design_key(sol.values)], active_limits=nlp)
+    res = verify(problem, sol, tolerance, simulation=simulation(sol.values), active_limits=nlp)
+    status, msg = res.status, res.message
+    if problem.statistic == "stationary":
+        from .statistic import simulation_check
+
+        check = simulation_check(problem.model, [problem.base, problem.params_for(sol.values)],
+                                 problem.scenario)
+        extra["simulation_check"] = check
+        if status == "optimal" and not check["ok"]:
+            worst = max(((k, v["rel_error"]) for d in check["designs"] for k, v in d.items()),
+                        key=lambda kv: kv[1])
+            status, msg = "failed", (
+                f"the long simulation ({check['duration_s']:.0f} s, one road period) differs from the "
+                f"Lyapunov value of {worst[0]} by {100 * worst[1]:.2f}% (tolerance "
+                f"{100 * check['tolerance']:g}%): the road's band (nmin, nmax) is too narrow for the "
+                "stationary idealisation; use the default band or --statistic record")
+    if validate and problem.statistic == "record" and status == "optimal":
+        if problem.road.random:
+            from .validation import validate as run_validation
+
+            f_nom = problem.objective_value(problem.nominal)
+            gain = 100.0 * (1.0 - res.objective_resim / f_nom) if f_nom else 0.0
+            extra["validation"] = run_validation(problem, sol.values, validate, gain)
+        else:
+            extra["validation"] = {"skipped": f"the road '{problem.scenario.road}' is deterministic: "
+                                              "there are no unseen seeds"}
     fields_ = {k: getattr(res, k) for k in VerifiedResult.__dataclass_fields__}
+    fields_.update(status=status, message=msg)
     return OptimizationResult(**fields_, method=method, wall_s=time.perf_counter() - t0,
                               build_s=m.build_s, nlp_variables=m.nlp_variables, extra=extra)
 

@@ -3,7 +3,7 @@
 Studies hand it their batches (:mod:`optimizer.study.runner`) and Pareto sweeps
 their chains of solves (:mod:`optimizer.pareto.sweep`). Local workers are forked,
 so they inherit what the parent built before the pool started (a Pareto sweep's
-NLP); they ignore Ctrl-C, which the parent handles. A task may report progress
+NLP); they ignore Ctrl-C, which the parent handles, and die with the parent. A task may report progress
 labels with :func:`report`; the executor relays them to the parent's callback
 while it waits.
 """
@@ -11,12 +11,12 @@ from __future__ import annotations
 
 import os
 import queue
-import signal
 from collections.abc import Callable, Sequence
 from functools import partial
 from typing import Any
 
 from .errors import UsageError
+from .process import worker_init
 
 #: Where :func:`report` sends a label: a queue shared with forked workers, or the
 #: parent's own callback when the work runs in this process.
@@ -34,10 +34,6 @@ def report(label: str) -> None:
 
 def _indexed(fn: Callable[[Any], Any], item: tuple[int, Any]) -> Any:
     return fn(item[1])
-
-
-def _ignore_sigint() -> None:  # worker initialiser: Ctrl-C is handled by the parent
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _fork_context():
@@ -96,8 +92,9 @@ class Executor:
         _CHANNEL.clear()
         if progress is not None and ctx is not None:
             _CHANNEL["queue"] = ctx.Queue()  # set before the workers fork: they inherit it
+        # workers leave Ctrl-C to the parent and die with it (kill -9 included)
         pool = ProcessPoolExecutor(max_workers=min(self.jobs, len(tasks)), mp_context=ctx,
-                                   initializer=_ignore_sigint)
+                                   initializer=worker_init, initargs=(os.getpid(), True))
         try:
             futures = {pool.submit(fn, t): t for t in tasks}
             pending = set(futures)

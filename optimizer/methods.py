@@ -9,6 +9,8 @@ returns; nothing here simulates for verification.
 * :class:`Collocation`: direct collocation (:mod:`optimizer.collocation`), IPOPT.
 * :class:`Shooting`: SLSQP over the exact simulator (:mod:`optimizer.shooting`),
   the independent reference.
+* :class:`Lyapunov`: the stationary statistic's symbolic Lyapunov NLP
+  (:mod:`optimizer.lyapunov`), IPOPT.
 
 A new method implements :class:`Method`, adds its name to
 :data:`optimizer.spec.METHODS` and its class to :data:`METHODS` here.
@@ -24,6 +26,7 @@ import numpy as np
 from .collocation import IPOPT_OPTIONS, Grid, Transcription
 from .errors import SolverFailure, UsageError
 from .problem import DesignProblem
+from .process import check_interrupt
 from .shooting import Shooting as _SLSQP
 from .solution import Solution
 
@@ -49,9 +52,57 @@ class Method(Protocol):
         """What ``optimum.json``'s ``solver`` section records of the method (no wall times)."""
 
 
-def ipopt_options() -> dict[str, Any]:
-    """The IPOPT options of every collocation solve, as recorded in result files."""
-    return {k.removeprefix("ipopt."): v for k, v in IPOPT_OPTIONS.items() if k.startswith("ipopt.")}
+def ipopt_options(method: str = "collocation") -> dict[str, Any]:
+    """The IPOPT options of every solve of ``method`` (``collocation`` or
+    ``lyapunov``), as recorded in result files."""
+    if method == "lyapunov":
+        from .lyapunov import IPOPT_OPTIONS as options
+    else:
+        options = IPOPT_OPTIONS
+    return {k.removeprefix("ipopt."): v for k, v in options.items() if k.startswith("ipopt.")}
+
+
+def minimise_limit(tr, problem: DesignProblem, limits: Mapping[str, float],
+                   name: str) -> tuple[float, np.ndarray, dict]:
+    """The smallest value of constraint ``name`` that the other limits and the bounds
+    allow, on the NLP ``tr`` (a collocation transcription or the Lyapunov NLP): the
+    same NLP with that limit made a variable ``E`` and minimised (epigraph form).
+    Returns ``(value, primal point, {status, iterations, wall_s})``.
+
+    Raises
+    ------
+    SolverFailure
+        If that solve does not converge.
+    """
+    import casadi as ca
+
+    names = tr.peak_names + tr.rms_names
+    j = names.index(name)
+    scale = max(problem.nominal[name], 1e-12)
+    nlp = tr.nlp
+    w, par = nlp["x"], nlp["p"]
+    g_of = ca.Function("g_of", [w, par], [nlp["g"]])
+    e = type(w).sym("E")  # MX for collocation, SX for the stationary NLP
+    par_e = ca.vertcat(*[e * scale if i == j else par[i] for i in range(par.numel())])
+    solver = ca.nlpsol("colloc_epigraph", "ipopt",
+                       {"x": ca.vertcat(w, e), "f": e, "g": g_of(w, par_e), "p": par},
+                       dict(getattr(tr, "ipopt_options", IPOPT_OPTIONS)))
+    e0 = tr.measure(tr.w_nominal)[name] / scale * 1.001
+    t0 = time.perf_counter()
+    res = solver(x0=np.append(tr.w_nominal, e0), lbx=np.append(tr.lbw, 1e-6),
+                 ubx=np.append(tr.ubw, np.inf), lbg=tr.lbg, ubg=tr.ubg,
+                 p=tr.limit_vector(dict(limits)))
+    check_interrupt()  # Ctrl-C inside IPOPT is an interrupt, not a failed solve
+    st = solver.stats()
+    x = np.asarray(res["x"]).reshape(-1)
+    info = {"status": str(st.get("return_status")), "iterations": int(st.get("iter_count", -1)),
+            "wall_s": time.perf_counter() - t0}
+    if not st.get("success", False):
+        raise SolverFailure(
+            f"cannot find the tightest feasible {name} limit (solver: {info['status']}); "
+            "the other limits may be infeasible within the bounds: loosen them, widen --bounds "
+            "or give --range LO:HI")
+    return float(x[-1] * scale), x[:-1], info
 
 
 class Collocation:
@@ -59,9 +110,9 @@ class Collocation:
 
     name = "collocation"
 
-    def __init__(self, problem: DesignProblem, grid: Grid | None = None) -> None:
+    def __init__(self, problem: DesignProblem, grid: Grid | None = None, progress=None) -> None:
         self.problem = problem
-        self.transcription = Transcription(problem, grid)
+        self.transcription = Transcription(problem, grid, progress)
         self.build_s = self.transcription.build_s
         self.nlp_variables = int(self.transcription.nlp_variables)
 
@@ -86,44 +137,8 @@ class Collocation:
         return tr.solve(dict(limits))
 
     def minimise_limit(self, limits: Mapping[str, float], name: str) -> tuple[float, np.ndarray, dict]:
-        """The smallest value of constraint ``name`` that the other limits and the bounds
-        allow: the same NLP with that limit made a variable ``E`` and minimised
-        (epigraph form). Returns ``(value, primal point, {status, iterations, wall_s})``.
-
-        Raises
-        ------
-        SolverFailure
-            If that solve does not converge.
-        """
-        import casadi as ca
-
-        tr = self.transcription
-        names = tr.peak_names + tr.rms_names
-        j = names.index(name)
-        scale = max(self.problem.nominal[name], 1e-12)
-        nlp = tr.nlp
-        w, par = nlp["x"], nlp["p"]
-        g_of = ca.Function("g_of", [w, par], [nlp["g"]])
-        e = ca.MX.sym("E")
-        par_e = ca.vertcat(*[e * scale if i == j else par[i] for i in range(par.numel())])
-        solver = ca.nlpsol("colloc_epigraph", "ipopt",
-                           {"x": ca.vertcat(w, e), "f": e, "g": g_of(w, par_e), "p": par},
-                           dict(IPOPT_OPTIONS))
-        e0 = tr.measure(tr.w_nominal)[name] / scale * 1.001
-        t0 = time.perf_counter()
-        res = solver(x0=np.append(tr.w_nominal, e0), lbx=np.append(tr.lbw, 1e-6),
-                     ubx=np.append(tr.ubw, np.inf), lbg=tr.lbg, ubg=tr.ubg,
-                     p=tr.limit_vector(dict(limits)))
-        st = solver.stats()
-        x = np.asarray(res["x"]).reshape(-1)
-        info = {"status": str(st.get("return_status")), "iterations": int(st.get("iter_count", -1)),
-                "wall_s": time.perf_counter() - t0}
-        if not st.get("success", False):
-            raise SolverFailure(
-                f"cannot find the tightest feasible {name} limit (solver: {info['status']}); "
-                "the other limits may be infeasible within the bounds: loosen them, widen --bounds "
-                "or give --range LO:HI")
-        return float(x[-1] * scale), x[:-1], info
+        """The smallest feasible value of constraint ``name`` (:func:`minimise_limit`)."""
+        return minimise_limit(self.transcription, self.problem, limits, name)
 
     def measure(self, start: Start = None) -> dict[str, float]:
         """The collocation's values of every measure at the nominal design (``start`` None)."""
@@ -147,11 +162,12 @@ class Shooting:
 
     name = "shooting"
 
-    def __init__(self, problem: DesignProblem, grid: Grid | None = None) -> None:
+    def __init__(self, problem: DesignProblem, grid: Grid | None = None, progress=None) -> None:
         self.problem = problem
         self.build_s = 0.0
         self.nlp_variables = len(problem.design)
         self._slsqp = _SLSQP(problem)
+        self._progress = progress
 
     def limits(self) -> dict[str, float]:
         """The problem's limits, as they are (the simulator is the verifier's own)."""
@@ -160,11 +176,56 @@ class Shooting:
     def solve(self, limits: Mapping[str, float], start: Start = None) -> Solution:
         """One SLSQP run from ``start`` (a solution's design, a design, or nominal)."""
         values = start.values if isinstance(start, Solution) else (dict(start) if start else None)
-        return self._slsqp.solve(dict(limits), values)
+        return self._slsqp.solve(dict(limits), values, progress=self._progress)
 
     def record(self) -> dict[str, Any]:
         """Designs simulated by the method (gradients included)."""
         return {"simulations": self._slsqp.evaluations}
+
+
+class Lyapunov:
+    """The stationary statistic's NLP: the covariance's Lyapunov equation as equalities
+    (:class:`optimizer.lyapunov.LyapunovNLP`), built once."""
+
+    name = "lyapunov"
+
+    def __init__(self, problem: DesignProblem, grid: Grid | None = None, progress=None) -> None:
+        from .lyapunov import LyapunovNLP  # deferred: only stationary problems need it
+
+        self.problem = problem
+        self.nlp = LyapunovNLP(problem)
+        self.transcription = self.nlp  # what the sweep's range solves call (as Collocation's)
+        self.build_s = self.nlp.build_s
+        self.nlp_variables = int(self.nlp.nlp_variables)
+
+    def limits(self) -> dict[str, float]:
+        """The problem's limits (K sigma or sigma), as they are: the NLP is exact."""
+        return dict(self.problem.limits)
+
+    def solve(self, limits: Mapping[str, float], start: Start = None) -> Solution:
+        """One IPOPT solve from an earlier solution's point, a design, or the nominal design."""
+        if isinstance(start, Solution) and start.w is not None:
+            return self.nlp.solve(dict(limits), start.w)
+        if isinstance(start, np.ndarray):
+            return self.nlp.solve(dict(limits), start)
+        values = start.values if isinstance(start, Solution) else (dict(start) if start else None)
+        return self.nlp.solve(dict(limits), start=values)
+
+    def minimise_limit(self, limits: Mapping[str, float], name: str) -> tuple[float, np.ndarray, dict]:
+        """The smallest feasible value of constraint ``name`` (:func:`minimise_limit`)."""
+        return minimise_limit(self.nlp, self.problem, limits, name)
+
+    def measure(self, start: Start = None) -> dict[str, float]:
+        """The NLP's values of every measure at the nominal design (``start`` None)."""
+        return self.nlp.measure(self.nlp.w_nominal if start is None else start)
+
+    def grid_record(self) -> None:
+        """No grid: the stationary NLP has no time axis."""
+        return None
+
+    def record(self) -> dict[str, Any]:
+        """NLP size and IPOPT options."""
+        return {"nlp_constraints": int(self.nlp.nlp_constraints), "ipopt_options": ipopt_options(self.name)}
 
 
 def grid_of(keys: Mapping[str, Any]) -> Grid:
@@ -174,13 +235,14 @@ def grid_of(keys: Mapping[str, Any]) -> Grid:
 
 
 #: Methods by name (the names are :data:`optimizer.spec.METHODS`).
-METHODS: dict[str, type] = {"collocation": Collocation, "shooting": Shooting}
+METHODS: dict[str, type] = {"collocation": Collocation, "shooting": Shooting, "lyapunov": Lyapunov}
 
 
-def make_method(name: str, problem: DesignProblem, grid: Grid | None = None) -> Method:
-    """Build method ``name`` for ``problem`` (the NLP, if any, is built here, once)."""
+def make_method(name: str, problem: DesignProblem, grid: Grid | None = None, progress=None) -> Method:
+    """Build method ``name`` for ``problem`` (the NLP, if any, is built here, once);
+    ``progress(iteration, objective, infeasibility)`` is reported by its solver."""
     try:
         cls = METHODS[name]
     except KeyError:
         raise UsageError(f"unknown method '{name}' ({', '.join(METHODS)})") from None
-    return cls(problem, grid)
+    return cls(problem, grid, progress)

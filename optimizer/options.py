@@ -53,6 +53,14 @@ def scenario_from(args: argparse.Namespace, base: dict[str, Any] | None = None) 
     return ProblemSpec(scenario={**(base or {}), **scenario_fields(args)}).make_scenario()
 
 
+def add_out(parser: argparse.ArgumentParser, default: str = "a new folder under results/") -> None:
+    """``--out DIR`` and ``--overwrite``."""
+    parser.add_argument("--out", metavar="DIR", default=None, help=f"output folder (default: {default})")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace a non-empty --out (the old folder stays intact until the new "
+                             "one is complete, then the whole folder is swapped; never merged)")
+
+
 def add_model(parser: argparse.ArgumentParser, with_set: bool = True) -> None:
     """``--model`` and ``--set NAME=VALUE``."""
     parser.add_argument("--model", choices=tuple(MODELS), default=None,
@@ -60,7 +68,9 @@ def add_model(parser: argparse.ArgumentParser, with_set: bool = True) -> None:
     if with_set:
         parser.add_argument("--set", metavar="NAME=VALUE", action="append", default=[],
                             help="override a vehicle parameter, SI units: masses mp ms mu (kg), "
-                                 "stiffnesses k1 k2 kt (N/m), dampings b1 b2 bt (N s/m); repeatable")
+                                 "stiffnesses k1 k2 kt (N/m), dampings b1 b2 bt (N s/m); or set a "
+                                 "travel to check, rattle_space (suspension) and seat_rattle_space (m); "
+                                 "repeatable")
 
 
 def parse_assignments(items: list[str], option: str) -> dict[str, str]:
@@ -74,9 +84,31 @@ def parse_assignments(items: list[str], option: str) -> dict[str, str]:
     return out
 
 
-def model_and_params(args: argparse.Namespace) -> tuple[VehicleModel, dict[str, float]]:
-    """The model and its validated parameters from ``--model`` and ``--set``."""
-    model = get_model(args.model or DEFAULT_MODEL)
+def model_and_params(args: argparse.Namespace, base: dict[str, float] | None = None,
+                     base_model: str | None = None) -> tuple[VehicleModel, dict[str, float]]:
+    """The model and its validated parameters from ``--model`` and ``--set`` over ``base``.
+
+    ``base_model`` (a design file's model) applies when ``--model`` is not
+    given. The travel limits ``rattle_space`` and ``seat_rattle_space`` (m)
+    are not vehicle parameters: see :func:`rattle_from`.
+    """
+    model = get_model(args.model or base_model or DEFAULT_MODEL)
+    over, _ = split_sets(args)
+    return model, model.params({**(base or {}), **over})
+
+
+def split_sets(args: argparse.Namespace) -> tuple[dict[str, float], dict[str, float]]:
+    """``--set`` as (vehicle parameter overrides, travel limits in m)."""
+    from qcar.models.validity import split_rattle
+
     sets = parse_assignments(getattr(args, "set", []) or [], "--set")
     over = {k: to_float(v, f"parameter {k}") for k, v in sets.items()}
-    return model, model.params(over)
+    try:
+        return split_rattle(over)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def rattle_from(args: argparse.Namespace) -> dict[str, float]:
+    """The ``rattle_space`` / ``seat_rattle_space`` limits (m) given with ``--set``."""
+    return split_sets(args)[1]

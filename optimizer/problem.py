@@ -8,6 +8,7 @@ it; a changed limit is a new problem (:meth:`DesignProblem.with_limits`).
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -26,9 +27,10 @@ from .objectives import (
     objective_value,
     parse_objective,
 )
-from .spec import BOUND_FACTORS, ProblemSpec
+from .spec import BOUND_FACTORS, ProblemSpec, default_bounds
+from .statistic import DEFAULT_SIGMA, check_measures, exceedance_probability, measures, stationary_road
 
-__all__ = ["BOUND_FACTORS", "DesignProblem", "build_problem", "resolve"]
+__all__ = ["BOUND_FACTORS", "DesignProblem", "build_problem", "default_bounds", "resolve"]
 
 #: Every measure an objective or a constraint can use, and the signals they need.
 MEASURES = tuple(sorted(set(OBJECTIVES) | set(CONSTRAINTS)))
@@ -63,13 +65,24 @@ class DesignProblem:
         ``constraint -> "nominal" | "user" | "sweep"``.
     nominal : dict
         Every objective and constraint measure of the nominal design, from
-        the exact simulator.
+        the exact simulator (``record``) or the Lyapunov equation (``stationary``).
     nominal_simulation : Simulation
-        That simulation, every output signal: the nominal CSV, the
-        collocation's state scales and the plots use it, nothing simulates
-        the nominal design again.
+        The nominal design's exact simulation of the scenario, every output
+        signal: the nominal CSV, the collocation's state scales and the plots
+        use it, nothing simulates the nominal design again.
     spec : ProblemSpec
         The validated spec the problem was resolved from.
+    statistic : {"record", "stationary"}
+        What the measures are evaluated on: the scenario's finite record, or
+        the stationary response to its ISO 8608 road (see :mod:`optimizer.statistic`).
+    sigma : float
+        K of ``K sigma <= limit`` for peak names under the stationary statistic.
+    cases : tuple of LoadCase
+        Load cases (:mod:`optimizer.scenarios`), each a complete
+        single-scenario problem; empty for one scenario. With cases, the
+        fields above are those of the first case.
+    aggregate : {"mean", "max"}
+        How the cases' objectives combine.
     """
 
     model: VehicleModel
@@ -85,6 +98,10 @@ class DesignProblem:
     nominal: dict[str, float] = field(default_factory=dict)
     nominal_simulation: Simulation | None = field(default=None, repr=False, compare=False)
     spec: ProblemSpec | None = field(default=None, repr=False, compare=False)
+    statistic: str = "record"
+    sigma: float = DEFAULT_SIGMA
+    cases: tuple = ()
+    aggregate: str = "mean"
 
     @property
     def measures(self) -> tuple[str, ...]:
@@ -105,8 +122,23 @@ class DesignProblem:
         return simulate(self.model, p, self.scenario, **kw)
 
     def evaluate(self, values: Mapping[str, float]) -> dict[str, float]:
-        """Exact-simulator measures of a design (objective terms and constraints)."""
+        """Measures of a design (objective terms and constraints): exact
+        simulation of the record, or the numpy Lyapunov of ``models.stationary``."""
+        if self.statistic == "stationary":
+            road = stationary_road(self.scenario)
+            vals = measures(self.model, self.params_for(values), road.road_class, self.scenario.speed,
+                            self.sigma, MEASURES)
+            return {k: float(v[0]) for k, v in vals.items()}
         return measure_simulation(self.simulate(values, MEASURED_SIGNALS), MEASURES)
+
+    def statistic_record(self) -> dict[str, Any]:
+        """JSON-ready description of the statistic (K and its exceedance for stationary)."""
+        if self.statistic != "stationary":
+            return {"name": "record", "duration_s": self.scenario.duration_s}
+        return {"name": "stationary", "sigma": self.sigma,
+                "exceedance_probability": exceedance_probability(self.sigma),
+                "road_class": stationary_road(self.scenario).road_class,
+                "speed_m_s": self.scenario.speed}
 
     def objective_value(self, vals: Mapping[str, float]) -> float:
         """The (weighted) objective from measure values ``vals``."""
@@ -134,24 +166,78 @@ def resolve(spec: ProblemSpec, default_constraints: tuple[str, ...] = DEFAULT_CO
         From :meth:`optimizer.spec.ProblemSpec.validate`.
     """
     spec = spec.validate()
+    if spec.scenarios is not None:
+        return _with_cases(spec, default_constraints)
     mdl = spec.vehicle()
     base = mdl.params(spec.parameters)
     scenario = spec.make_scenario()
     road = scenario.make_road()
+    terms = parse_objective(spec.objective)
+    active = [c for c in default_constraints if applies(c, mdl)]
+    if spec.statistic == "stationary":
+        stationary_road(scenario)
+        check_measures([n for n, _ in terms] + [*active, *spec.limits], mdl, base)
     nominal_sim = simulate(mdl, base, scenario)
-    nominal = measure_simulation(nominal_sim, MEASURES)
+    prob = DesignProblem(model=mdl, base=base, scenario=scenario, road=road,
+                         objective_spec=spec.objective, objective=terms,
+                         design=spec.design, bounds=dict(spec.bounds), limits={}, limit_source={},
+                         nominal_simulation=nominal_sim, spec=spec, statistic=spec.statistic,
+                         sigma=spec.sigma)
+    if spec.statistic == "stationary":
+        nominal = prob.evaluate({})
+    else:
+        nominal = measure_simulation(nominal_sim, MEASURES)
+    bad = [n for n, v in nominal.items() if not math.isfinite(v)]
+    if bad:  # an overflow (e.g. kt = 1e300): nothing to optimise from, and nothing is written
+        from .errors import NonFiniteResult
+
+        raise NonFiniteResult(f"the starting design's {bad[0]} is not finite (the response "
+                              "overflowed or is undefined for these inputs); nothing written")
     limits: dict[str, float] = {}
     source: dict[str, str] = {}
-    for c in dict.fromkeys([*(c for c in default_constraints if applies(c, mdl)), *spec.limits]):
+    for c in dict.fromkeys([*active, *spec.limits]):
         if c in spec.limits:
             limits[c], source[c] = spec.limits[c], "user"
         else:
             limits[c], source[c] = nominal[c], "nominal"
-    return DesignProblem(model=mdl, base=base, scenario=scenario, road=road,
-                         objective_spec=spec.objective, objective=parse_objective(spec.objective),
-                         design=spec.design, bounds=dict(spec.bounds), limits=limits,
-                         limit_source=source, nominal=nominal, nominal_simulation=nominal_sim,
-                         spec=spec)
+    return replace(prob, nominal=nominal, limits=limits, limit_source=source)
+
+
+def _with_cases(spec: ProblemSpec, default_constraints: tuple[str, ...]) -> DesignProblem:
+    """A problem over load cases: one complete single-scenario problem per case."""
+    from qcar.models.parameters import ParameterError
+    from qcar.models.road import RoadError
+    from qcar.models.scenario import ScenarioError
+
+    from .errors import UsageError
+    from .scenarios import FIELDS, LoadCase, case_name
+    from .spec import to_float
+
+    mdl = spec.vehicle()
+    base_sc = spec.make_scenario().to_dict()
+    cases = []
+    for i, e in enumerate(spec.scenarios, 1):
+        name = case_name(e, i)
+        label = f"scenario {i} ({name})"
+        over = dict(e.get("parameters") or {})
+        for k in over:
+            if k in mdl.tunable and k in spec.design:
+                raise UsageError(f"{label}: parameters.{k} is a design variable, shared by every scenario")
+        try:
+            sub_spec = replace(
+                spec, scenarios=None, aggregate="mean",
+                scenario={**base_sc, **{k: e[k] for k in FIELDS if k in e}},
+                parameters={**spec.parameters, **{k: to_float(v, f"{label}: parameters.{k}")
+                                                  for k, v in over.items()}},
+                limits={**spec.limits, **(e.get("limits") or {})})
+            sub = resolve(sub_spec, default_constraints)
+        except (UsageError, ParameterError, RoadError, ScenarioError, TypeError) as exc:
+            raise UsageError(f"{label}: {exc}") from None
+        cases.append(LoadCase(name, float(e.get("weight", 1.0)), sub, over))
+    names = [c.name for c in cases]
+    if len(set(names)) != len(names):
+        raise UsageError("two scenarios have the same name; give each a distinct name")
+    return replace(cases[0].problem, cases=tuple(cases), aggregate=spec.aggregate, spec=spec)
 
 
 def build_problem(model: str | VehicleModel = DEFAULT_MODEL, parameters: Mapping[str, Any] | None = None,
@@ -159,7 +245,10 @@ def build_problem(model: str | VehicleModel = DEFAULT_MODEL, parameters: Mapping
                   design: tuple[str, ...] | list[str] | str | None = None,
                   bounds: Mapping[str, Any] | None = None,
                   limits: Mapping[str, Any] | None = None,
-                  default_constraints: tuple[str, ...] = DEFAULT_CONSTRAINTS) -> DesignProblem:
+                  default_constraints: tuple[str, ...] = DEFAULT_CONSTRAINTS,
+                  statistic: str = "record", sigma: Any = DEFAULT_SIGMA,
+                  scenarios: list[Mapping[str, Any]] | None = None,
+                  aggregate: str = "mean") -> DesignProblem:
     """Validate the options and resolve every default (keyword form of :func:`resolve`).
 
     Parameters
@@ -180,14 +269,27 @@ def build_problem(model: str | VehicleModel = DEFAULT_MODEL, parameters: Mapping
     limits : mapping, optional
         ``constraint -> value``: absolute limits. Default constraints take
         the nominal design's own value on the same scenario.
+    statistic : {"record", "stationary"}
+        Measures on the finite record (default) or stationary (Lyapunov).
+    sigma : float
+        K of ``K sigma <= limit`` for peak names (stationary only; default 3).
+    scenarios : list of dict, optional
+        ``[[scenarios]]`` load cases (see :mod:`optimizer.scenarios`): fields
+        over ``scenario``, ``parameters`` over ``parameters``, ``limits`` over
+        ``limits``, and a ``weight``.
+    aggregate : {"mean", "max"}
+        Weighted mean or worst case of the cases' objectives.
 
     Raises
     ------
     UsageError
-        On an unknown name, bounds with LO >= HI or a non-positive limit.
+        On an unknown name, bounds with LO >= HI or a non-positive limit; an
+        unknown statistic, ``sigma <= 0``, or a stationary problem on a road
+        that is not ISO 8608 or with ``vdv``.
     """
     name = model.name if isinstance(model, VehicleModel) else model
     spec = ProblemSpec(model=name, parameters=dict(parameters or {}), scenario=scenario or {},
                        objective=objective, design=design, bounds=dict(bounds or {}),
-                       limits=dict(limits or {}))
+                       limits=dict(limits or {}), statistic=statistic, sigma=sigma,
+                       scenarios=None if scenarios is None else list(scenarios), aggregate=aggregate)
     return resolve(spec, default_constraints)

@@ -9,6 +9,7 @@ which makes it an independent cross-check of the optimum.
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping
 
 import numpy as np
 from qcar.models.simulate import simulate
@@ -36,6 +37,8 @@ class Shooting:
         self._cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
         self.evaluations = 0
         self.limits = dict(problem.limits)
+        # differences never step below a lower bound: a bound of 0 would be a negative damping
+        self._lb = np.array([problem.bounds[n][0] for n in problem.design]) / self.scale
 
     def _simulate(self, thetas: np.ndarray):
         p = dict(self.problem.base)
@@ -82,17 +85,22 @@ class Shooting:
         if key not in self._cache:
             n = theta.size
             h = self.step * np.maximum(1.0, np.abs(theta))
-            pts = np.vstack([theta, theta + np.diag(h), theta - np.diag(h)])
+            down = np.minimum(h, np.maximum(theta - self._lb, 0.0))  # one-sided at a lower bound
+            pts = np.vstack([theta, theta + np.diag(h), theta - np.diag(down)])
             f, c = self._f_and_c(pts)
-            df = (f[1:n + 1] - f[n + 1:]) / (2 * h)
-            dc = ((c[1:n + 1] - c[n + 1:]) / (2 * h)[:, None]).T
+            df = (f[1:n + 1] - f[n + 1:]) / (h + down)
+            dc = ((c[1:n + 1] - c[n + 1:]) / (h + down)[:, None]).T
             self._cache = {key: (f[0], df, c[0], dc)}
         return self._cache[key]
 
-    def solve(self, limits: dict[str, float] | None = None, start: dict[str, float] | None = None,
-              max_iter: int = 200) -> Solution:
+    def solve(self, limits: Mapping[str, float] | None = None, start: Mapping[str, float] | None = None,
+              max_iter: int = 200, progress=None) -> Solution:
         """Run SLSQP under ``limits`` (default the problem's) from the design ``start``
-        (tuned values; default the nominal design)."""
+        (tuned values, SI; default the nominal design).
+
+        ``progress(iteration, objective, infeasibility)`` is called after every
+        iteration when given (infeasibility: the largest per-sample violation).
+        """
         t0 = time.perf_counter()
         if limits is not None:
             self.limits = dict(limits)
@@ -108,10 +116,17 @@ class Shooting:
                      "jac": lambda x: self._evaluate(x)[3]}]
         # deferred: scipy.optimize costs 0.4 s to import, and collocation runs never need it
         from scipy.optimize import minimize
+        done = [0]
+
+        def tick(x):
+            done[0] += 1
+            f, _, c, _ = self._evaluate(x)
+            progress(done[0], float(f), float(max(0.0, -np.min(c))) if np.size(c) else 0.0)
 
         res = minimize(lambda x: self._evaluate(x)[0], x0, jac=lambda x: self._evaluate(x)[1],
                        method="SLSQP", bounds=list(zip(lb, ub)), constraints=cons,
-                       options={"maxiter": max_iter, "ftol": 1e-10})
+                       options={"maxiter": max_iter, "ftol": 1e-10},
+                       callback=tick if progress else None)
         theta = np.clip(res.x, lb, ub)
         vals = self._measures(theta[None, :])[0]
         measures = dict(zip(self.names, vals.tolist()))

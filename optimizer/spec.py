@@ -29,6 +29,8 @@ from qcar.models.vehicle import DEFAULT_MODEL, MODELS, VehicleModel
 
 from .errors import UsageError, suggest
 from .objectives import check_constraint, parse_objective
+from .scenarios import check_aggregate, check_entries
+from .statistic import DEFAULT_SIGMA, check_sigma, check_statistic
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -36,8 +38,8 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 #: Solution methods by name (classes in :mod:`optimizer.methods`; a new method
-#: adds its name here).
-METHODS = ("collocation", "shooting")
+#: adds its name here). ``lyapunov`` is the stationary statistic's own method.
+METHODS = ("collocation", "shooting", "lyapunov")
 
 #: Fields of ``[scenario]`` (:class:`models.scenario.Scenario`), in order.
 SCENARIO_FIELDS = ("road", "speed_kmh", "duration_s", "seed", "dt", "lead_in_s")
@@ -47,8 +49,18 @@ GRID_FIELDS = ("intervals_per_s", "degree")
 GRID_RATE_RANGE = (1.0, 2000.0)
 DEGREE_RANGE = (1, 9)
 
-#: Default bounds as multiples of the nominal value.
+#: Default bounds as multiples of the nominal value. A design variable whose
+#: starting value is 0 (``--set b2=0``) gets [0, 2x the model's own nominal
+#: value] instead (e.g. b2 in [0, 3100] N s/m), so that its bounds never collapse.
 BOUND_FACTORS = (0.5, 2.0)
+
+
+def default_bounds(model: VehicleModel, name: str, value: float) -> tuple[float, float]:
+    """Default bounds (SI) of design variable ``name`` starting at ``value``:
+    :data:`BOUND_FACTORS` times ``value``, or [0, 2x the model's nominal] for 0."""
+    if value > 0:
+        return BOUND_FACTORS[0] * value, BOUND_FACTORS[1] * value
+    return 0.0, BOUND_FACTORS[1] * float(model.nominal[name])
 
 
 def key(default: Any, help: str, *, table: tuple[str, ...] | None = None, study: bool = True) -> Any:
@@ -94,7 +106,12 @@ class ProblemSpec:
                                        "default 0.5x-2x nominal")
     limits: dict[str, Any] = key(dict, "constraint = absolute limit; default: the nominal "
                                        "design's own peaks")
-    method: str = key("collocation", "collocation | shooting")
+    method: str = key("collocation", "collocation | shooting (record); lyapunov (stationary)")
+    statistic: str = key("record", "record (the scenario's finite record) | stationary (Lyapunov, "
+                                   "ISO 8608 roads)")
+    sigma: float = key(DEFAULT_SIGMA, "K of the stationary K sigma <= limit of peak names")
+    scenarios: list | None = key(None, "[[scenarios]] load cases (optimizer.scenarios)")
+    aggregate: str = key("mean", "mean | max of the load cases' objectives")
     grid: dict[str, Any] = key(dict, "collocation grid: intervals_per_s (1/s), degree",
                                table=GRID_FIELDS, study=False)
 
@@ -149,6 +166,8 @@ class ProblemSpec:
         doc = asdict(self)  # a Scenario becomes the mapping of its fields
         if doc["design"] is not None:
             doc["design"] = list(doc["design"])
+        if doc["scenarios"] is not None:
+            doc["scenarios"] = [dict(e) for e in doc["scenarios"]]
         return doc
 
     # --------------------------------------------------------------- validation
@@ -178,9 +197,20 @@ class ProblemSpec:
             limits[c] = val
         if self.method not in METHODS:
             raise UsageError(f"unknown method '{self.method}'{suggest(self.method, METHODS)}")
+        statistic = check_statistic(self.statistic)
+        if statistic == "record" and self.method == "lyapunov":
+            raise UsageError("--method lyapunov solves --statistic stationary only")
+        sigma = check_sigma(self.sigma)
+        scenarios = None
+        if self.scenarios is not None:
+            scenarios = check_entries(self.scenarios)
+        aggregate = check_aggregate(self.aggregate)
+        if scenarios is None and aggregate != "mean":
+            raise UsageError("aggregate applies to [[scenarios]] only")
         grid = self._grid()
         return replace(self, parameters=params, scenario=scenario, design=design,
-                       bounds=bounds, limits=limits, grid=grid)
+                       bounds=bounds, limits=limits, grid=grid, statistic=statistic, sigma=sigma,
+                       scenarios=scenarios, aggregate=aggregate)
 
     def vehicle(self) -> VehicleModel:
         """The model named by :attr:`model`."""
@@ -213,6 +243,9 @@ class ProblemSpec:
         d = self.design
         if d is None:
             return tunable
+        if not (isinstance(d, str) or (isinstance(d, (list, tuple)) and all(isinstance(x, str) for x in d))):
+            raise UsageError(f"design must be names of {', '.join(tunable)} (a list of strings or "
+                             f"'b1,b2'), got {d!r}")
         names = tuple(x.strip() if isinstance(x, str) else x
                       for x in (d.split(",") if isinstance(d, str) else d))
         if not names or any(not n for n in names):
@@ -226,7 +259,7 @@ class ProblemSpec:
 
     def _bounds(self, model: VehicleModel, base: Mapping[str, float],
                 design: tuple[str, ...]) -> dict[str, tuple[float, float]]:
-        out = {n: (BOUND_FACTORS[0] * base[n], BOUND_FACTORS[1] * base[n]) for n in design}
+        out = {n: default_bounds(model, n, base[n]) for n in design}
         for n, v in self.bounds.items():
             if n not in model.tunable:
                 raise UsageError(f"unknown design variable '{n}' in bounds{suggest(n, model.tunable)}")
@@ -258,9 +291,12 @@ class ProblemSpec:
 
 
 def to_float(value: Any, what: str) -> float:
-    """A finite float, or a one-line :class:`UsageError` naming ``what``."""
+    """A finite float, or a one-line :class:`UsageError` naming ``what``.
+
+    A boolean is not a number here (TOML ``true`` would otherwise read as 1.0).
+    """
     if isinstance(value, bool):
-        raise UsageError(f"{what} must be a number, got '{value}'")
+        raise UsageError(f"{what} must be a number, got the boolean {str(value).lower()}")
     try:
         v = float(value)
     except (TypeError, ValueError):

@@ -96,17 +96,28 @@ def optimum_document(res: OptimizationResult, versions: dict[str, str] | None = 
             "ok": res.resim[c] <= lim * (1 + res.tolerance),
             "margin": margin[c],
         })
-    solver = {"method": res.method, "iterations": res.iterations, "wall_s": res.wall_s,
-              "nlp_variables": res.nlp_variables, "status": res.solver_status,
-              "build_s": res.build_s}
-    for key in ("grid", "nlp_constraints", "solve_s", "simulations", "backoff_rounds", "backoff",
+    # no wall times here (they are in timings.json): the same inputs give the same bytes
+    solver = {"method": res.method, "iterations": res.iterations,
+              "nlp_variables": res.nlp_variables, "status": res.solver_status}
+    for key in ("grid", "nlp_constraints", "simulations", "backoff_rounds", "backoff",
                 "nlp_limits", "result_from", "global"):
         if key in res.extra:
             solver[key] = res.extra[key]
-    if res.method == "collocation":
-        from .methods import ipopt_options  # deferred: only collocation results need CasADi
+    if res.method in ("collocation", "lyapunov"):
+        from .methods import ipopt_options  # deferred: only NLP results need CasADi
 
-        solver["ipopt_options"] = ipopt_options()
+        solver["ipopt_options"] = ipopt_options(res.method)
+    from .bounds import parameters_at_bound
+
+    at_bound = parameters_at_bound(res.values, prob.bounds)
+    verification = {"objective_resimulated": res.objective_resim,
+                    "objective_solver": res.objective_solver, "rel_error": rel,
+                    "constraints_ok": all(c["ok"] for c in cons), "tolerance": res.tolerance,
+                    "simulator": simulator_text(prob.scenario.dt)}
+    if prob.statistic == "stationary":
+        verification["simulator"] = ("numpy Lyapunov equation of models/stationary.py (eigendecomposition), "
+                                     "and one exact simulation over a full road period")
+        verification["simulation"] = res.extra.get("simulation_check")
     doc = {
         "status": res.status,
         "message": res.message,
@@ -117,10 +128,9 @@ def optimum_document(res: OptimizationResult, versions: dict[str, str] | None = 
         "parameters": {n: res.values.get(n, prob.base[n]) for n in prob.model.tunable},
         "nominal_parameters": {n: prob.base[n] for n in prob.model.tunable},
         "constraints": cons,
-        "verification": {"objective_resimulated": res.objective_resim,
-                         "objective_solver": res.objective_solver, "rel_error": rel,
-                         "constraints_ok": all(c["ok"] for c in cons), "tolerance": res.tolerance,
-                         "simulator": simulator_text(prob.scenario.dt)},
+        "parameters_at_bound": at_bound,
+        "statistic": prob.statistic_record(),
+        "verification": verification,
         "solver": solver,
         "design": list(prob.design),
         "bounds": {k: list(v) for k, v in prob.bounds.items()},
@@ -129,10 +139,18 @@ def optimum_document(res: OptimizationResult, versions: dict[str, str] | None = 
         "vehicle": dict(prob.base),
         "measures": {"nominal": dict(prob.nominal), "optimal": dict(res.resim)},
     }
+    if prob.statistic == "record":
+        doc["validation"] = res.extra.get("validation")
+    if "cases" in res.extra:
+        from .multicase import add_cases
+
+        add_cases(doc, res)
     if not res.ok:
         # nothing may look like an optimum: the solver's last point is kept apart
         doc["last_iterate"] = {"objective": doc["objective"]["optimal"], "parameters": doc["parameters"],
-                               "constraints": {c["name"]: c["optimal"] for c in cons}}
+                               "constraints": {c["name"]: c["optimal"] for c in cons},
+                               "parameters_at_bound": at_bound}
+        doc["parameters_at_bound"] = None
         doc["objective"]["optimal"] = None
         doc["objective"]["improvement_pct"] = None
         doc["parameters"] = None
@@ -140,6 +158,16 @@ def optimum_document(res: OptimizationResult, versions: dict[str, str] | None = 
             c["optimal"] = None
     if versions:
         doc["versions"] = versions
+    return doc
+
+
+def timings(res: OptimizationResult) -> dict[str, Any]:
+    """The ``timings.json`` document: wall times (s) of the run, the only
+    figures that differ between two runs of the same inputs."""
+    doc: dict[str, Any] = {"wall_s": res.wall_s, "build_s": res.build_s}
+    for key in ("solve_s", "global_s"):
+        if key in res.extra:
+            doc[key] = res.extra[key]
     return doc
 
 
@@ -161,8 +189,10 @@ def improvement_table(doc: dict[str, Any]) -> str:
     o = doc["objective"]
     row(f"objective {o['name']}", o["nominal"], o["optimal"] if ok else last["objective"], o["unit"])
     params = doc["parameters"] if ok else last["parameters"]
+    at_bound = (doc.get("parameters_at_bound") if ok else last.get("parameters_at_bound")) or {}
     for n, v in params.items():
-        row(n, doc["nominal_parameters"][n], v, UNITS[n])
+        tag = f" at {at_bound[n]['bound']} bound" if n in at_bound else ""
+        row(n, doc["nominal_parameters"][n], v, UNITS[n] + tag)
     for c in doc["constraints"]:
         tag = "active" if (ok and c["active"]) else ("VIOLATED" if not c["ok"] else "")
         val = c["optimal"] if ok else last["constraints"][c["name"]]
@@ -170,57 +200,73 @@ def improvement_table(doc: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def write_comparison_plots(out, nominal, optimal, problem) -> None:
-    """Seat acceleration, weighted transmissibility, suspension deflection, tyre force."""
-    from qcar.models import weighting
+#: The comparison plots of an optimal run, with the report's captions.
+FIGURES = (("seat_acceleration.png", "seat acceleration, nominal and optimal"),
+           ("weighted_transmissibility.png", "seat acceleration transmissibility, unweighted and Wk"),
+           ("suspension_deflection.png", "suspension deflection with its limit"),
+           ("tire_force.png", "dynamic tyre force with its limit and the lift-off line"),
+           ("seat_acceleration_psd.png", "seat acceleration PSD, nominal and optimal"),
+           ("road_psd.png", "road PSD against its ISO 8608 class"))
 
-    from . import plots
+
+def write_comparison_plots(out, nominal, optimal, problem) -> None:
+    """Seat acceleration, transmissibility, suspension deflection and tyre force with their limits
+    (and the lift-off line), seat acceleration and road PSDs; every legend carries a_w."""
+    from . import figures, plots
 
     t = nominal.t
+    word = figures.seat_word(problem.model)
+    ln, lo = figures.aw_label("nominal", nominal), figures.aw_label("optimal", optimal)
     plots.stacked(out.path("seat_acceleration.png"), t, [
-        ("seat acceleration (m/s²)", [("nominal", nominal.signals["seat_acc"][0]),
-                                      ("optimal", optimal.signals["seat_acc"][0])]),
-        ("Wk-weighted (m/s²)", [("nominal", nominal.signals["seat_wacc"][0]),
-                                ("optimal", optimal.signals["seat_wacc"][0])]),
-    ], "Seat acceleration: nominal vs optimal")
-    plots.time_series(out.path("suspension_deflection.png"), t,
-                      [("nominal", nominal.signals["susp_defl"][0] * 1e3),
-                       ("optimal", optimal.signals["susp_defl"][0] * 1e3)],
-                      "suspension deflection x2 - x3 (mm)", "Suspension deflection")
-    plots.time_series(out.path("tire_force.png"), t,
-                      [("nominal", nominal.signals["tire_force"][0]),
-                       ("optimal", optimal.signals["tire_force"][0])],
-                      "dynamic tyre force (N)", "Dynamic tyre force")
-    f = np.logspace(-1, 2, 400)
-    fig, ax = plots.subplots(figsize=(7, 3.6))
-    for label, sim in (("nominal", nominal), ("optimal", optimal)):
-        ss = problem.model.matrices(sim.params, ("seat_acc",))
-        a, b, c = ss.A[0], ss.B0[0], ss.C[0, 0]
-        h = np.array([c @ np.linalg.solve(2j * np.pi * fi * np.eye(a.shape[0]) - a, b) for fi in f])
-        ax.loglog(f, np.abs(h) * weighting.magnitude(f), label=label)
-    ax.set_xlabel("frequency f (Hz)")
-    ax.set_ylabel("|Wk · a_seat / x_road| (1/s²)")
-    ax.set_title("Wk-weighted seat acceleration transmissibility")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
-    plots.save(fig, out.path("weighted_transmissibility.png"))
+        (f"{word} acceleration (m/s²)", [(ln, nominal.signals["seat_acc"][0]),
+                                         (lo, optimal.signals["seat_acc"][0])]),
+        ("Wk-weighted (m/s²)", [(ln, nominal.signals["seat_wacc"][0]),
+                                (lo, optimal.signals["seat_wacc"][0])]),
+    ], f"{word.capitalize()} acceleration: nominal vs optimal")
+    lim = problem.limits.get("susp_defl")
+    figures.with_limits(out.path("suspension_deflection.png"), t,
+                        [(ln, nominal.signals["susp_defl"][0] * 1e3),
+                         (lo, optimal.signals["susp_defl"][0] * 1e3)],
+                        "suspension deflection x2 - x3 (mm)", "Suspension deflection",
+                        None if lim is None else lim * 1e3, "limit susp_defl")
+    static = float(problem.model.static_wheel_load(problem.base))
+    lim = problem.limits.get("tire_load")
+    figures.with_limits(out.path("tire_force.png"), t,
+                        [(ln, nominal.signals["tire_force"][0]), (lo, optimal.signals["tire_force"][0])],
+                        "dynamic tyre force (N)", "Dynamic tyre force",
+                        None if lim is None else lim * static, "limit tire_load x static load",
+                        lift_off=-static)
+    figures.transmissibility(out.path("weighted_transmissibility.png"), problem.model,
+                             [("nominal", nominal.params), ("optimal", optimal.params)])
+    figures.acceleration_psd(out.path("seat_acceleration_psd.png"), problem.model,
+                             [("nominal", nominal), ("optimal", optimal)])
+    figures.road_psd(out.path("road_psd.png"), problem.scenario, nominal.road)
 
 
-def write_optimize_files(out_dir, res: OptimizationResult, doc: dict[str, Any]):
-    """``optimum.json``, ``nominal.csv`` and, for an optimum, ``optimal.csv`` and the
-    comparison plots, into ``out_dir`` (appearing only when complete); returns the folder.
+def write_optimize_files(out, res: OptimizationResult, doc: dict[str, Any]) -> None:
+    """Write a result into ``out``, an open :class:`optimizer.output.OutputDir` (the
+    caller commits it): ``optimum.json``, ``timings.json``, ``nominal.csv`` and, for
+    an optimum, ``design.toml``, ``optimal.csv`` and the comparison plots; then
+    ``report.html`` and ``report.md``.
 
     The CSVs and plots come from the simulations the problem and the verification
-    already ran: nothing is simulated again.
+    already ran: nothing is simulated again. With load cases they show the
+    worst case (``res.problem``).
     """
-    from .output import OutputDir, write_json
+    from . import designfile, runreport
+    from .output import write_json, write_text
 
-    prob = res.problem
-    nominal = prob.nominal_simulation
-    with OutputDir(out_dir) as out:
-        write_json(out.path("optimum.json"), doc)
-        write_csv(timeseries_columns(nominal), out.path("nominal.csv"))
-        if res.ok:
-            write_csv(timeseries_columns(res.simulation), out.path("optimal.csv"))
-            write_comparison_plots(out, nominal, res.simulation, prob)
-        return out.commit()
+    shown = res.problem
+    nominal = shown.nominal_simulation
+    write_json(out.path("optimum.json"), doc)
+    write_json(out.path("timings.json"), timings(res))
+    write_csv(timeseries_columns(nominal), out.path("nominal.csv"))
+    if res.ok:
+        write_text(out.path(designfile.NAME), designfile.text(
+            shown.model.name, shown.params_for(res.values),
+            f"qcar optimize: the optimal design, {shown.objective_spec} {res.objective_resim:.6g} "
+            f"({doc['objective']['unit']}), on {shown.scenario.road} at {shown.scenario.speed_kmh:g} km/h"))
+        write_csv(timeseries_columns(res.simulation), out.path("optimal.csv"))
+        write_comparison_plots(out, nominal, res.simulation, shown)
+    runreport.write(out, f"qcar optimize: {shown.model.title}, minimise {shown.objective_spec}",
+                    runreport.optimize_blocks(doc, out, FIGURES))

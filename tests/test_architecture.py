@@ -188,10 +188,13 @@ def test_models_declare_tunables_masses_and_constraints():
 LAYERS = [
     ("roots", ["qcar", "qcar.optimizer"]),
     ("models", ["qcar.models"]),
-    ("problem and objectives", ["errors", "solution", "objectives", "spec", "problem", "config", "options"]),
-    ("methods", ["collocation", "start_state", "shooting", "methods"]),
-    ("driver and sweeps", ["driver", "executor", "backoff", "globalsearch", "pareto"]),
-    ("outputs", ["writers", "output", "plots", "pareto.writers"]),
+    ("problem and objectives", ["errors", "process", "solution", "objectives", "statistic", "scenarios",
+                                "bounds", "spec", "problem", "config", "options"]),
+    ("methods", ["progress", "collocation", "start_state", "shooting", "lyapunov", "multirecord",
+                 "methods"]),
+    ("driver and sweeps", ["driver", "executor", "backoff", "globalsearch", "multicase", "validation",
+                           "pareto"]),
+    ("outputs", ["writers", "output", "plots", "figures", "designfile", "runreport", "pareto.writers"]),
     ("study, commands and the Python API", ["study", "commands", "api"]),
     ("command line", ["cli", "qcar.__main__"]),
 ]

@@ -51,7 +51,10 @@ def test_optimize_simulates_each_design_once(tmp_path, capsys, simulations, glob
     The global phase's SLSQP runs simulate for their own purpose (solving), on their own
     few signals."""
     out = tmp_path / "o"
-    code, _, err = _run(["optimize", *SHORT, "--global", global_phase, "--out", str(out)], capsys)
+    # --validate 0: the check on unseen seeds simulates other roads, a purpose of its own
+    # (tests/test_validation.py)
+    code, _, err = _run(["optimize", *SHORT, "--global", global_phase, "--validate", "0",
+                         "--out", str(out)], capsys)
     assert code == 0, err
     doc = json.loads((out / "optimum.json").read_text())
     nominal = tuple(doc["nominal_parameters"][n] for n in doc["design"])

@@ -3,14 +3,15 @@ from __future__ import annotations
 
 import argparse
 
-from ..options import add_model, add_scenario
+from ..options import add_model, add_out, add_scenario
 
 DESCRIPTION = (
     "Minimise an ISO 2631-1 ride-comfort objective over b1, b2 (N s/m) and k1, k2 (N/m) by direct "
     "collocation (CasADi + IPOPT), under path constraints on peak suspension deflection (m), seat "
     "deflection (m) and tyre load ratio (-). By default each limit is the nominal design's own value "
     "on the same scenario. The optimum is re-simulated with the exact time stepper. Writes "
-    "DIR/optimum.json, DIR/nominal.csv, DIR/optimal.csv and comparison plots. Exit status 0 only for "
+    "DIR/optimum.json, DIR/design.toml (the optimum, for --design / --start), DIR/nominal.csv, "
+    "DIR/optimal.csv and comparison plots. Exit status 0 only for "
     "a verified optimum; 1 for infeasible or failed; 2 for bad input."
 )
 
@@ -29,6 +30,13 @@ def add_problem_arguments(p: argparse.ArgumentParser) -> None:
                    help="absolute limit: susp_defl (m), seat_defl (m), tire_load (ratio to static load), "
                         "or r.m.s. variants susp_defl_rms, seat_defl_rms (m), tire_load_rms (ratio); "
                         "default: the nominal design's own peak")
+    p.add_argument("--statistic", metavar="NAME", default=None,
+                   help="record (default): measures on the scenario's finite record; stationary: "
+                        "long-run r.m.s. values on its ISO 8608 road from the Lyapunov equation, peak "
+                        "limits as K sigma (see --sigma)")
+    p.add_argument("--sigma", metavar="K", default=None,
+                   help="stationary only: a peak limit means K sigma <= limit (default 3; a Gaussian "
+                        "response exceeds 3 sigma 0.27%% of the time)")
     add_scenario(p)
     add_model(p)
     p.add_argument("--config", metavar="FILE.toml", default=None,
@@ -37,8 +45,7 @@ def add_problem_arguments(p: argparse.ArgumentParser) -> None:
                    help="collocation intervals per second of simulated time (default 150)")
     p.add_argument("--degree", metavar="D", type=int, default=None,
                    help="Radau collocation degree (default 3)")
-    p.add_argument("--out", metavar="DIR", default=None,
-                   help="output folder (default: a new folder under results/)")
+    add_out(p)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -46,7 +53,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_problem_arguments(p)
     p.add_argument("--method", choices=("collocation", "shooting"), default=None,
                    help="collocation (default) or shooting: SLSQP over the exact simulator (reference)")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress line (iteration, objective, infeasibility) on stderr")
+    p.add_argument("--start", metavar="FILE", default=None,
+                   help="start from the design in FILE (a design.toml) instead of the nominal design; "
+                        "its other parameters must equal the problem's")
     add_global_arguments(p)
+    p.add_argument("--validate", metavar="K", type=int, default=None,
+                   help="record statistic: simulate nominal and optimum on K unseen road seeds (the "
+                        "K seeds after the training seed; default 10, 0 = off)")
 
 
 def add_global_arguments(p: argparse.ArgumentParser) -> None:
@@ -90,17 +105,85 @@ def model_name(args: argparse.Namespace, cfg: dict) -> str:
 def spec_from_args(args: argparse.Namespace, cfg: dict | None = None):
     """The :class:`optimizer.spec.ProblemSpec` of the options over the loaded ``--config``
     ``cfg``: every option given on the command line wins over the file."""
+    from dataclasses import replace
+
     from ..config import spec_of
+    from ..errors import UsageError
     from ..options import parse_assignments, scenario_fields
 
-    spec = spec_of(cfg or {}, str(getattr(args, "config", "") or ""))
+    cfg = cfg or {}
+    spec = spec_of(cfg, str(getattr(args, "config", "") or ""))
     grid = {k: v for k, v in (("intervals_per_s", args.grid_rate), ("degree", args.degree)) if v is not None}
-    return spec.merged(
-        model=args.model, parameters=parse_assignments(args.set, "--set") or None,
-        scenario=scenario_fields(args) or None, objective=args.objective, design=args.design,
-        bounds=parse_assignments(args.bounds, "--bounds") or None,
+    statistic = args.statistic or cfg.get("statistic", "record")
+    explicit_method = getattr(args, "method", None) or cfg.get("method")
+    sigma = args.sigma if args.sigma is not None else cfg.get("sigma")
+    if statistic == "stationary":
+        for given, what in ((explicit_method, "--method"), (args.grid_rate, "--grid-rate"),
+                            (args.degree, "--degree"), (cfg.get("grid"), "[grid]")):
+            if given is not None:
+                raise UsageError(f"{what} applies to --statistic record only; the stationary "
+                                 "statistic is solved by its Lyapunov NLP")
+    elif sigma is not None and statistic == "record":
+        raise UsageError("--sigma applies to --statistic stationary only")
+    spec = spec.merged(
+        model=args.model, scenario=scenario_fields(args) or None, objective=args.objective,
+        design=args.design, bounds=parse_assignments(args.bounds, "--bounds") or None,
         limits=parse_assignments(args.limit, "--limit") or None,
-        method=getattr(args, "method", None), grid=grid or None)
+        method=explicit_method or ("lyapunov" if statistic == "stationary" else None),
+        grid=grid or None, statistic=args.statistic, sigma=args.sigma)
+    # [parameters] and --set without the travel limits (rattle_space), which are no vehicle parameters
+    return replace(spec, parameters=rattle_split(args, cfg)[0])
+def rattle_split(args: argparse.Namespace, cfg: dict) -> tuple[dict[str, float], dict[str, float]]:
+    """``[parameters]`` and ``--set`` as (vehicle parameters, travel limits in m)."""
+    from qcar.models.validity import split_rattle
+
+    from ..errors import UsageError
+    from ..options import parse_assignments, to_float
+
+    params = {k: to_float(v, f"parameter {k}") for k, v in (cfg.get("parameters") or {}).items()}
+    params.update({k: to_float(v, f"parameter {k}") for k, v in parse_assignments(args.set, "--set").items()})
+    try:
+        return split_rattle(params)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def start_values(args: argparse.Namespace, prob) -> dict[str, float] | None:
+    """The design variables of ``--start FILE``, checked against the problem (None without one).
+
+    The file's other parameters must equal the problem's (they are not tuned,
+    so a different value would be a different car); every start value must lie
+    within the bounds.
+    """
+    if not getattr(args, "start", None):
+        return None
+    from .. import designfile
+    from ..errors import UsageError
+
+    _, params = designfile.read(args.start, prob.model.name)
+    missing = [n for n in prob.design if n not in params]
+    if missing:
+        raise UsageError(f"{args.start}: no value for the design variable(s) {', '.join(missing)}")
+    other = [n for n, v in params.items() if n not in prob.design and v != prob.base[n]]
+    if other:
+        raise UsageError(f"{args.start}: {', '.join(f'{n}={params[n]:g}' for n in other)} differs from "
+                         "the problem's; set it with --set or [parameters], or tune it with --design")
+    for n in prob.design:
+        lo, hi = prob.bounds[n]
+        if not lo <= params[n] <= hi:
+            raise UsageError(f"{args.start}: start {n}={params[n]:g} is outside its bounds {lo:g}:{hi:g}")
+    return {n: params[n] for n in prob.design}
+
+
+def findings(prob, doc: dict, rattle: dict[str, float]) -> list:
+    """Validity findings of a run: sampling, and lift-off / rattle of nominal and optimum."""
+    from qcar.models import validity
+
+    out = validity.sampling(prob.scenario)
+    out += validity.from_measures(prob.nominal, rattle, "nominal design: ")
+    if doc.get("status") == "optimal":
+        out += validity.from_measures(doc["measures"]["optimal"], rattle, "optimal design: ")
+    return out
 
 
 def resolve(args: argparse.Namespace, allow_pareto: bool = False, cfg: dict | None = None):
@@ -115,29 +198,94 @@ def resolve(args: argparse.Namespace, allow_pareto: bool = False, cfg: dict | No
     return resolve_spec(spec), spec.method, grid_of(spec.grid), cfg
 
 
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``qcar optimize``."""
     import sys
 
+    from qcar.models import validity
+
+    from .. import designfile, validation
     from ..driver import optimize
-    from ..output import default_out, versions
+    from ..errors import UsageError
+    from ..output import OutputDir, default_out, versions
+    from ..validation import DEFAULT_SEEDS, MAX_SEEDS
     from ..writers import improvement_table, optimum_document, write_optimize_files
 
-    prob, method, grid, _ = resolve(args)
+    prob, method, grid, cfg = resolve(args)
     gopts = global_options(args)
-    out_dir = args.out or default_out("optimize")
-    res = optimize(prob, method=method, grid=grid, **gopts)
-    doc = optimum_document(res, versions())
-    target = write_optimize_files(out_dir, res, doc)
+    if args.validate is not None and not 0 <= args.validate <= MAX_SEEDS:
+        raise UsageError(f"--validate must be a whole number 0..{MAX_SEEDS}, got {args.validate}")
+    if prob.statistic == "stationary" and (args.validate or args.starts is not None
+                                           or args.global_phase == "off"):
+        raise UsageError("--validate, --starts and --global apply to --statistic record only (the "
+                         "stationary optimum is verified by a simulation over a full road period)")
+    rattle = rattle_split(args, cfg)[1]
+    start = start_values(args, prob)
+    out_dir = args.out if args.out is not None else default_out("optimize")
+    from .. import progress
+
+    with OutputDir(out_dir, args.overwrite) as out:  # checked and locked before the solve
+        line, report = progress.bar(f"qcar optimize ({method})", args.quiet)
+        try:
+            res = optimize(prob, method=method, grid=grid,
+                           validate=DEFAULT_SEEDS if args.validate is None else args.validate,
+                           start=start, progress=report, **gopts)
+        finally:
+            line.close()
+        doc = optimum_document(res, versions())
+        if start:
+            doc["start"] = {"file": str(args.start), "values": start}
+        shown = res.problem  # with load cases, the worst case
+        found = findings(shown, doc, rattle)
+        doc["warnings"] = validity.records(found)
+        for wline in validity.lines(found):
+            sys.stderr.write(f"qcar optimize: {wline}\n")
+        write_optimize_files(out, res, doc)
+        target = out.commit()
     print(f"{prob.model.title}: minimise {prob.objective_spec} over {', '.join(prob.design)} "
           f"({method}, {res.nlp_variables} variables, {res.iterations} iterations, {res.wall_s:.2f} s)")
     print(improvement_table(doc))
-    print(f"verification: re-simulated objective {doc['verification']['objective_resimulated']:.6g}, "
-          f"solver {doc['verification']['objective_solver']:.6g} "
-          f"(rel. difference {100 * doc['verification']['rel_error']:.3f}%)")
+    if prob.cases:
+        print(f"{len(prob.cases)} load cases, {prob.aggregate} of the objective; every limit holds in "
+              f"every case; the objective row is their {prob.aggregate}, the constraint rows are the "
+              f"worst case's, {doc['worst_case']}:")
+        for c in doc["scenarios"]:
+            o = c["objective"]
+            opt = f"{o['optimal']:.5g}" if o["optimal"] is not None else "-"
+            print(f"  {c['name']:<30s} weight {c['weight']:g}: {o['nominal']:.5g} -> {opt}; active: "
+                  + (", ".join(k["name"] for k in c["constraints"]
+                               if k["optimal"] is not None and k["optimal"] >= k["limit"] * (1 - 1e-3))
+                     or "none"))
+    if prob.statistic == "stationary":
+        st, chk = doc["statistic"], doc["verification"]["simulation"]
+        worst = max(v["rel_error"] for d in chk["designs"] for v in d.values())
+        print(f"stationary statistic: ISO 8608 class {st['road_class']} at "
+              f"{shown.scenario.speed_kmh:g} km/h; "
+              f"peak limits are {st['sigma']:g} sigma (Gaussian exceedance "
+              f"{100 * st['exceedance_probability']:.3g}%)")
+        print(f"verification: numpy Lyapunov {doc['verification']['objective_resimulated']:.6g}, "
+              f"NLP {doc['verification']['objective_solver']:.6g}; a {chk['duration_s']:g} s exact "
+              f"simulation (one road period) agrees within {100 * worst:.2f}% "
+              f"({'ok' if chk['ok'] else 'NOT within'} {100 * chk['tolerance']:g}%)")
+    else:
+        print(f"verification: re-simulated objective {doc['verification']['objective_resimulated']:.6g}, "
+              f"solver {doc['verification']['objective_solver']:.6g} "
+              f"(rel. difference {100 * doc['verification']['rel_error']:.3f}%)")
+    val = doc.get("validation")
+    if val and "skipped" not in val:
+        print(validation.summary_line(val))
+        if val["warning"]:
+            sys.stderr.write(f"qcar optimize: warning: {val['warning']}\n")
     if not res.ok:
         sys.stderr.write(f"qcar optimize: {res.status}: {res.message}\n")
         print(f"wrote {target}/optimum.json (status {res.status}) and nominal.csv; no optimum")
         return 1
-    print(f"status: optimal; wrote {target}/optimum.json, nominal.csv, optimal.csv and plots")
+    best = shown.params_for(res.values)
+    # every parameter that differs from the model's nominal: the design from a plain command line
+    changed = tuple(n for n in prob.model.parameters if best[n] != prob.model.nominal[n]) or prob.design
+    print(f"as options: {designfile.set_line(best, changed)}")
+    print(f"status: optimal; wrote {target}/optimum.json, {designfile.NAME}, nominal.csv, optimal.csv "
+          "and plots")
     return 0

@@ -3,12 +3,12 @@ from __future__ import annotations
 
 import argparse
 
-from ..options import add_model, add_scenario
+from ..options import add_model, add_out, add_scenario
 from ..writers import TIMESERIES_COLUMNS as COLUMNS
 from ..writers import timeseries_columns
 
-__all__ = ["COLUMNS", "DESCRIPTION", "add_arguments", "run", "summary_table", "timeseries_columns",
-           "write_plots"]
+__all__ = ["COLUMNS", "DESCRIPTION", "add_arguments", "design_params", "number", "require_finite", "run",
+           "summary_table", "timeseries_columns", "write_plots"]
 
 DESCRIPTION = (
     "Simulate the quarter car over a road with the exact LTI time stepper. Writes "
@@ -21,28 +21,59 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     """Options of ``qcar simulate``."""
     add_scenario(p)
     add_model(p)
-    p.add_argument("--out", metavar="DIR", default=None,
-                   help="output folder (default: a new folder under results/)")
+    p.add_argument("--design", metavar="FILE", default=None,
+                   help="simulate the design in FILE (design.toml from qcar optimize: model and "
+                        "[parameters], SI); --set overrides it")
+    add_out(p)
 
 
 def write_plots(out, sim, label_suffix: str = "") -> None:
-    """The paper's figures: road, seat displacement and acceleration, tyre deflection."""
-    from .. import plots
+    """Road against distance, seat (body) displacement and acceleration, tyre deflection with the
+    lift-off line, transmissibility, road PSD against its ISO 8608 class, acceleration PSD."""
+    from .. import figures, plots
 
     t, i = sim.t, 0
-    plots.time_series(out.path("road_profile.png"), t, [("road", sim.road * 1e3)],
-                      "road height (mm)", f"Road profile: {sim.scenario.road}")
+    word = figures.seat_word(sim.model)
+    title = "Passenger seat" if word == "seat" else "Body (the occupant rides on it)"
+    figures.road_profile(out.path("road_profile.png"), sim.scenario)
     plots.time_series(out.path("seat_displacement.png"), t,
-                      [("seat", sim.signals["seat_disp"][i] * 1e3)],
-                      "seat displacement (mm)", "Passenger seat displacement")
+                      [(word, sim.signals["seat_disp"][i] * 1e3)],
+                      f"{word} displacement (mm)", f"{title} displacement")
+    weighted = figures.aw_label("Wk-weighted", sim)
     plots.stacked(out.path("seat_response.png"), t, [
-        ("seat acceleration (m/s²)", [("unweighted", sim.signals["seat_acc"][i]),
-                                      ("Wk-weighted", sim.signals["seat_wacc"][i])]),
-        ("seat displacement (mm)", [("seat", sim.signals["seat_disp"][i] * 1e3)]),
-    ], "Passenger seat response")
-    plots.time_series(out.path("tire_deflection.png"), t,
-                      [("tyre", sim.signals["tire_defl"][i] * 1e3)],
-                      "tyre deflection (mm)", "Tyre deflection")
+        (f"{word} acceleration (m/s²)", [("unweighted", sim.signals["seat_acc"][i]),
+                                         (weighted, sim.signals["seat_wacc"][i])]),
+        (f"{word} displacement (mm)", [(word, sim.signals["seat_disp"][i] * 1e3)]),
+    ], f"{title} response")
+    kt = float(sim.params["kt"])
+    lift = -float(sim.static_load[i]) / kt * 1e3 if not sim.params.get("bt") else None
+    figures.with_limits(out.path("tire_deflection.png"), t, [("tyre", sim.signals["tire_defl"][i] * 1e3)],
+                        "tyre deflection x3 - xr (mm)", "Tyre deflection", lift_off=lift)
+    figures.transmissibility(out.path("transmissibility.png"), sim.model,
+                             [("design", {k: float(v) for k, v in sim.params.items()})])
+    figures.road_psd(out.path("road_psd.png"), sim.scenario, sim.road)
+    figures.acceleration_psd(out.path("seat_acceleration_psd.png"), sim.model, [("design", sim)])
+
+
+def number(v, fmt: str = ".5g") -> str:
+    """``v`` formatted, or ``n/a`` for an undefined (None or NaN) value."""
+    if v is None or v != v:
+        return "n/a"
+    return format(v, fmt)
+
+
+def require_finite(doc: dict, what: str = "") -> None:
+    """:class:`NonFiniteResult` (exit 1, nothing written) naming the first metric
+    of ``doc`` that must be finite and is not."""
+    from qcar.models.metrics import non_finite
+
+    from ..errors import NonFiniteResult
+
+    bad = non_finite(doc)
+    if bad:
+        raise NonFiniteResult(f"{what + ': ' if what else ''}metric {bad[0]} is not finite"
+                              + (f" (nor {len(bad) - 1} more)" if len(bad) > 1 else "")
+                              + "; the response overflowed or is undefined for these inputs; nothing written")
 
 
 def summary_table(doc: dict) -> str:
@@ -59,29 +90,51 @@ def summary_table(doc: dict) -> str:
     ]
     if "stationary" in doc:
         rows.append(("stationary seat a_w", doc["stationary"]["seat_wrms"], "m/s^2"))
-    lines = [f"  {name:<28s} {val:>12.5g} {unit}" for name, val, unit in rows]
-    lines.append(f"  {'ISO 2631-1 comfort':<28s} {doc['seat']['comfort']}")
+    lines = [f"  {name:<28s} {number(val):>12s} {unit}" for name, val, unit in rows]
+    lines.append(f"  {'ISO 2631-1 comfort':<28s} {doc['seat']['comfort'] or 'n/a'}")
     if "note" in doc["seat"]:
         lines.append(f"  note: {doc['seat']['note']}")
     return "\n".join(lines)
 
 
+def design_params(args: argparse.Namespace) -> tuple[dict[str, float], str | None]:
+    """The parameters and model of ``--design FILE`` (``({}, None)`` without one).
+
+    Without ``--model`` the file's model is used; with it, they must agree.
+    """
+    if not getattr(args, "design", None):
+        return {}, None
+    from ..designfile import read
+
+    name, params = read(args.design, args.model)
+    return params, name
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``qcar simulate``."""
-    from qcar.models.metrics import metrics_document
+    import sys
+
+    from qcar.models import validity
+    from qcar.models.metrics import flatten, metrics_document
     from qcar.models.simulate import simulate
 
-    from ..options import model_and_params, scenario_from
+    from ..options import model_and_params, rattle_from, scenario_from
     from ..output import OutputDir, default_out, write_json
     from ..writers import record, timeseries_columns, write_csv
 
     scenario = scenario_from(args)
-    model, params = model_and_params(args)
-    sim = simulate(model, params, scenario)
-    doc = metrics_document(sim)
-    doc.update(record(model, params, scenario))
-    out_dir = args.out or default_out("simulate")
-    with OutputDir(out_dir) as out:
+    model, params = model_and_params(args, *design_params(args))
+    rattle = rattle_from(args)
+    out_dir = args.out if args.out is not None else default_out("simulate")
+    with OutputDir(out_dir, args.overwrite) as out:
+        sim = simulate(model, params, scenario)
+        doc = metrics_document(sim)
+        require_finite(doc)
+        findings = validity.sampling(scenario) + validity.physical(flatten(doc), rattle)
+        doc.update(record(model, params, scenario))
+        if rattle:
+            doc["rattle_space"] = rattle
+        doc["warnings"] = validity.records(findings)
         write_csv(timeseries_columns(sim), out.path("timeseries.csv"))
         write_json(out.path("metrics.json"), doc)
         write_plots(out, sim)
@@ -89,4 +142,6 @@ def run(args: argparse.Namespace) -> int:
     print(f"{model.title}, {scenario.road} at {scenario.speed_kmh:g} km/h for {scenario.duration_s:g} s")
     print(summary_table(doc))
     print(f"wrote {target}/timeseries.csv, metrics.json and plots")
+    for line in validity.lines(findings):
+        print(f"qcar simulate: {line}", file=sys.stderr)
     return 0

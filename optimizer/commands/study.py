@@ -24,11 +24,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="run on an existing Dask distributed cluster, e.g. tcp://host:8786")
     p.add_argument("--resume", action="store_true",
                    help="keep the finished rows in DIR/cases.csv and run only the missing cases")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace the results in DIR (they stay intact until the new run is "
+                        "complete; then the whole folder is swapped)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``qcar study``."""
+    import sys
+
     from ..errors import UsageError
     from ..study import load_study, run_study
 
@@ -36,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--jobs must be >= 1, got {args.jobs}")
     study = load_study(args.file)
     doc = run_study(study, out=args.out, jobs=args.jobs, scheduler=args.scheduler,
-                    resume=args.resume, quiet=args.quiet)
+                    resume=args.resume, quiet=args.quiet, overwrite=args.overwrite)
     c = doc["counts"]
     print(f"study {study.name} ({study.kind}, {study.model}): {c['rows']}/{c['cases']} cases"
           + (f", {c['resumed']} resumed" if c["resumed"] else "")
@@ -48,6 +53,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"  {name:<22s} mean {s['mean']:11.5g}  min {s['min']:11.5g}  max {s['max']:11.5g} {s['unit']}")
     for note in doc.get("notes", []):
         print(f"note: {note}")
+    for code, n in doc.get("warnings", {}).items():
+        sys.stderr.write(f"qcar study: warning: {n} of {c['rows']} cases: {code.replace('_', ' ')} "
+                         "(see the warnings column of cases.csv)\n")
     if c["lost"]:
         print(f"{c['lost']} case(s) were lost with a worker; run again with --resume")
     print(f"wrote {doc['out']}/{', '.join(doc['files'])}")

@@ -60,7 +60,8 @@ _LAZY = {
     "compute": "sweep", "resimulate": "sweep", "default_jobs": "sweep", "MAX_JOBS": "sweep",
     "TIGHT_MARGIN": "sweep", "RELAX_FACTOR": "solves",
     "write": "writers", "csv_text": "writers", "csv_columns": "writers", "document": "writers",
-    "rows": "writers", "plot": "writers", "progress_bar": "writers", "summary_lines": "writers",
+    "rows": "writers", "plot": "writers", "findings": "writers", "progress_bar": "writers",
+    "summary_lines": "writers",
     "metric_columns": "writers", "LEAD_METRICS": "writers", "PARAM_COLUMNS": "writers",
 }
 

@@ -50,12 +50,24 @@ class Front:
     range_info: dict[str, Any]
     nominal_metrics: dict[str, float]
     nominal_objective: float
-    grid: dict[str, Any]
+    grid: dict[str, Any] | None
     nlp_variables: int
     nlp_constraints: int
     timing: dict[str, float]
     global_search: dict[str, Any] | None = None   # the global phase (no wall time)
     nlp_limits: dict[str, float] = field(default_factory=dict)  # the other limits as the NLP saw them
+    nominal_resim: dict[str, float] = field(default_factory=dict)
+    simulation_check: dict[str, Any] | None = None
+
+    @property
+    def nominal_tradeoff(self) -> float:
+        """The nominal design's trade-off measure: its record metric, or its
+        stationary value (K sigma or sigma) under the stationary statistic."""
+        from ..objectives import CONSTRAINTS
+
+        if self.problem.statistic == "stationary":
+            return self.nominal_resim[self.tradeoff]
+        return self.nominal_metrics[CONSTRAINTS[self.tradeoff].metric]
 
     @property
     def front(self) -> list[Point]:

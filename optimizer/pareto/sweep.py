@@ -16,7 +16,7 @@ from ..backoff import margins, over, solve_with_backoff
 from ..driver import TOLERANCE, calibrated_limits, classify
 from ..errors import SolverFailure
 from ..executor import Executor, report
-from ..methods import Collocation
+from ..methods import Collocation, make_method
 from ..objectives import CONSTRAINTS, OBJECTIVES, measure_simulation
 from .front import Front, Point, mark_dominated
 from .settings import DEFAULT_POINTS
@@ -27,7 +27,11 @@ TIGHT_MARGIN = 1e-3
 
 
 def resimulate(problem, designs: list[dict[str, float]]) -> tuple[list[dict], list[dict]]:
-    """Exact-simulator measures and flattened metrics of many designs (one batch)."""
+    """Exact-simulator measures and flattened metrics of many designs (one batch).
+
+    Under the stationary statistic the measures are the numpy Lyapunov values
+    (:meth:`DesignProblem.evaluate`); the metrics stay those of the scenario's record.
+    """
     names = sorted(set(OBJECTIVES) | set(CONSTRAINTS))
     full = [problem.params_for(d) for d in designs]
     arrays = {k: np.array([p[k] for p in full], float) for k in full[0]}
@@ -36,7 +40,10 @@ def resimulate(problem, designs: list[dict[str, float]]) -> tuple[list[dict], li
     metrics = metric_rows(batch_metrics(sim), sim.static_load)
     for row in metrics:
         row["tire_load_rms_ratio"] = row["tire_load_rms"] / row["tire_static_load"]
-    measures = [measure_simulation(sim, names, index=i) for i in range(len(designs))]
+    if problem.statistic == "stationary":
+        measures = [problem.evaluate(d) for d in designs]
+    else:
+        measures = [measure_simulation(sim, names, index=i) for i in range(len(designs))]
     return measures, metrics
 
 
@@ -152,7 +159,7 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
     # a new problem, a copy: the caller's is unchanged
     problem = problem.with_limits({tradeoff: problem.limits.get(tradeoff, problem.nominal[tradeoff])},
                                   {tradeoff: "sweep"})
-    method = Collocation(problem, grid)
+    method = make_method("lyapunov" if problem.statistic == "stationary" else "collocation", problem, grid)
     limits = method.limits()
     others = {c: v for c, v in limits.items() if c != tradeoff}
     timing = {"build_s": method.build_s}
@@ -160,12 +167,14 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
     relaxed = None
     w_start = None
     gs, w_loose = None, None
-    if global_phase and range_ is None:
+    if global_phase and range_ is None and problem.statistic == "record":
         gs, w_loose, limits = _global_start(problem, method, limits, tradeoff, starts)
         timing["global_s"] = gs.wall_s
+    if jobs is None:  # a stationary solve takes milliseconds: forking would cost more
+        jobs = 1 if problem.statistic == "stationary" else default_jobs()
     _WORKER.clear()
     _WORKER["method"] = method  # before the executor forks its workers: they inherit the NLP
-    executor = Executor(default_jobs() if jobs is None else jobs)
+    executor = Executor(jobs)
     try:
         t0 = time.perf_counter()
         if range_ is None:
@@ -228,6 +237,18 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
         own = {**others, tradeoff: p.limit}
         p.margins = margins(m, own)
         p.status, p.message = classify(p.converged, p.solver_status, m, own, tol)
+    check = None
+    if problem.statistic == "stationary":
+        from ..statistic import simulation_check
+
+        check = simulation_check(problem.model, [problem.params_for(p.values) for p in pts]
+                                 + [problem.base], problem.scenario)
+        for p, row in zip(pts, check["designs"]):
+            worst = max(v["rel_error"] for v in row.values())
+            if p.ok and worst > check["tolerance"]:
+                p.status, p.message = "failed", (
+                    f"the long simulation differs from the Lyapunov values by {100 * worst:.2f}% "
+                    f"(tolerance {100 * check['tolerance']:g}%)")
     flags = mark_dominated([p.resim[tradeoff] for p in pts], [p.objective for p in pts],
                            [p.ok for p in pts])
     for p, f in zip(pts, flags):
@@ -239,6 +260,7 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
                  nominal_metrics=metrics[-1], nominal_objective=problem.objective_value(measures[-1]),
                  grid=method.grid_record(), nlp_variables=method.nlp_variables,
                  nlp_constraints=int(method.transcription.nlp_constraints), timing=timing,
+                 nominal_resim=measures[-1], simulation_check=check,
                  global_search=None if gs is None else {k: v for k, v in gs.describe().items()
                                                         if k != "wall_s"},
                  nlp_limits={c: v for c, v in limits.items() if c != tradeoff})

@@ -11,6 +11,7 @@ import math
 import sys
 from typing import Any
 
+from qcar.models import validity
 from qcar.models.metrics import METRIC_COLUMNS
 from qcar.models.parameters import UNITS
 from qcar.models.vehicle import ALL_TUNABLE
@@ -105,7 +106,7 @@ def document(front: Front, versions: dict[str, str] | None = None) -> dict[str, 
                    "margins": dict(p.margins), "backoff_rounds": p.backoff_rounds}
                   for p in front.points],
         "nominal": {"parameters": nominal_params, "objective": front.nominal_objective,
-                    "tradeoff_value": front.nominal_metrics.get(t.metric),
+                    "tradeoff_value": front.nominal_tradeoff,
                     "metrics": dict(front.nominal_metrics)},
         "limits": [{"name": c, "unit": CONSTRAINTS[c].unit, "limit": v,
                     "limit_source": prob.limit_source.get(c), "nominal": prob.nominal[c]}
@@ -115,8 +116,10 @@ def document(front: Front, versions: dict[str, str] | None = None) -> dict[str, 
         "scenario": prob.scenario.to_dict(),
         "model": prob.model.name,
         "vehicle": dict(prob.base),
+        "statistic": prob.statistic_record(),
         "solver": {
-            "method": "collocation", "nlp_variables": front.nlp_variables,
+            "method": "collocation" if prob.statistic == "record" else "lyapunov",
+            "nlp_variables": front.nlp_variables,
             "nlp_constraints": front.nlp_constraints, "grid": front.grid,
             "nlp_builds": 1,
             "iterations_total": int(sum(p.iterations for p in front.points if p.start != "relaxed")
@@ -131,15 +134,33 @@ def document(front: Front, versions: dict[str, str] | None = None) -> dict[str, 
                        for p in front.points],
             "nlp_limits": dict(front.nlp_limits),
             "global": front.global_search,
-            "ipopt_options": ipopt_options(),
+            "ipopt_options": ipopt_options("lyapunov" if prob.statistic == "stationary"
+                                           else "collocation"),
         },
         "verification": {"simulator": simulator_text(prob.scenario.dt), "tolerance": TOLERANCE,
                          "dominance_rtol": DOMINANCE_RTOL},
-        "files": ["pareto.csv", "pareto.json", "pareto.png"],
+        "files": ["pareto.csv", "pareto.json", "pareto.png", "report.html", "report.md"],
+        "warnings": validity.records(findings(front)),
     }
+    if prob.statistic == "stationary":
+        doc["verification"]["simulator"] = ("numpy Lyapunov equation of models/stationary.py; one exact "
+                                            "simulation over a full road period per point")
+        doc["verification"]["simulation"] = front.simulation_check
     if versions:
         doc["versions"] = versions
     return doc
+
+
+def findings(front: Front) -> list:
+    """Validity findings of a front: sampling, and tyre lift-off of the nominal design and every point.
+
+    No verified point lifts off (:func:`driver.classify` fails such points); a
+    point's finding says why it failed."""
+    prob = front.problem
+    out = validity.sampling(prob.scenario) + validity.from_measures(prob.nominal, None, "nominal design: ")
+    for p in front.points:
+        out += validity.from_measures(p.resim or {}, None, f"point {p.index}: ")
+    return out
 
 
 _AXIS = {
@@ -154,62 +175,89 @@ _OBJ_AXIS = {"wrms": "Wk-weighted r.m.s. seat acceleration", "vdv": "seat VDV",
              "rms": "r.m.s. seat acceleration", "tire-load": "r.m.s. dynamic tyre force"}
 
 
+def _axis_scale(unit: str) -> tuple[float, str]:
+    """Plot lengths in mm (the scale and the unit shown); other units as they are."""
+    return (1e3, "mm") if unit == "m" else (1.0, unit)
+
+
 def plot(front: Front, path) -> None:
-    """The front, dominated and failed points, the nominal design, a few labels (SI axes)."""
+    """The front, dominated and failed points, the nominal design, a few labelled designs and
+    the limits held; lengths in mm, quantities by name."""
     prob = front.problem
     t = CONSTRAINTS[front.tradeoff]
     unit = _unit(prob)
+    sx, ux = _axis_scale(t.unit)
     fig, ax = plots.subplots(figsize=(8, 5))
     fr = front.front
-    x = [p.resim[front.tradeoff] for p in fr]
+    x = [p.resim[front.tradeoff] * sx for p in fr]
     y = [p.objective for p in fr]
     ax.plot(x, y, "o-", color="C0", lw=1.2, ms=5, label="non-dominated (re-simulated)")
     dom = [p for p in front.points if p.ok and p.dominated]
     if dom:
-        ax.plot([p.resim[front.tradeoff] for p in dom], [p.objective for p in dom], "o",
+        ax.plot([p.resim[front.tradeoff] * sx for p in dom], [p.objective for p in dom], "o",
                 mfc="none", color="C1", label="dominated")
     bad = [p for p in front.points if not p.ok and p.resim and math.isfinite(p.objective)]
     if bad:
-        ax.plot([p.resim[front.tradeoff] for p in bad], [p.objective for p in bad], "x",
+        ax.plot([p.resim[front.tradeoff] * sx for p in bad], [p.objective for p in bad], "x",
                 color="C3", label="infeasible / failed")
-    xn = front.nominal_metrics[t.metric]
+    xn = front.nominal_tradeoff * sx
     ax.plot([xn], [front.nominal_objective], "*", ms=13, color="k", label="nominal design")
+    # the nominal's label goes below-left, the points' labels above-right: they never overlap
     ax.annotate("nominal", (xn, front.nominal_objective), textcoords="offset points",
-                xytext=(6, 6), fontsize=8)
+                xytext=(-8, -14), ha="right", fontsize=8)
+    lines = []
     if fr:
-        picks = sorted({0, len(fr) // 2, len(fr) - 1})
-        lines = []
-        for k in picks:
+        for k in sorted({0, len(fr) // 2, len(fr) - 1}):
             p = fr[k]
-            ax.annotate(f"#{p.index}", (x[k], y[k]), textcoords="offset points", xytext=(5, 5),
+            ax.annotate(f"#{p.index}", (x[k], y[k]), textcoords="offset points", xytext=(6, 6),
                         fontsize=8, color="C0")
             lines.append(f"#{p.index}: " + ", ".join(
-                f"{n} = {p.values[n]:.4g} {UNITS[n]}" for n in prob.design))
+                f"{n} {p.values[n]:8.1f} {UNITS[n]}" for n in prob.design))
+    held = [f"{_AXIS.get(c, c)} <= {v * _axis_scale(CONSTRAINTS[c].unit)[0]:.4g} "
+            f"{_axis_scale(CONSTRAINTS[c].unit)[1]}" for c, v in front.limits.items()]
+    if held:
+        lines += ["", "held: " + held[0]] + ["      " + h for h in held[1:]]
+    if lines:
         ax.text(0.98, 0.62, "\n".join(lines), transform=ax.transAxes, ha="right", va="top",
                 fontsize=7, family="monospace",
                 bbox={"boxstyle": "round", "fc": "white", "ec": "0.7", "alpha": 0.9})
-    ax.set_xlabel(f"{_AXIS[front.tradeoff]} ({t.unit})")
+    ax.set_xlabel(f"{_AXIS[front.tradeoff]} ({ux})")
     o = prob.objective[0][0] if len(prob.objective) == 1 else None
-    ax.set_ylabel(f"{_OBJ_AXIS.get(o, prob.objective_spec)} ({unit})")
-    ax.set_title(f"Trade-off: {prob.objective_spec} vs {front.tradeoff} "
-                 f"({len(fr)} of {len(front.points)} points on the front)")
+    yname = _OBJ_AXIS.get(o, prob.objective_spec)
+    ax.set_ylabel(f"{yname} ({unit})")
+    ax.set_title(f"Trade-off: {yname} against {_AXIS[front.tradeoff]}\n"
+                 f"({len(fr)} of {len(front.points)} points on the front)", fontsize=10)
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper right", fontsize=8)
     plots.save(fig, path)
 
 
-def write(front: Front, out_dir, versions: dict[str, str] | None = None):
-    """Write ``pareto.csv``, ``pareto.json`` and ``pareto.png`` into ``out_dir`` atomically."""
-    with OutputDir(out_dir) as out:
-        write_text(out.path("pareto.csv"), csv_text(front))
-        write_json(out.path("pareto.json"), document(front, versions))
-        plot(front, out.path("pareto.png"))
-        return out.commit()
+def write(front: Front, out, versions: dict[str, str] | None = None,
+          extra: dict[str, dict] | None = None):
+    """Write ``pareto.csv``, ``pareto.json``, ``pareto.png``, the run report (and the
+    JSON documents ``extra``, name -> document) into ``out`` and commit it; ``out``
+    is an open :class:`optimizer.output.OutputDir` (checked and locked before the
+    solves) or a folder path."""
+    from .. import runreport
+
+    if not isinstance(out, OutputDir):
+        with OutputDir(out) as od:
+            return write(front, od, versions, extra)
+    write_text(out.path("pareto.csv"), csv_text(front))
+    doc = document(front, versions)
+    write_json(out.path("pareto.json"), doc)
+    plot(front, out.path("pareto.png"))
+    runreport.write(out, f"qcar pareto: {doc['objective']['name']} against {front.tradeoff}",
+                    runreport.pareto_blocks(doc, out, [("pareto.png", "trade-off front")]))
+    for name, edoc in (extra or {}).items():
+        write_json(out.path(name), edoc)
+    return out.commit()
 
 
 def progress_bar(total: int, desc: str, quiet: bool):
     """A tqdm bar on stderr, as the study runner's; returns (bar, tick)."""
-    from tqdm import tqdm  # deferred: only the commands draw bars
+
+    from tqdm import tqdm
 
     bar = tqdm(total=total, desc=desc, unit="solve", file=sys.stderr, disable=quiet,
                dynamic_ncols=True, smoothing=0.1)
@@ -224,13 +272,12 @@ def progress_bar(total: int, desc: str, quiet: bool):
 def summary_lines(front: Front) -> list[str]:
     """A small table of the points for the terminal."""
     prob = front.problem
-    t = CONSTRAINTS[front.tradeoff]
     lines = [f"  {'point':>5s} {'limit':>11s} {front.tradeoff:>13s} {prob.objective_spec:>12s} "
              f"{'status':>10s}  front"]
     for p in front.points:
         tag = "" if p.dominated is None else ("dominated" if p.dominated else "yes")
         lines.append(f"  {p.index:>5d} {p.limit:>11.5g} {p.resim.get(front.tradeoff, math.nan):>13.5g} "
                      f"{p.objective:>12.5g} {p.status:>10s}  {tag}")
-    lines.append(f"  {'nominal':>5s} {'':>11s} {front.nominal_metrics[t.metric]:>13.5g} "
+    lines.append(f"  {'nominal':>5s} {'':>11s} {front.nominal_tradeoff:>13.5g} "
                  f"{front.nominal_objective:>12.5g}")
     return lines

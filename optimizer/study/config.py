@@ -46,6 +46,7 @@ VARY_KEYS = ("name", "values")
 OPTIMIZE_KEYS = ProblemSpec.keys(study=True)
 PARETO_KEYS = ("tradeoff", "points", "range", "intervals_per_s", "degree")
 SAMPLE_METHODS = ("lhs", "random")
+OPTIMIZE_METHODS = ("collocation", "shooting")
 REFERENCES = ("paper",)
 
 #: Designs per vectorised batch (one task); part of the study, so results never
@@ -221,6 +222,11 @@ def load_study(path: str | Path) -> Study:
             raise ctx.fail(f"unknown reference '{reference}'{_suggest(reference, REFERENCES)}")
 
     fields = tuple(v["name"] for v in vary) if sample is None else tuple(sample["ranges"])
+    count = (1 + sum(len(v["values"]) for v in vary) if kind == "variation"
+             else math.prod(len(v["values"]) for v in vary))
+    if kind != "sample" and count > MAX_CASES:
+        raise ctx.fail(f"the [[vary]] tables make {count:.3g} cases (the product of their value "
+                       f"counts); at most {MAX_CASES:,}, as for n of a sample study")
     if kind == "variation":
         designs = _variation_designs(vary, base)
     elif kind == "sample":
@@ -240,6 +246,10 @@ def load_study(path: str | Path) -> Study:
             _scenario(ctx, scenario, f"case {i} ({_show(values)})")
             checked.add(key)
         full = {k: (values[k] if k in values else base[k]) for k in fields}
+        if optimize and optimize.get("statistic") == "stationary" and not str(
+                scenario["road"]).startswith("iso8608:"):
+            raise ctx.fail(f"case {i} ({_show(values)}): statistic = \"stationary\" needs an ISO 8608 "
+                           f"road, not '{scenario['road']}'")
         cases.append(Case(i, full, params, scenario, label))
     return Study(path=path, name=name, kind=kind, model=model_name, description=description,
                  scenario=base_scenario, parameters=base_params, overrides=overrides, vary=vary,
@@ -362,9 +372,30 @@ def _optimize(ctx: _Ctx, raw: Any, model, scenario: dict, overrides: dict) -> di
         spec = replace(spec, model=model.name, parameters=dict(overrides), scenario=dict(scenario)).validate()
     except INPUT_ERRORS as exc:
         raise ctx.fail(f"[optimize]: {exc}") from None
-    return {"objective": spec.objective, "design": list(spec.design),
-            "bounds": {k: list(spec.bounds[k]) for k in raw.get("bounds", {})},
-            "limits": dict(spec.limits), "method": spec.method}
+    statistic = spec.statistic
+    if "sigma" in raw and statistic != "stationary":
+        raise ctx.fail("optimize.sigma applies to statistic = \"stationary\" only")
+    if statistic == "stationary" and "method" in raw:
+        raise ctx.fail("optimize.method applies to statistic = \"record\" only; the stationary "
+                       "statistic is solved by its Lyapunov NLP")
+    out = {"objective": spec.objective, "design": list(spec.design),
+           "bounds": {k: list(spec.bounds[k]) for k in raw.get("bounds", {})},
+           "limits": dict(spec.limits), "method": spec.method}
+    if statistic == "stationary":  # record studies keep their resolved form (and bytes)
+        out.update(statistic=statistic, sigma=spec.sigma)
+    if "scenarios" in raw or "aggregate" in raw:
+        if spec.scenarios is None:
+            raise ctx.fail("[optimize]: aggregate applies to [[scenarios]] only")
+        from ..scenarios import FIELDS
+
+        out["scenarios"] = [dict(e) for e in spec.scenarios]
+        out["aggregate"] = spec.aggregate
+        for i, e in enumerate(out["scenarios"], 1):
+            sc = _scenario(ctx, {k: e[k] for k in FIELDS if k in e}, f"[optimize] scenario {i}")
+            if statistic == "stationary" and not sc.road.startswith("iso8608:"):
+                raise ctx.fail(f"[optimize] scenario {i}: statistic = \"stationary\" needs an "
+                               f"ISO 8608 road, not '{sc.road}'")
+    return out
 
 
 def _pareto(ctx: _Ctx, raw: Any, model, optimize: dict[str, Any]) -> dict[str, Any]:
@@ -375,6 +406,8 @@ def _pareto(ctx: _Ctx, raw: Any, model, optimize: dict[str, Any]) -> dict[str, A
     ctx.keys(raw, PARETO_KEYS, "[pareto]")
     if optimize["method"] != "collocation":
         raise ctx.fail("a pareto study uses optimize.method = \"collocation\" only")
+    if "scenarios" in optimize:
+        raise ctx.fail("a pareto study takes one scenario; [[optimize.scenarios]] apply to optimize studies")
     rng = raw.get("range")
     if rng is not None and not (isinstance(rng, list) and len(rng) == 2):
         raise ctx.fail(f"pareto.range must be [lo, hi], got {rng!r}")

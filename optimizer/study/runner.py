@@ -45,10 +45,15 @@ def columns(study: Study) -> list[str]:
         cols += ["status", "objective", "objective_nominal", "objective_optimal"]
         cols += [f"opt_{d}" for d in opt["design"]]
         cols += ["rel_error", "constraints_ok", "iterations"]
+        if opt.get("scenarios"):
+            cols.append("worst_case")
+            for i in range(1, len(opt["scenarios"]) + 1):
+                cols += [f"scenario_{i}_objective_nominal", f"scenario_{i}_objective_optimal",
+                         f"scenario_{i}_active"]
     cols += list(METRIC_COLUMNS)
     if any(c.scenario["road"].strip().lower().startswith("iso8608") for c in study.cases):
         cols += list(STATIONARY_COLUMNS)
-    cols.append("error")
+    cols += ["warnings", "error"]
     return cols
 
 
@@ -91,7 +96,18 @@ def _metrics_rows(model, params: list[dict], scenario) -> list[dict[str, Any]]:
     names = list(params[0])
     arrays = {k: np.array([p[k] for p in params], float) for k in names}
     m = evaluate(model, arrays, scenario)
-    return metric_rows(m, model.static_wheel_load(model.params(arrays)))
+    return _with_warnings(metric_rows(m, model.static_wheel_load(model.params(arrays))), scenario)
+
+
+def _with_warnings(rows: list[dict[str, Any]], scenario) -> list[dict[str, Any]]:
+    """``rows`` with their ``warnings`` column: the codes of every validity finding
+    (e.g. ``tyre_lift_off;road_aliasing``), empty when valid."""
+    from qcar.models import validity
+
+    sampled = validity.sampling(scenario)
+    for row in rows:
+        row["warnings"] = validity.column(sampled + validity.physical(row))
+    return rows
 
 
 def _error_text(exc: BaseException) -> str:
@@ -136,8 +152,12 @@ def _optimize_case(model, params: dict, scenario, opt: dict) -> dict[str, Any]:
     try:
         spec = ProblemSpec(model=model.name, parameters=dict(params), scenario=scenario,
                            objective=opt["objective"], design=tuple(opt["design"]),
-                           bounds=dict(opt["bounds"]), limits=dict(opt["limits"]), method=opt["method"])
-        res = optimize(resolve(spec), method=opt["method"])
+                           bounds=dict(opt["bounds"]), limits=dict(opt["limits"]), method=opt["method"],
+                           statistic=opt.get("statistic", "record"), sigma=opt.get("sigma", 3.0),
+                           scenarios=opt.get("scenarios"), aggregate=opt.get("aggregate", "mean"))
+        prob = resolve(spec)
+        res = optimize(prob, method="lyapunov" if prob.statistic == "stationary" else opt["method"],
+                       validate=0)
         doc = optimum_document(res)
         row: dict[str, Any] = {"status": doc["status"]}
         obj = doc["objective"]
@@ -147,9 +167,18 @@ def _optimize_case(model, params: dict, scenario, opt: dict) -> dict[str, Any]:
         row["rel_error"] = doc["verification"]["rel_error"]
         row["constraints_ok"] = doc["verification"]["constraints_ok"]
         row["iterations"] = res.iterations
+        for i, case in enumerate(doc.get("scenarios") or [], 1):
+            row[f"scenario_{i}_objective_nominal"] = case["objective"]["nominal"]
+            row[f"scenario_{i}_objective_optimal"] = case["objective"]["optimal"]
+            row[f"scenario_{i}_active"] = " ".join(
+                c["name"] for c in case["constraints"]
+                if c["optimal"] is not None and c["optimal"] >= c["limit"] * (1 - 1e-3))
+        if doc.get("worst_case"):
+            row["worst_case"] = doc["worst_case"]
         if res.ok:
-            sim = res.simulation
-            row.update(metric_rows(simulation_metrics(sim), sim.static_load)[0])
+            sim = res.simulation  # the worst case's record, with load cases
+            row.update(_with_warnings(metric_rows(simulation_metrics(sim), sim.static_load),
+                                      sim.scenario)[0])
         return row
     except Exception as exc:
         return {"error": _error_text(exc)}
