@@ -7,8 +7,8 @@ import pytest
 from qcar.models import SEAT3, Scenario, stationary_rms
 from qcar.models.parameters import G0
 from qcar.optimizer.driver import optimize
-from qcar.optimizer.writers import optimum_document as document
 from qcar.optimizer.problem import build_problem
+from qcar.optimizer.writers import optimum_document as document
 
 CASES = [{"speed_kmh": 40, "parameters": {"mp": 55}, "weight": 1},
          {"speed_kmh": 80, "parameters": {"mp": 110}, "weight": 3}]
