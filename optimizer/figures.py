@@ -50,9 +50,15 @@ def road_profile(path: Path, scenario) -> None:
     elif isinstance(road, SineRoad):
         x = np.linspace(-1.0, min(length, 4 * road.wl), 4001)
     else:
+        x = None
+    if x is not None:
+        z = road.height(x)
+    else:  # the drive's own grid: the simulator's samples (chirp z-transform, 3 ms, not the
+        # direct harmonic sum's 0.6 s; equal to ~1e-14 m)
         x = scenario.speed * (scenario.grid()[scenario.lead_steps:])
+        z = scenario.road_samples(road)[scenario.lead_steps:]
     fig, ax = plots.subplots(figsize=(7, 3.2))
-    plots.line(ax, x, road.height(x) * 1e3, lw=0.9)
+    plots.line(ax, x, z * 1e3, lw=0.9)
     ax.set_xlabel("distance x (m)")
     ax.set_ylabel("road height z (mm)")
     ax.set_title(f"Road profile: {scenario.road}")
@@ -120,11 +126,11 @@ def _finish_spectrum(fig, ax, path: Path, xlabel: str, ylabel: str, title: str) 
 
 
 def _psd(y: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """One-sided Welch PSD (Hann, 50% overlap, about 8 segments); scipy imported here only."""
-    from scipy.signal import welch
+    """One-sided Welch PSD (Hann, 50% overlap, about 8 segments), as scipy.signal.welch."""
+    from qcar.models.spectral import welch
 
     n = max(16, min(y.size, int(2 ** np.floor(np.log2(max(y.size / 4, 16))))))
-    return welch(y, fs=1.0 / dt, nperseg=n)
+    return welch(y, 1.0 / dt, n)
 
 
 def road_psd(path: Path, scenario, road_samples: np.ndarray) -> None:

@@ -36,13 +36,44 @@ def test_parser_needs_no_numerical_libraries_beyond_numpy():
     assert not heavy & {m.split(".")[0] for m in mods}
 
 
-def test_simulate_loads_neither_pyplot_pandas_nor_casadi(tmp_path):
+def test_simulate_loads_neither_pyplot_pandas_casadi_nor_scipy_signal(tmp_path):
     out = tmp_path / "s"
     mods = _loaded_after("from qcar.optimizer.cli import main\n"
                          f"assert main(['simulate', '--out', {str(out)!r}]) == 0")
-    assert (out / "timeseries.csv").is_file()
-    for name in ("matplotlib.pyplot", "pandas", "casadi"):
+    assert (out / "road_psd.png").is_file()
+    # scipy.signal (0.8-1 s) and scipy.stats come with it; the PSD plots use models.spectral
+    for name in ("matplotlib.pyplot", "pandas", "casadi", "scipy.signal", "scipy.stats"):
         assert name not in mods, name
+
+
+@pytest.mark.parametrize("size, nperseg", [(4001, 1024), (9001, 2048), (1001, 255), (17, 16), (10, 16)])
+def test_welch_equals_scipy_signal_welch(size, nperseg):
+    import warnings
+
+    from qcar.models.spectral import welch
+    from scipy.signal import welch as scipy_welch
+
+    y = np.random.default_rng(size).standard_normal(size) * 3.0 + 1.5  # a mean to detrend
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # scipy warns when nperseg > size (and clips it, as welch does)
+        f_ref, p_ref = scipy_welch(y, fs=1000.0, nperseg=nperseg)
+    f, p = welch(y, 1000.0, nperseg)
+    np.testing.assert_array_equal(f, f_ref)
+    assert np.max(np.abs(p - p_ref)) <= 1e-12 * np.max(p_ref)
+
+
+def test_road_profile_of_a_random_road_is_the_harmonic_sum(tmp_path, monkeypatch):
+    from qcar.optimizer import figures
+
+    drawn = {}
+    monkeypatch.setattr(plots, "line", lambda ax, x, y, *a, **k: drawn.update(x=x, y=y))
+    monkeypatch.setattr(plots, "save", lambda fig, path: plots.release(fig))
+    sc = Scenario(duration_s=2.0)
+    figures.road_profile(tmp_path / "r.png", sc)
+    x = sc.speed * sc.dt * np.arange(sc.steps + 1)
+    np.testing.assert_allclose(drawn["x"], x, rtol=1e-15, atol=1e-12)
+    direct = sc.make_road().height(x) * 1e3  # mm, the direct sum over every harmonic
+    assert np.max(np.abs(drawn["y"] - direct)) < 1e-9  # mm
 
 
 def test_help_exits_zero_without_traceback():
