@@ -107,6 +107,7 @@ class GlobalSearch:
     wall_s: float
     seed: int = SEED
     screen_best: dict[str, Any] = field(default_factory=dict)
+    cloud: Cloud | None = None
 
     @property
     def best(self) -> Candidate:
@@ -125,6 +126,85 @@ def _rank(objective: np.ndarray, excess: np.ndarray) -> np.ndarray:
     """Order: designs within every limit by objective, then the rest by excess."""
     feasible = excess <= FEASIBLE_EXCESS
     return np.lexsort((np.where(feasible, objective, excess), ~feasible))
+
+
+@dataclass
+class Cloud:
+    """Screened designs with every measure, from one batched exact simulation.
+
+    Attributes
+    ----------
+    names : tuple of str
+        The design variables (columns of ``designs``).
+    designs : numpy.ndarray
+        ``(N, len(names))`` designs (SI).
+    measures : dict
+        Measure name (objective terms and constraints) -> ``(N,)`` exact values
+        in the measure's unit.
+    """
+
+    names: tuple[str, ...]
+    designs: np.ndarray
+    measures: dict[str, np.ndarray]
+
+    def objective(self, terms) -> np.ndarray:
+        """The (weighted) objective of every design; ``terms`` = [(measure, weight), ...]."""
+        return sum(w * self.measures[n] for n, w in terms)
+
+    def excess(self, limits) -> np.ndarray:
+        """Every design's largest relative excess over ``limits`` (<= 0: all hold)."""
+        if not limits:
+            return np.zeros(len(self.designs))
+        return np.max([self.measures[c] / lim - 1.0 for c, lim in limits.items()], axis=0)
+
+    def design(self, i: int) -> dict[str, float]:
+        """Design ``i`` as {name: value} (SI)."""
+        return dict(zip(self.names, map(float, self.designs[i])))
+
+    def ranked(self, terms, limits, count: int, bounds,
+               taken: list[np.ndarray] | tuple = ()) -> list[int]:
+        """Up to ``count`` designs, best first under ``limits`` (within them by
+        objective, then the rest by excess), none closer than :data:`MIN_DISTANCE`
+        of the bound range to an earlier one or to a design of ``taken``."""
+        lo = np.array([bounds[n][0] for n in self.names])
+        span = np.maximum(np.array([bounds[n][1] for n in self.names]) - lo, 1e-300)
+        near = [np.asarray(t, float) for t in taken]
+        out: list[int] = []
+        for i in _rank(self.objective(terms), self.excess(limits)):
+            if len(out) >= count:
+                break
+            x = self.designs[i]
+            if all(np.max(np.abs(x - c) / span) >= MIN_DISTANCE for c in near):
+                out.append(int(i))
+                near.append(x)
+        return out
+
+
+def screen_cloud(problem: DesignProblem, n: int, seed: int = SEED, shooting: Shooting | None = None) -> Cloud:
+    """A scrambled Sobol sample of ``problem``'s bounds (``n`` rounded up to a power
+    of two), simulated in one exact batch: the objective terms and every limited measure."""
+    sh = shooting or Shooting(problem)
+    names = problem.design
+    lo = np.array([problem.bounds[c][0] for c in names])
+    hi = np.array([problem.bounds[c][1] for c in names])
+    m = max(1, int(np.ceil(np.log2(max(n, 2)))))
+    pts = lo + qmc.Sobol(len(names), scramble=True, seed=seed).random_base2(m) * (hi - lo)
+    meas = sh._measures(pts / sh.scale)
+    return Cloud(tuple(names), pts, {c: meas[:, j] for j, c in enumerate(sh.names)})
+
+
+def local_solve(problem: DesignProblem, sh: Shooting, start: dict[str, float], source: str) -> Candidate:
+    """SLSQP on the exact simulator (``sh``, built for ``problem``) from ``start``."""
+    sol = sh.solve(start=start)
+    obj = float(sum(w * sol.measures[n] for n, w in problem.objective))
+    exc = max((-m for m in margins(sol.measures, problem.limits).values()), default=0.0)
+    return Candidate(sol, dict(start), source, obj, exc)
+
+
+def best_first(cands: list[Candidate]) -> list[Candidate]:
+    """``cands`` best first: within every limit by objective, then the rest by excess."""
+    order = _rank(np.array([c.objective for c in cands]), np.array([c.excess for c in cands]))
+    return [cands[i] for i in order]
 
 
 def search(problem: DesignProblem, starts: int = DEFAULT_STARTS, screen: int | None = None,
@@ -146,7 +226,7 @@ def search(problem: DesignProblem, starts: int = DEFAULT_STARTS, screen: int | N
     Returns
     -------
     GlobalSearch
-        Candidates best first.
+        Candidates best first, and the screened cloud (``None`` without a screen).
     """
     t0 = time.perf_counter()
     sh = Shooting(problem)
@@ -155,35 +235,19 @@ def search(problem: DesignProblem, starts: int = DEFAULT_STARTS, screen: int | N
     hi = np.array([problem.bounds[n][1] for n in names])
     nominal = np.clip([problem.base[n] for n in names], lo, hi)
     chosen = [(nominal, "nominal")]
-    n_screen = 0
     best_screen: dict[str, Any] = {}
+    cloud = None
     if starts > 1:
-        n_screen = screen if screen is not None else SCREEN_PER_START * starts
-        m = max(1, int(np.ceil(np.log2(max(n_screen, 2)))))
-        pts = lo + qmc.Sobol(len(names), scramble=True, seed=seed).random_base2(m) * (hi - lo)
-        n_screen = pts.shape[0]
-        meas = sh._measures(pts / sh.scale)
-        col = {n: j for j, n in enumerate(sh.names)}
-        f = sum(w * meas[:, col[n]] for n, w in problem.objective)
-        excess = np.max([meas[:, col[c]] / lim - 1.0 for c, lim in problem.limits.items()], axis=0) \
-            if problem.limits else np.zeros(n_screen)
-        order = _rank(f, excess)
-        i0 = int(order[0])
-        best_screen = {"parameters": dict(zip(names, pts[i0].tolist())), "objective": float(f[i0]),
-                       "max_excess": float(excess[i0])}
-        for i in order:
-            if len(chosen) >= starts:
-                break
-            if all(np.max(np.abs(pts[i] - c) / (hi - lo)) >= MIN_DISTANCE for c, _ in chosen):
-                chosen.append((pts[i], "sobol"))
-    cands = []
-    for x, source in chosen:
-        start = dict(zip(names, map(float, x)))
-        sol = sh.solve(start=start)
-        obj = float(sum(w * sol.measures[n] for n, w in problem.objective))
-        exc = max((-m for m in margins(sol.measures, problem.limits).values()), default=0.0)
-        cands.append(Candidate(sol, start, source, obj, exc))
-    order = _rank(np.array([c.objective for c in cands]), np.array([c.excess for c in cands]))
-    return GlobalSearch(candidates=[cands[i] for i in order], screened=n_screen, starts=len(chosen),
-                        simulations=sh.evaluations, wall_s=time.perf_counter() - t0, seed=seed,
-                        screen_best=best_screen)
+        cloud = screen_cloud(problem, screen if screen is not None else SCREEN_PER_START * starts,
+                       seed, sh)
+        order = cloud.ranked(problem.objective, problem.limits, 1, problem.bounds)
+        i0 = order[0]
+        best_screen = {"parameters": cloud.design(i0),
+                       "objective": float(cloud.objective(problem.objective)[i0]),
+                       "max_excess": float(cloud.excess(problem.limits)[i0])}
+        for i in cloud.ranked(problem.objective, problem.limits, starts - 1, problem.bounds, [nominal]):
+            chosen.append((cloud.designs[i], "sobol"))
+    cands = [local_solve(problem, sh, dict(zip(names, map(float, x))), source) for x, source in chosen]
+    return GlobalSearch(candidates=best_first(cands), screened=0 if cloud is None else len(cloud.designs),
+                        starts=len(chosen), simulations=sh.evaluations, wall_s=time.perf_counter() - t0,
+                        seed=seed, screen_best=best_screen, cloud=cloud)

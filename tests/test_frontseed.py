@@ -1,0 +1,118 @@
+"""Seeding a front's points from the global phase's cloud (issue 13, part 3).
+
+References independent of the code under test: hand-made clouds whose ranking is
+known, and dense brute-force scans of one design variable with the exact
+simulator (``models.metrics.evaluate``) on a short record.
+"""
+import dataclasses
+
+import numpy as np
+import pytest
+from qcar.optimizer.globalsearch import MIN_DISTANCE, Cloud
+
+SHORT = {"duration_s": 1.0, "lead_in_s": 1.0}
+#: One design variable, two other limits: within them k2 is feasible on about
+#: 22,500-36,070 N/m, and the peak suspension deflection has a local minimum near
+#: 25,500 N/m (0.01320 m) besides the feasible set's edge at 36,070 N/m (0.01217 m).
+K2 = {"design": ("k2",), "bounds": {"k2": (10800.0, 48000.0)},
+      "limits": {"seat_defl": 0.008, "tire_load": 0.235}}
+
+
+class _Problem:
+    objective = (("wrms", 1.0),)
+    design = ("a", "b")
+    bounds = {"a": (0.0, 1.0), "b": (0.0, 1.0)}
+
+
+def _cloud():
+    # five designs: objective f, constraint c (limit 1)
+    x = np.array([[0.1, 0.1], [0.9, 0.9], [0.12, 0.1], [0.5, 0.5], [0.3, 0.7]])
+    return Cloud(("a", "b"), x, {"wrms": np.array([3.0, 1.0, 2.0, 4.0, 0.5]),
+                                 "c": np.array([0.5, 0.9, 0.99, 1.2, 1.05])})
+
+
+def test_cloud_ranks_feasible_by_objective_then_by_excess_and_skips_near_designs():
+    cl = _cloud()
+    lim = {"c": 1.0}
+    # feasible: 1 (f 1), 2 (f 2), 0 (f 3); then infeasible by excess: 4 (5 %), 3 (20 %)
+    assert cl.ranked(_Problem.objective, lim, 5, _Problem.bounds) == [1, 2, 4, 3]  # 0 is within 2 % of 2
+    assert MIN_DISTANCE > 0.02
+    assert cl.ranked(_Problem.objective, lim, 2, _Problem.bounds) == [1, 2]
+    # a design already taken excludes its neighbours
+    assert cl.ranked(_Problem.objective, lim, 2, _Problem.bounds, [np.array([0.9, 0.88])]) == [2, 4]
+    # a looser limit makes 4 feasible and the best
+    assert cl.ranked(_Problem.objective, {"c": 1.1}, 1, _Problem.bounds) == [4]
+    np.testing.assert_allclose(cl.excess(lim), [-0.5, -0.1, -0.01, 0.2, 0.05])
+
+
+def test_starts_for_puts_the_given_design_first_and_drops_cloud_designs_near_it():
+    from qcar.optimizer.frontseed import starts_for
+
+    cl = _cloud()
+    extra = [{"a": 0.9, "b": 0.91}, {"a": float("nan"), "b": 0}]   # the second is not a design
+    starts = starts_for(cl, _Problem, {"c": 1.0}, 2, extra=extra)
+    assert starts == [({"a": 0.9, "b": 0.91}, "given"), ({"a": 0.12, "b": 0.1}, "cloud"),
+                      ({"a": 0.3, "b": 0.7}, "cloud")]
+
+
+@pytest.fixture(scope="module")
+def k2_scan():
+    """The exact simulator over 3,721 values of k2 (10 N/m apart), in one batch."""
+    from qcar.models.metrics import evaluate
+    from qcar.models.scenario import Scenario
+    from qcar.optimizer.problem import build_problem
+
+    prob = build_problem(scenario=Scenario(**SHORT), **K2)
+    k2 = np.linspace(10800.0, 48000.0, 3721)
+    m = evaluate(prob.model, {**prob.base, "k2": k2}, prob.scenario, stationary=False)
+    ok = (m["seat_suspension_defl_max"] <= K2["limits"]["seat_defl"]) & \
+         (m["tire_load_ratio_max"] <= K2["limits"]["tire_load"])
+    return prob, k2, m, ok
+
+
+def test_tightest_exact_reaches_the_brute_force_minimum_and_tightest_escapes_the_local_one(k2_scan):
+    from qcar.optimizer import frontseed
+    from qcar.optimizer.globalsearch import screen_cloud
+
+    prob, k2, m, ok = k2_scan
+    i = int(np.argmin(np.where(ok, m["suspension_defl_max"], np.inf)))
+    best_k2, best = k2[i], m["suspension_defl_max"][i]
+    assert 35000 < best_k2 < 37000   # the scan's edge of the feasible set
+    value, design, held = frontseed.tightest_exact(prob, prob.limits, "susp_defl", {"k2": 30000.0})
+    assert held and abs(design["k2"] - best_k2) < 20.0
+    assert best * (1 - 1e-3) <= value <= best * (1 + 1e-6)
+    # from 24,000 N/m SLSQP stops in the local minimum near 25,500 N/m, > 5 % worse ...
+    local = frontseed.tightest_exact(prob, prob.limits, "susp_defl", {"k2": 24000.0})
+    assert local[2] and local[0] > best * 1.05
+    # ... and the cloud's starts (smallest measure within the other limits) reach the edge
+    relaxed = dataclasses.replace(prob, limits={**prob.limits, "susp_defl": 1.0})
+    got = frontseed.tightest(prob, screen_cloud(relaxed, 32), prob.limits, "susp_defl", [{"k2": 24000.0}])
+    assert got is not None and got[0] <= best * (1 + 1e-6) and abs(got[1]["k2"] - best_k2) < 20.0
+
+
+def test_seed_point_polishes_to_the_brute_force_optimum_within_every_limit(k2_scan):
+    """Under a susp_defl limit of 0.0130 m the feasible k2 is only the upper window
+    (about 30,900-36,070 N/m); a_w grows with k2, so the optimum is its lower edge.
+    A start in the infeasible lower window (25,000 N/m) alone does not get there; the
+    cloud's best design does, and the result holds every limit on re-simulation."""
+    from qcar.optimizer import frontseed
+    from qcar.optimizer.globalsearch import screen_cloud
+
+    prob, k2, m, ok = k2_scan
+    lim = {**K2["limits"], "susp_defl": 0.0130}
+    sel = ok & (m["suspension_defl_max"] <= lim["susp_defl"])
+    i = int(np.argmin(np.where(sel, m["seat_wrms"], np.inf)))
+    assert sel.any() and 30000 < k2[i] < 32000
+    relaxed = dataclasses.replace(prob, limits={**prob.limits, "susp_defl": 1.0})
+    cands = frontseed.seed_point(prob, screen_cloud(relaxed, 32), lim, extra=[{"k2": 25000.0}])
+    assert {c.source for c in cands} == {"given", "cloud"}
+    given = next(c for c in cands if c.source == "given")
+    assert given.excess > 1e-3            # alone it stays in the infeasible window
+    best = cands[0]
+    assert best.source == "cloud"
+    assert best.excess <= 1e-6 and best.solution.success
+    assert best.objective <= m["seat_wrms"][i] * (1 + 1e-6)
+    assert best.objective >= m["seat_wrms"][i] * (1 - 1e-3)
+    again = prob.evaluate(best.solution.values)
+    for c, v in lim.items():
+        assert again[c] <= v * (1 + 1e-6), (c, again[c], v)
