@@ -4,7 +4,8 @@ Peak limits make the design landscape rugged: the feasible set can fall apart
 into separate windows (peak suspension deflection is not monotone in k2, for
 one), and a local solver stays in the window it starts in. The global phase:
 
-1. **Screens** a scrambled Sobol sample of the bounds (``scipy.stats.qmc``,
+1. **Screens** a scrambled Sobol sample of the bounds (``scipy.stats.qmc``'s
+   points, computed by :mod:`optimizer.sobol` without importing scipy.stats;
    fixed seed, so the same inputs give the same result) with one batched
    exact simulation: every design's objective and limits at once.
 2. **Ranks** the screened designs: those that meet every limit by objective,
@@ -29,11 +30,11 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy.stats import qmc
 
 from .backoff import margins
 from .problem import DesignProblem
 from .shooting import Shooting, ShootingSolution
+from .sobol import scrambled_sobol
 
 #: Local (SLSQP) solves of the default global phase, the nominal start included.
 DEFAULT_STARTS = 2
@@ -188,7 +189,7 @@ def screen_cloud(problem: DesignProblem, n: int, seed: int = SEED, shooting: Sho
     lo = np.array([problem.bounds[c][0] for c in names])
     hi = np.array([problem.bounds[c][1] for c in names])
     m = max(1, int(np.ceil(np.log2(max(n, 2)))))
-    pts = lo + qmc.Sobol(len(names), scramble=True, seed=seed).random_base2(m) * (hi - lo)
+    pts = lo + scrambled_sobol(len(names), m, seed) * (hi - lo)
     meas = sh._measures(pts / sh.scale)
     return Cloud(tuple(names), pts, {c: meas[:, j] for j, c in enumerate(sh.names)})
 
