@@ -45,7 +45,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from common import machine_line, objective_of, timed
+from common import machine_line, objective_of, timed_cpu
 
 QCAR = [sys.executable, "-m", "qcar"]
 TOL = 1e-3          # the status rule's tolerance, given to both
@@ -70,8 +70,9 @@ def evaluator(problem):
     return evaluate
 
 
-def nsga2(problem, evals: int, seed: int):
-    """NSGA-II on (a_w, susp_defl) with the other limits as constraints; all evaluated designs."""
+def nsga2(problem, evals: int, seed: int, tol: float = TOL):
+    """NSGA-II on (a_w, susp_defl) with the other limits (times ``1 + tol``) as constraints;
+    wall and CPU time (s) and all evaluated designs."""
     from pymoo.algorithms.moo.nsga2 import NSGA2
     from pymoo.core.problem import Problem
     from pymoo.optimize import minimize
@@ -90,18 +91,18 @@ def nsga2(problem, evals: int, seed: int):
             m = ev(x)
             seen.append(m)
             out["F"] = m[:, :2]
-            out["G"] = np.column_stack([m[:, 2] / (lim["seat_defl"] * (1 + TOL)) - 1,
-                                        m[:, 3] / (lim["tire_load"] * (1 + TOL)) - 1])
+            out["G"] = np.column_stack([m[:, 2] / (lim["seat_defl"] * (1 + tol)) - 1,
+                                        m[:, 3] / (lim["tire_load"] * (1 + tol)) - 1])
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     minimize(Car(), NSGA2(pop_size=100), ("n_eval", evals), seed=seed, verbose=False)
-    return time.perf_counter() - t0, np.vstack(seen)
+    return time.perf_counter() - t0, time.process_time() - c0, np.vstack(seen)
 
 
-def feasible_points(m: np.ndarray, problem) -> np.ndarray:
-    """(x, y) scaled by nominal of the designs that hold seat_defl and tire_load within 0.1 %."""
+def feasible_points(m: np.ndarray, problem, tol: float = TOL) -> np.ndarray:
+    """(x, y) scaled by nominal of the designs that hold seat_defl and tire_load within ``tol``."""
     lim, nom = problem.limits, problem.nominal
-    ok = (m[:, 2] <= lim["seat_defl"] * (1 + TOL)) & (m[:, 3] <= lim["tire_load"] * (1 + TOL))
+    ok = (m[:, 2] <= lim["seat_defl"] * (1 + tol)) & (m[:, 3] <= lim["tire_load"] * (1 + tol))
     return np.column_stack([m[ok, 1] / nom["susp_defl"], m[ok, 0] / nom["wrms"]])
 
 
@@ -132,62 +133,131 @@ def dominated_share(a: np.ndarray, b: np.ndarray) -> float:
     return n / len(a)
 
 
+def max_dominance(a: np.ndarray, b: np.ndarray) -> float:
+    """The largest margin by which a point of ``b`` dominates a point of ``a``: over the
+    pairs with b at least as good in both coordinates, max(1 - b / a) in either (0: none)."""
+    worst = 0.0
+    for p in a:
+        le = (b[:, 0] <= p[0]) & (b[:, 1] <= p[1])
+        if le.any():
+            worst = max(worst, float(np.max(1.0 - b[le] / p)))
+    return worst
+
+
+def seeded_front(problem, points: int = 15, screen: int = 256, tradeoff: str = "susp_defl"):
+    """Prototype of issue 13's seeded front on public functions, all on the exact simulator:
+    the global phase with the trade-off relaxed (its Sobol cloud of ``screen`` designs), the
+    exact tight end (:func:`optimizer.frontseed.tightest` from the best candidate and the
+    cloud), then each point from tight to loose polished by SLSQP
+    (:func:`optimizer.frontseed.seed_point`) from its tighter neighbour's design and the
+    best cloud design under its limits. Returns the points' exact measures (N, 4) as
+    :func:`evaluator` orders them, and the wall and CPU time (s)."""
+    import dataclasses
+
+    from qcar.optimizer import frontseed, globalsearch
+
+    t0, c0 = time.perf_counter(), time.process_time()
+    others = {c: v for c, v in problem.limits.items() if c != tradeoff}
+    relaxed = {**problem.limits, tradeoff: 10 * problem.nominal[tradeoff]}
+    gs = globalsearch.search(dataclasses.replace(problem, limits=relaxed), 2, screen=screen)
+    hi = gs.best.solution.measures[tradeoff]
+    lo, prev = frontseed.tightest(problem, gs.cloud, others, tradeoff, [gs.best.solution.values])
+    designs = []
+    for limit in np.linspace(lo * (1 + 1e-3), hi, points)[:-1]:
+        best = frontseed.seed_point(problem, gs.cloud, {**others, tradeoff: float(limit)}, 1, [prev])[0]
+        prev = best.solution.values
+        designs.append(prev)
+    designs.append(gs.best.solution.values)
+    x = np.array([[d[n] for n in problem.design] for d in designs])
+    return evaluator(problem)(x), time.perf_counter() - t0, time.process_time() - c0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--evals", default="2000,5000,10000", help="NSGA-II evaluation budgets")
     ap.add_argument("--seeds", default="1,2,3", help="NSGA-II seeds")
+    ap.add_argument("--strict-evals", default="10000",
+                    help="budgets of NSGA-II held to the exact limits (tolerance 0); '' for none")
+    ap.add_argument("--no-processes", action="store_true",
+                    help="skip the qcar optimize / qcar pareto processes (the prototype front only)")
     args = ap.parse_args(argv)
-    evals = [int(v) for v in args.evals.split(",")]
+    evals = [int(v) for v in args.evals.split(",") if v]
+    strict = [int(v) for v in args.strict_evals.split(",") if v]
     seeds = [int(v) for v in args.seeds.split(",")]
     from qcar.optimizer.problem import build_problem
 
     prob = build_problem()
     nom, lim = prob.nominal, prob.limits
-    with tempfile.TemporaryDirectory() as work:
-        work = Path(work)
-        w_opt, r = timed([*QCAR, "optimize", "--out", str(work / "opt")])
-        odoc = json.loads((work / "opt" / "optimum.json").read_text())
-        w_par, r = timed([*QCAR, "pareto", "--tradeoff", "susp_defl", "--quiet", "--out", str(work / "par")])
-        if not (work / "par" / "pareto.csv").exists():
-            raise SystemExit(f"qcar pareto wrote no pareto.csv: {r.stderr.strip()}")
-        rows = list(csv.DictReader(io.StringIO((work / "par" / "pareto.csv").read_text())))
-    q_pts = np.array([[float(x["suspension_defl_max"]) / nom["susp_defl"],
-                       float(x["objective"]) / nom["wrms"]] for x in rows if x["status"] == "optimal"])
-    y_max = 1.001 * q_pts[:, 1].max()
+
+    def scaled(m):
+        return np.column_stack([m[:, 1] / nom["susp_defl"], m[:, 0] / nom["wrms"]])
+
+    fronts, times = {}, {}
+    if not args.no_processes:
+        with tempfile.TemporaryDirectory() as work:
+            work = Path(work)
+            w_opt, c_opt, r = timed_cpu([*QCAR, "optimize", "--out", str(work / "opt")])
+            odoc = json.loads((work / "opt" / "optimum.json").read_text())
+            w_par, c_par, r = timed_cpu([*QCAR, "pareto", "--tradeoff", "susp_defl", "--quiet",
+                                         "--out", str(work / "par")])
+            if not (work / "par" / "pareto.csv").exists():
+                raise SystemExit(f"qcar pareto wrote no pareto.csv: {r.stderr.strip()}")
+            rows = list(csv.DictReader(io.StringIO((work / "par" / "pareto.csv").read_text())))
+        fronts["qcar pareto"] = np.array([[float(x["suspension_defl_max"]) / nom["susp_defl"],
+                                           float(x["objective"]) / nom["wrms"]]
+                                          for x in rows if x["status"] == "optimal"])
+        times["qcar pareto"] = (w_par, c_par)
+        print(f"qcar optimize: a_w {objective_of(odoc):.5f} ({odoc['status']}), {w_opt:.1f} s wall, "
+              f"{c_opt:.1f} s CPU; qcar pareto: {len(fronts['qcar pareto'])}/{len(rows)} points verified, "
+              f"{w_par:.1f} s wall, {c_par:.1f} s CPU")
+    m_seed, w_seed, c_seed = seeded_front(prob)
+    fronts["seeded prototype"] = scaled(m_seed)
+    times["seeded prototype"] = (w_seed, c_seed)
+    held = np.all(m_seed[:, 2:] <= np.array([lim["seat_defl"], lim["tire_load"]]) * (1 + 1e-6), axis=1)
+    print(f"seeded prototype: {held.sum()}/{len(held)} points within the exact limits, {w_seed:.1f} s wall, "
+          f"{c_seed:.1f} s CPU")
+    y_max = 1.001 * max(f[:, 1].max() for f in fronts.values())
     refs = {"near nominal": (1.0, 1.0), "whole range": (1.0, y_max)}
-    q = {"optimize": objective_of(odoc), "optimize_status": odoc["status"], "optimize_s": w_opt,
-         "pareto_s": w_par, "points": len(rows), "verified": len(q_pts),
-         **{f"hv {k}": hypervolume(q_pts, ref) for k, ref in refs.items()}}
-    print(f"qcar optimize: a_w {q['optimize']:.5f} ({q['optimize_status']}), {w_opt:.1f} s; "
-          f"qcar pareto: {q['verified']}/{q['points']} points verified, {w_par:.1f} s")
     table = []
-    for n in evals:
-        runs = []
-        for s in seeds:
-            wall, m = nsga2(prob, n, s)
-            pts = feasible_points(m, prob)
-            ok = pts[:, 0] <= 1 + TOL
-            best = float(pts[ok, 1].min() * nom["wrms"]) if ok.any() else float("nan")
-            nd = nondominated(pts)
-            runs.append({"wall": wall, "best": best,
-                         **{f"hv {k}": hypervolume(pts, ref) for k, ref in refs.items()},
-                         "q_dominated": dominated_share(q_pts, pts),
-                         "n_dominated": dominated_share(nd, q_pts)})
-            print(f"  NSGA-II {n} evals seed {s}: {wall:.1f} s, best a_w {best:.5f}, "
-                  f"HV {runs[-1]['hv near nominal']:.5f} / {runs[-1]['hv whole range']:.5f}, "
-                  f"qcar points dominated by >0.1%: {runs[-1]['q_dominated']:.0%}")
-        med = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
-        table.append((n, med))
-    print(f"\nlimits (exact nominal): {json.dumps({k: round(v, 6) for k, v in lim.items()})}")
-    print("| method | best a_w (m/s²) | HV near nominal | HV whole range | qcar points dominated by > 0.1% "
-          "| NSGA-II front points dominated by qcar | wall time |")
-    print("|---|---|---|---|---|---|---|")
-    print(f"| qcar optimize / qcar pareto (15 points) | {q['optimize']:.5f} | {q['hv near nominal']:.5f} | "
-          f"{q['hv whole range']:.5f} | - | - | {q['optimize_s']:.1f} s / {q['pareto_s']:.1f} s |")
-    for n, med in table:
-        print(f"| NSGA-II, {n} evaluations (median of {len(seeds)} seeds) | {med['best']:.5f} | "
-              f"{med['hv near nominal']:.5f} | {med['hv whole range']:.5f} | {med['q_dominated']:.0%} | "
-              f"{med['n_dominated']:.0%} | {med['wall']:.1f} s |")
+    for tol, budgets in ((TOL, evals), (0.0, strict)):
+        for n in budgets:
+            runs = []
+            for s in seeds:
+                wall, cpu, m = nsga2(prob, n, s, tol)
+                pts = feasible_points(m, prob, tol)
+                ok = pts[:, 0] <= 1 + tol
+                best = float(pts[ok, 1].min() * nom["wrms"]) if ok.any() else float("nan")
+                nd = nondominated(pts)
+                run = {"wall": wall, "cpu": cpu, "best": best,
+                       **{f"hv {k}": hypervolume(pts, ref) for k, ref in refs.items()}}
+                for name, q in fronts.items():
+                    run[f"{name} dominated"] = dominated_share(q, pts)
+                    run[f"{name} max dominance"] = max_dominance(q, pts)
+                    run[f"{name} dominates"] = dominated_share(nd, q)
+                runs.append(run)
+                print(f"  NSGA-II {n} evals, tolerance {tol:g}, seed {s}: {wall:.1f} s, best a_w {best:.5f}, "
+                      f"HV {run['hv near nominal']:.5f} / {run['hv whole range']:.5f}, "
+                      + ", ".join(f"{k} {v:.4f}" for k, v in run.items() if "domin" in k))
+            table.append((n, tol, {k: statistics.median(r[k] for r in runs) for k in runs[0]}))
+    print(f"\nlimits (exact nominal): {json.dumps({k: round(v, 6) for k, v in lim.items()})}; "
+          f"whole-range reference a_w / nominal {y_max:.4f}")
+    print("| front | points | HV near nominal | HV whole range | wall (CPU) |")
+    print("|---|---|---|---|---|")
+    for name, q in fronts.items():
+        wall, cpu = times[name]
+        print(f"| {name} | {len(q)} | {hypervolume(q, refs['near nominal']):.5f} | "
+              f"{hypervolume(q, refs['whole range']):.5f} | {wall:.1f} s ({cpu:.1f} s) |")
+    names = list(fronts)
+    print(f"\n| NSGA-II (median of {len(seeds)} seeds) | tolerance | best a_w (m/s²) | HV near nominal | "
+          "HV whole range | "
+          + " | ".join(f"{q}: points dominated by > 0.1 % / largest margin / NSGA-II points it dominates"
+                       for q in names) + " | wall (CPU) |")
+    print("|---" * (6 + len(names)) + "|")
+    for n, tol, med in table:
+        cells = " | ".join(f"{med[f'{q} dominated']:.0%} / {100 * med[f'{q} max dominance']:.2f} % / "
+                           f"{med[f'{q} dominates']:.0%}" for q in names)
+        print(f"| {n} evaluations | {100 * tol:g} % | {med['best']:.5f} | {med['hv near nominal']:.5f} | "
+              f"{med['hv whole range']:.5f} | {cells} | {med['wall']:.1f} s ({med['cpu']:.1f} s) |")
     print(machine_line())
     return 0
 

@@ -32,17 +32,19 @@ points could not be backed off to strict feasibility.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
-from .backoff import margins
+from .backoff import margins, over
 from .globalsearch import Candidate, Cloud, best_first, local_solve
 from .problem import DesignProblem
 from .shooting import Shooting
 
 #: Cloud designs polished per point (besides the caller's own starts).
-SEEDS = 2
+SEEDS = 1
+#: Relative improvement below which a candidate does not replace a verified point.
+BETTER = 1e-9
 
 
 def starts_for(cloud: Cloud, problem: DesignProblem, limits: Mapping[str, float], count: int = SEEDS,
@@ -99,6 +101,77 @@ def polish(problem: DesignProblem, limits: Mapping[str, float],
     own = dataclasses.replace(problem, limits=dict(limits))
     sh = Shooting(own)
     return best_first([local_solve(own, sh, dict(d), src) for d, src in starts])
+
+
+def polish_task(task: tuple[DesignProblem, Mapping[str, float], Sequence]) -> list[Candidate]:
+    """:func:`polish` of one ``(problem, limits, starts)`` task (for an executor's map)."""
+    return polish(*task)
+
+
+def improve(problem: DesignProblem, cloud: Cloud, limits: Sequence[Mapping[str, float]],
+            designs: Sequence[Mapping[str, float]], verified: Sequence[float | None], tolerance: float,
+            mapper: Callable = map, count: int = SEEDS) -> list[Candidate | None]:
+    """Seeded candidates for the points of a front, by increasing trade-off limit.
+
+    Every point is polished from the ``count`` best cloud designs under its own
+    limits; a point that did not verify also from its own design and its tighter
+    neighbour's (both near its limits: a polish there usually reaches a strictly
+    feasible design where back-off could not).
+
+    Parameters
+    ----------
+    problem : DesignProblem
+        The problem.
+    cloud : Cloud
+        The global phase's screened designs (their measures include every limit).
+    limits : sequence of mapping
+        Each point's own limits.
+    designs : sequence of mapping
+        Each point's design (SI).
+    verified : sequence of float or None
+        Each point's verified (re-simulated) objective, ``None`` if it did not verify.
+    tolerance : float
+        Relative excess accepted on re-simulation (the status rule's).
+    mapper : callable
+        ``mapper(polish_task, tasks)``: the builtin ``map``, or an executor's.
+    count : int
+        Cloud designs per point.
+
+    Returns
+    -------
+    list of Candidate or None
+        Per point, the best polished candidate that holds its limits within
+        ``tolerance`` and beats its verified objective (any such candidate for a
+        point that did not verify); ``None`` where there is none.
+    """
+    tasks = []
+    for k, (own, design, obj) in enumerate(zip(limits, designs, verified)):
+        extra = [] if obj is not None else [design] + ([designs[k - 1]] if k else [])
+        tasks.append((problem, dict(own), starts_for(cloud, problem, own, count, extra)))
+    out: list[Candidate | None] = []
+    for (_, own, _), cands, obj in zip(tasks, mapper(polish_task, tasks), verified):
+        held = [c for c in cands if c.solution.success and not over(c.solution.measures, own, tolerance)]
+        ok = held and (obj is None or held[0].objective < obj * (1 - BETTER))
+        out.append(held[0] if ok else None)
+    return out
+
+
+def carry_tighter(verified: Sequence[float | None]) -> list[int | None]:
+    """For points by increasing trade-off limit (the other limits equal), the index of
+    the best tighter point whose verified objective beats the point's (``None``: none).
+
+    A design that holds a tighter limit holds every looser one, so no point of a
+    front needs to be worse than a tighter one: this removes the local optima that
+    show as a rise of the objective along the front, without a solve.
+    """
+    out: list[int | None] = []
+    best: int | None = None
+    for k, obj in enumerate(verified):
+        out.append(best if best is not None and (obj is None or verified[best] < obj * (1 - BETTER))
+                   else None)
+        if obj is not None and (best is None or obj < verified[best]):
+            best = k
+    return out
 
 
 def seed_point(problem: DesignProblem, cloud: Cloud, limits: Mapping[str, float], count: int = SEEDS,

@@ -116,3 +116,46 @@ def test_seed_point_polishes_to_the_brute_force_optimum_within_every_limit(k2_sc
     again = prob.evaluate(best.solution.values)
     for c, v in lim.items():
         assert again[c] <= v * (1 + 1e-6), (c, again[c], v)
+
+
+def test_carry_tighter_takes_the_best_tighter_verified_design():
+    from qcar.optimizer.frontseed import carry_tighter
+
+    #        tight ............................................ loose
+    got = carry_tighter([None, 0.50, 0.40, 0.45, None, 0.30, 0.40 * (1 + 1e-12)])
+    assert got == [None, None, None, 2, 2, None, 5]
+    assert carry_tighter([]) == [] and carry_tighter([None, None]) == [None, None]
+
+
+def test_improve_rescues_a_failed_point_and_replaces_a_local_optimum_only(k2_scan):
+    """Three points of the k2 problem under susp_defl <= 0.0130 m: one that did not verify
+    (its design in the infeasible lower window), one verified in a worse place (a_w of the
+    feasible window's upper edge, 36,000 N/m), one verified 0.1 % better than the
+    brute-force optimum (as a point that uses some of the 0.1 % tolerance can be).
+    ``improve`` returns the optimum for the first two and nothing for the third."""
+    from qcar.optimizer import frontseed
+    from qcar.optimizer.globalsearch import screen_cloud
+
+    prob, k2, m, ok = k2_scan
+    lim = {**K2["limits"], "susp_defl": 0.0130}
+    sel = ok & (m["suspension_defl_max"] <= lim["susp_defl"])
+    f_best = float(np.min(np.where(sel, m["seat_wrms"], np.inf)))
+    upper = prob.evaluate({"k2": 36000.0})["wrms"]
+    assert upper > f_best * 1.1
+    relaxed = dataclasses.replace(prob, limits={**prob.limits, "susp_defl": 1.0})
+    cloud = screen_cloud(relaxed, 32)
+    tasks = []
+
+    def mapper(fn, ts):
+        tasks.extend(ts)
+        return [fn(t) for t in ts]
+
+    got = frontseed.improve(prob, cloud, [lim] * 3, [{"k2": 25000.0}, {"k2": 36000.0}, {"k2": 31000.0}],
+                            [None, upper, f_best * (1 - 1e-3)], 1e-3, mapper=mapper)
+    assert len(tasks) == 3
+    assert [src for _, src in tasks[0][2]] == ["given", "cloud"]   # a failed point: its own design too
+    assert [src for _, src in tasks[1][2]] == ["cloud"]
+    for c in got[:2]:
+        assert c is not None and c.excess <= 1e-6
+        assert f_best * (1 - 1e-3) <= c.objective <= f_best * (1 + 1e-6)
+    assert got[2] is None
