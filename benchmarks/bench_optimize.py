@@ -28,7 +28,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from common import machine_line, objective_of, timed, timed_cpu
+from common import machine_line, objective_of, run_user_script, timed, timed_cpu
 
 IMPORTS = ("import qcar.optimizer.cli, qcar.optimizer.commands.optimize, qcar.optimizer.driver, "
            "qcar.optimizer.collocation, "
@@ -80,11 +80,8 @@ def main(argv: list[str] | None = None) -> int:
                 imports.append(t)
     user = []
     for i in range(args.user_runs):
-        t, c, r = timed_cpu([sys.executable, str(Path(__file__).with_name("user_slsqp_lsim.py"))])
-        if r.returncode != 0:
-            raise SystemExit(f"the user script failed: {r.stderr.strip()}")
-        user.append({"wall": t, "cpu": c, **json.loads(r.stdout.strip().splitlines()[-1])})
-        u = user[-1]
+        user.append(run_user_script())
+        u, t = user[-1], user[-1]["wall"]
         print(f"  user run {i + 1}/{args.user_runs} SLSQP+lsim  {t:7.2f} s  iterations {u['iterations']}  "
               f"simulations {u['simulations']}  wrms (qcar re-simulation) {u['qcar_wrms']:.6f}", flush=True)
 

@@ -34,7 +34,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from common import machine_line, objective_of, timed_cpu
+from common import machine_line, objective_of, run_user_script, timed_cpu
 
 BASE = " (baseline)"
 #: Goals of issue 9 (wall seconds on the quiet 2-core machine).
@@ -106,10 +106,8 @@ def main(argv: list[str] | None = None) -> int:
                           f"{found[key]}", flush=True)
     user = []
     for i in range(args.user_runs):
-        wall, cpu, r = timed_cpu([sys.executable, str(Path(__file__).with_name("user_slsqp_lsim.py"))])
-        if r.returncode != 0:
-            raise SystemExit(f"the user script failed: {r.stderr.strip()}")
-        user.append({"wall": wall, "cpu": cpu, **json.loads(r.stdout.strip().splitlines()[-1])})
+        user.append(run_user_script())
+        wall, cpu = user[-1]["wall"], user[-1]["cpu"]
         print(f"  user run {i + 1}/{args.user_runs} {wall:7.2f} s (CPU {cpu:.2f} s), a_w on qcar's "
               f"re-simulation {user[-1]['qcar_wrms']:.5f}", flush=True)
     med = {k: statistics.median(v) for k, v in walls.items()}

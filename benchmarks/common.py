@@ -29,6 +29,18 @@ def timed_cpu(cmd: list[str]) -> tuple[float, float, subprocess.CompletedProcess
     return wall, cpu, r
 
 
+def run_user_script() -> dict:
+    """One run of ``user_slsqp_lsim.py`` (the user's SLSQP over scipy.signal.lsim) as a
+    process: its JSON line plus ``wall`` and ``cpu`` (s)."""
+    import json
+    import sys
+
+    wall, cpu, r = timed_cpu([sys.executable, str(Path(__file__).with_name("user_slsqp_lsim.py"))])
+    if r.returncode != 0:
+        raise SystemExit(f"the user script failed: {r.stderr.strip()}")
+    return {"wall": wall, "cpu": cpu, **json.loads(r.stdout.strip().splitlines()[-1])}
+
+
 def cpu_name() -> str:
     """The CPU model name from /proc/cpuinfo (or what platform knows)."""
     try:
