@@ -67,9 +67,7 @@ def result_of(cmd: list[str]) -> str:
         return f"{doc['status']}, a_w {objective_of(doc):.5f} m/s²"
     if (out / "pareto.json").is_file():
         doc = json.loads((out / "pareto.json").read_text())
-        pts = doc.get("points", [])
-        ok = sum(1 for p in pts if p.get("status") == "optimal")
-        return f"{ok} of {len(pts)} points verified"
+        return f"{doc['status']}, {doc['counts']['optimal']} of {doc['points']} points verified"
     return ""
 
 
@@ -97,7 +95,8 @@ def main(argv: list[str] | None = None) -> int:
                         continue
                     key = label + (BASE if tag else "")
                     wall, cpu, r = timed_cpu(cmd)
-                    if r.returncode not in (0, 1) or (r.returncode == 1 and "optimize" not in label):
+                    # exit 1 is an honest "not optimal" (an optimize or a partial front): timed
+                    if r.returncode not in (0, 1) or (r.returncode == 1 and not result_of(cmd)):
                         raise SystemExit(f"{key} failed (exit {r.returncode}): {r.stderr.strip()[-500:]}")
                     walls.setdefault(key, []).append(wall)
                     cpus.setdefault(key, []).append(cpu)
