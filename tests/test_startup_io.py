@@ -9,6 +9,7 @@ the libraries' own ``__version__``, a brute-force per-column min/max, and
 import hashlib
 import json
 import math
+import os
 import subprocess
 import sys
 
@@ -36,13 +37,44 @@ def test_parser_needs_no_numerical_libraries_beyond_numpy():
     assert not heavy & {m.split(".")[0] for m in mods}
 
 
-def test_simulate_loads_neither_pyplot_pandas_nor_casadi(tmp_path):
+def test_simulate_loads_neither_pyplot_pandas_casadi_nor_scipy_signal(tmp_path):
     out = tmp_path / "s"
     mods = _loaded_after("from qcar.optimizer.cli import main\n"
                          f"assert main(['simulate', '--out', {str(out)!r}]) == 0")
-    assert (out / "timeseries.csv").is_file()
-    for name in ("matplotlib.pyplot", "pandas", "casadi"):
+    assert (out / "road_psd.png").is_file()
+    # scipy.signal (0.8-1 s) and scipy.stats come with it; the PSD plots use models.spectral
+    for name in ("matplotlib.pyplot", "pandas", "casadi", "scipy.signal", "scipy.stats"):
         assert name not in mods, name
+
+
+@pytest.mark.parametrize("size, nperseg", [(4001, 1024), (9001, 2048), (1001, 255), (17, 16), (10, 16)])
+def test_welch_equals_scipy_signal_welch(size, nperseg):
+    import warnings
+
+    from qcar.models.spectral import welch
+    from scipy.signal import welch as scipy_welch
+
+    y = np.random.default_rng(size).standard_normal(size) * 3.0 + 1.5  # a mean to detrend
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # scipy warns when nperseg > size (and clips it, as welch does)
+        f_ref, p_ref = scipy_welch(y, fs=1000.0, nperseg=nperseg)
+    f, p = welch(y, 1000.0, nperseg)
+    np.testing.assert_array_equal(f, f_ref)
+    assert np.max(np.abs(p - p_ref)) <= 1e-12 * np.max(p_ref)
+
+
+def test_road_profile_of_a_random_road_is_the_harmonic_sum(tmp_path, monkeypatch):
+    from qcar.optimizer import figures
+
+    drawn = {}
+    monkeypatch.setattr(plots, "line", lambda ax, x, y, *a, **k: drawn.update(x=x, y=y))
+    monkeypatch.setattr(plots, "save", lambda fig, path: plots.release(fig))
+    sc = Scenario(duration_s=2.0)
+    figures.road_profile(tmp_path / "r.png", sc)
+    x = sc.speed * sc.dt * np.arange(sc.steps + 1)
+    np.testing.assert_allclose(drawn["x"], x, rtol=1e-15, atol=1e-12)
+    direct = sc.make_road().height(x) * 1e3  # mm, the direct sum over every harmonic
+    assert np.max(np.abs(drawn["y"] - direct)) < 1e-9  # mm
 
 
 def test_help_exits_zero_without_traceback():
@@ -128,6 +160,52 @@ def test_plots_are_deterministic_on_fresh_and_reused_figures(tmp_path):
     plots._POOL.clear()
     plots.time_series(tmp_path / "again.png", t, series, "y (m)", "title")
     assert _digest(tmp_path / "fresh.png") == _digest(tmp_path / "again.png")
+
+
+def _four_plots(folder):
+    t = np.linspace(0.0, 4.0, 4001)
+    for k in range(4):
+        y = np.sin(2 * math.pi * (1.1 + k) * t)
+        plots.time_series(folder / f"p{k}.png", t, [("a", y), ("b", 0.5 * y)], "y (m)", f"title {k}")
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="children on Linux only")
+def test_figures_rendered_in_children_have_the_same_bytes(tmp_path, monkeypatch):
+    forked = []
+    real = plots._fork_render
+    monkeypatch.setattr(plots, "_fork_render", lambda *a: forked.append(real(*a)) or forked[-1])
+    (tmp_path / "serial").mkdir()
+    (tmp_path / "children").mkdir()
+    _four_plots(tmp_path / "serial")
+    with plots.parallel(slots=2):
+        _four_plots(tmp_path / "children")
+    assert forked and all(forked)  # at least one figure really went to a child
+    assert not plots._FORK["running"] and plots._FORK["slots"] == 0
+    for k in range(4):
+        assert _digest(tmp_path / "serial" / f"p{k}.png") == _digest(tmp_path / "children" / f"p{k}.png")
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="children on Linux only")
+def test_a_child_that_cannot_write_fails_the_block(tmp_path):
+    t = np.linspace(0.0, 1.0, 11)
+    with pytest.raises(plots.PlotError, match="missing.png"):
+        with plots.parallel(slots=1):
+            plots.time_series(tmp_path / "no-such-folder" / "missing.png", t, [("a", t)], "y", "t")
+    assert not plots._FORK["running"]
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="children on Linux only")
+def test_an_error_in_the_block_kills_and_reaps_the_children(tmp_path):
+    t = np.linspace(0.0, 4.0, 4001)
+    with pytest.raises(KeyboardInterrupt):
+        with plots.parallel(slots=1):
+            plots.time_series(tmp_path / "a.png", t, [("a", np.sin(t))], "y", "t")
+            pids = [job[0] for job in plots._FORK["running"]]
+            raise KeyboardInterrupt
+    assert pids and not plots._FORK["running"]
+    for pid in pids:
+        with pytest.raises(ChildProcessError):  # reaped: no longer our child
+            os.waitpid(pid, os.WNOHANG)
 
 
 @pytest.mark.parametrize("n,count", [(1, 5), (7, 3), (2820, 9001), (300, 24001)])
