@@ -190,9 +190,9 @@ LAYERS = [
     ("models", ["qcar.models"]),
     ("problem and objectives", ["errors", "process", "solution", "objectives", "statistic", "scenarios",
                                 "bounds", "spec", "problem", "config", "options"]),
-    ("methods", ["progress", "collocation", "start_state", "shooting", "lyapunov", "multirecord",
+    ("methods", ["progress", "sobol", "collocation", "start_state", "shooting", "lyapunov", "multirecord",
                  "methods"]),
-    ("driver and sweeps", ["driver", "executor", "backoff", "globalsearch", "multicase", "validation",
+    ("driver and sweeps", ["driver", "executor", "backoff", "globalsearch", "frontseed", "multicase", "validation",
                            "pareto"]),
     ("outputs", ["writers", "output", "plots", "figures", "designfile", "runreport", "pareto.writers"]),
     ("study, commands and the Python API", ["study", "commands", "api"]),
@@ -205,7 +205,9 @@ def _layer(name: str) -> int:
     for i, (_, members) in enumerate(LAYERS):
         for m in members:
             full = m if m.startswith("qcar") else f"qcar.optimizer.{m}"
-            if (name == full or name.startswith(full + ".")) and len(full) > best:
+            # a package root holds only itself: a new module must be placed in a layer
+            inside = name.startswith(full + ".") and i > 0
+            if (name == full or inside) and len(full) > best:
                 best, rank = len(full), i
     assert rank is not None, f"{name} is in no layer: add it to LAYERS"
     return rank
