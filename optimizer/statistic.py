@@ -109,16 +109,11 @@ def measures(model: VehicleModel, params: Mapping[str, Any], road_class: str, sp
              sigma: float, names) -> dict[str, np.ndarray]:
     """Stationary values of the measures ``names`` for one or many designs.
 
+    ``model``, ``params`` (arrays: one value per design), ``road_class`` and
+    ``speed`` (m/s) are those of :func:`models.stationary.stationary_rms`.
+
     Parameters
     ----------
-    model : VehicleModel
-        The vehicle.
-    params : mapping
-        Parameter overrides; arrays give one value per design.
-    road_class : str
-        ISO 8608 class.
-    speed : float
-        Forward speed (m/s).
     sigma : float
         K of ``K sigma`` for the peak names.
     names : iterable of str

@@ -20,3 +20,11 @@ def run_cli(capsys, *args):
 def cli(capsys):
     """``cli(*args) -> (exit status, stdout, stderr)`` of the qcar command line, in-process."""
     return functools.partial(run_cli, capsys)
+
+
+def grid_study(extra: str = "", batch: int | None = None) -> str:
+    """The TOML text of a small grid study over b2 (three cases of 1 s records), with
+    ``extra`` appended (more ``[[vary]]`` tables) and an optional ``batch`` size."""
+    head = 'name = "g"\nkind = "grid"\n' + (f"batch = {batch}\n" if batch is not None else "")
+    return (head + '[scenario]\nduration_s = 1.0\nlead_in_s = 0.5\n'
+            '[[vary]]\nname = "b2"\nvalues = [1000, 1550, 2100]\n' + extra)

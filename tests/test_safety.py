@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 import pytest
+from conftest import grid_study
 from qcar.optimizer.cli import main
 
 QUICK = ["--duration", "1", "--lead-in", "0.5"]
@@ -41,15 +42,7 @@ def one_line_error(capsys, *needles):
     return lines[0]
 
 
-GRID = """name = "g"
-kind = "grid"
-[scenario]
-duration_s = 1.0
-lead_in_s = 0.5
-[[vary]]
-name = "b2"
-values = [1000, 1550, 2100]
-"""
+GRID = grid_study()
 
 
 # --------------------------------------------------------------------------- output folders

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from conftest import grid_study
 from qcar.models.metrics import flatten
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -29,22 +30,19 @@ def write(tmp_path, text, name="s.toml"):
     return f
 
 
-GRID = """name = "g"
-kind = "grid"
-batch = {batch}
-[scenario]
-duration_s = 1.0
-lead_in_s = 0.5
-[[vary]]
-name = "b2"
-values = [1000, 1550, 2100]
-[[vary]]
+#: The small grid study with two more variations (12 cases).
+GRID_EXTRA = """[[vary]]
 name = "speed_kmh"
 values = [30, 50]
 [[vary]]
 name = "k1"
 values = [6000, 8550]
 """
+
+
+def grid(batch: int) -> str:
+    """The grid study's text with ``batch`` designs per task."""
+    return grid_study(GRID_EXTRA, batch)
 
 
 def test_paper_study_nominal_row_equals_qcar_simulate(tmp_path):
@@ -99,7 +97,7 @@ def test_paper_study_nominal_row_equals_qcar_simulate(tmp_path):
 
 def test_grid_and_variation_case_counts(tmp_path):
     out = tmp_path / "g"
-    r = qcar("study", str(write(tmp_path, GRID.format(batch=5))), "--out", str(out), "--quiet")
+    r = qcar("study", str(write(tmp_path, grid(5))), "--out", str(out), "--quiet")
     assert r.returncode == 0, r.stderr
     rows = rows_of(out / "cases.csv")
     assert len(rows) == 3 * 2 * 2
@@ -130,7 +128,7 @@ values = [20, 60]
 
 
 def test_resume_after_interruption_gives_the_same_bytes(tmp_path):
-    f = write(tmp_path, GRID.format(batch=2))
+    f = write(tmp_path, grid(2))
     full = tmp_path / "full"
     assert qcar("study", str(f), "--out", str(full), "--quiet", "--jobs", "2").returncode == 0
     expect = (full / "cases.csv").read_bytes()
@@ -149,13 +147,13 @@ def test_resume_after_interruption_gives_the_same_bytes(tmp_path):
     assert r.returncode == 0 and "12 resumed" in r.stdout
     assert (part / "cases.csv").read_bytes() == expect
     # --resume refuses another study's folder
-    other = write(tmp_path, GRID.format(batch=3), "other.toml")
+    other = write(tmp_path, grid(3), "other.toml")
     r = qcar("study", str(other), "--out", str(part), "--quiet", "--resume")
     assert r.returncode == 2 and "another study" in r.stderr
 
 
 def test_killed_run_keeps_finished_rows_and_resume_completes(tmp_path):
-    f = write(tmp_path, GRID.format(batch=1).replace("duration_s = 1.0", "duration_s = 3.0"))
+    f = write(tmp_path, grid(1).replace("duration_s = 1.0", "duration_s = 3.0"))
     full = tmp_path / "full"
     assert qcar("study", str(f), "--out", str(full), "--quiet").returncode == 0
     expect = (full / "cases.csv").read_bytes()
@@ -193,7 +191,7 @@ def test_failed_case_is_a_row_and_the_study_goes_on(tmp_path, monkeypatch):
         return real(model, params, scenario)
 
     monkeypatch.setattr(runner, "_metrics_rows", flaky)
-    study = load_study(write(tmp_path, GRID.format(batch=4)))
+    study = load_study(write(tmp_path, grid(4)))
     run_study(study, out=tmp_path / "o", jobs=1, quiet=True)
     rows = rows_of(tmp_path / "o" / "cases.csv")
     assert len(rows) == 12
