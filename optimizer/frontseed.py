@@ -41,6 +41,8 @@ from .globalsearch import Candidate, Cloud, best_first, local_solve
 from .problem import DesignProblem
 from .shooting import Shooting
 
+#: Designs of the global phase's screen when it seeds a front (one batch, ~0.5 s).
+SCREEN = 256
 #: Cloud designs polished per point (besides the caller's own starts).
 SEEDS = 1
 #: Relative improvement below which a candidate does not replace a verified point.
