@@ -159,3 +159,61 @@ def test_improve_rescues_a_failed_point_and_replaces_a_local_optimum_only(k2_sca
         assert c is not None and c.excess <= 1e-6
         assert f_best * (1 - 1e-3) <= c.objective <= f_best * (1 + 1e-6)
     assert got[2] is None
+
+
+@pytest.mark.slow
+def test_default_front_verifies_strictly_and_nsga2_dominates_no_point(tmp_path):
+    """The default 15-point ``susp_defl`` front: every point verifies (the tight end
+    included), and pymoo's NSGA-II (population 100, 10,000 evaluations, seed 1), held to
+    the same exact limits on the exact batched simulator (``models.metrics.evaluate``),
+    dominates no point by more than 0.1 %."""
+    import csv
+    import json
+    import subprocess
+    import sys
+
+    from pymoo.algorithms.moo.nsga2 import NSGA2
+    from pymoo.core.problem import Problem
+    from pymoo.optimize import minimize
+    from qcar.models.metrics import evaluate
+    from qcar.models.scenario import Scenario
+    from qcar.models.vehicle import get_model
+
+    out = tmp_path / "front"
+    r = subprocess.run([sys.executable, "-m", "qcar", "pareto", "--tradeoff", "susp_defl", "--quiet",
+                        "--out", str(out)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    doc = json.loads((out / "pareto.json").read_text())
+    rows = list(csv.DictReader((out / "pareto.csv").open()))
+    assert doc["status"] == "complete" and len(rows) == 15
+    for row in rows:
+        assert row["status"] == "optimal" and all(float(v) >= -1e-3 for k, v in row.items()
+                                                  if k.endswith("_margin")), row
+    lim = {c["name"]: c["limit"] for c in doc["limits"]}
+    names = list(doc["design"])
+    model, scenario = get_model(doc["model"]), Scenario(**doc["scenario"])
+    seen = []
+
+    class Car(Problem):
+        def __init__(self):
+            super().__init__(n_var=len(names), n_obj=2, n_ieq_constr=2,
+                             xl=np.array([doc["bounds"][n][0] for n in names]),
+                             xu=np.array([doc["bounds"][n][1] for n in names]))
+
+        def _evaluate(self, x, out, *args, **kwargs):
+            m = evaluate(model, {**doc["vehicle"], **{n: x[:, j] for j, n in enumerate(names)}},
+                         scenario, stationary=False)
+            f = np.column_stack([m["suspension_defl_max"], m["seat_wrms"]])
+            g = np.column_stack([m["seat_suspension_defl_max"] / lim["seat_defl"] - 1,
+                                 m["tire_load_ratio_max"] / lim["tire_load"] - 1])
+            seen.append(f[np.all(g <= 0, axis=1)])
+            out["F"], out["G"] = f, g
+
+    minimize(Car(), NSGA2(pop_size=100), ("n_eval", 10000), seed=1, verbose=False)
+    b = np.vstack(seen)
+    assert len(b) > 1000
+    for row in rows:
+        p = np.array([float(row["suspension_defl_max"]), float(row["objective"])])
+        le = np.all(b <= p, axis=1)
+        worst = float(np.max(1 - b[le] / p)) if le.any() else 0.0
+        assert worst <= 1e-3, (row["point"], worst)

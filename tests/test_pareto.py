@@ -58,7 +58,11 @@ def test_files_and_csv_columns_as_contracted(front):
         assert key in doc
     assert doc["solver"]["nlp_builds"] == 1
     starts = [p["start"] for p in doc["solver"]["points"]]
-    assert starts[:-1] == ["epigraph"] + ["warm"] * 3
+    # how each solve started (a point the seeding replaced says so after a comma)
+    assert [s.split(",")[0] for s in starts[:-1]] == ["epigraph"] + ["warm"] * 3
+    assert all(s.split(", ")[1:] in ([], ["seeded: SLSQP from a cloud design"],
+                                     ["seeded: SLSQP from a given design"]) or "kept point" in s
+               for s in starts[:-1]), starts
     # the loose end: the relaxed solve from the global phase's best candidate
     assert starts[-1].startswith("relaxed, global candidate"), starts[-1]
     g = doc["solver"]["global"]
@@ -94,7 +98,9 @@ def test_every_point_verified_and_objective_never_rises_as_limit_loosens(front):
 
 
 def test_no_random_design_dominates_the_front(front):
-    """300 designs drawn within the bounds, exact simulator, meeting the other limits."""
+    """Issue 13: 2,000 designs drawn within the bounds (log-uniform), exact simulator, meeting
+    the other limits: none dominates a point by more than 0.1 % (at least as good in both,
+    more than 0.1 % better in one), and none is tighter than the front's tight end."""
     from qcar.models.metrics import evaluate
     from qcar.models.scenario import Scenario
     from qcar.models.vehicle import get_model
@@ -102,19 +108,20 @@ def test_no_random_design_dominates_the_front(front):
     _, rows, doc = front
     model = get_model("seat3")
     rng = np.random.default_rng(12345)
-    n = 300
+    n = 2000
     params = {}
     for name, (lo, hi) in doc["bounds"].items():
         params[name] = lo * (hi / lo) ** rng.random(n)  # log-uniform over the bounds
     m = evaluate(model, params, Scenario(**doc["scenario"]), stationary=False)
     lim = {c["name"]: c["limit"] for c in doc["limits"]}
     ok = (m["seat_suspension_defl_max"] <= lim["seat_defl"]) & (m["tire_load_ratio_max"] <= lim["tire_load"])
-    assert ok.sum() >= 20, "too few random designs meet the other limits for a meaningful check"
+    assert ok.sum() >= 50, "too few random designs meet the other limits for a meaningful check"
     x, y = m["suspension_defl_max"][ok], m["seat_wrms"][ok]
     for r in rows:
         fx, fy = float(r["suspension_defl_max"]), float(r["objective"])
-        beats = (x < 0.99 * fx) & (y < 0.99 * fy)
+        beats = (x <= fx) & (y <= fy) & ((x < fx * (1 - 1e-3)) | (y < fy * (1 - 1e-3)))
         assert not beats.any(), (r["point"], x[beats][:3], y[beats][:3])
+    assert x.min() >= doc["tradeoff"]["tightest_feasible"] * (1 - 1e-3)
 
 
 def test_no_local_optimum_from_random_designs_beats_a_point_by_more_than_0p1pct(front):

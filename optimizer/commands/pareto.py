@@ -89,7 +89,8 @@ def run(args: argparse.Namespace) -> int:
     for line in validity.lines(pareto.findings(front)):
         sys.stderr.write(f"qcar pareto: {line}\n")
     print(f"time: build {tm['build_s']:.2f} s, range {tm['range_s']:.2f} s, sweep {tm['sweep_s']:.2f} s, "
-          f"re-simulation {tm['resim_s']:.2f} s, total {tm['total_s']:.2f} s")
+          f"re-simulation {tm['resim_s']:.2f} s (back-off {tm.get('backoff_s', 0):.2f} s, seeding "
+          f"{tm.get('seed_s', 0):.2f} s), total {tm['total_s']:.2f} s")
     bad = [p for p in front.points if not p.ok]
     if bad:
         sys.stderr.write(f"qcar pareto: {len(bad)} of {points} points not verified ("

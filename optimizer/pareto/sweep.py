@@ -11,7 +11,7 @@ import numpy as np
 from qcar.models.metrics import METRIC_SIGNALS, batch_metrics, metric_rows
 from qcar.models.simulate import simulate
 
-from .. import globalsearch
+from .. import frontseed, globalsearch
 from ..backoff import margins, over, solve_with_backoff
 from ..driver import TOLERANCE, calibrated_limits, classify
 from ..errors import SolverFailure
@@ -166,6 +166,7 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
     info: dict[str, Any] = {}
     relaxed = None
     w_start = None
+    tight_limits = None  # the tight chain's NLP limits, when calibrated at the exact tight end
     gs, w_loose = None, None
     if global_phase and range_ is None and problem.statistic == "record":
         gs, w_loose, limits = _global_start(problem, method, limits, tradeoff, starts)
@@ -182,8 +183,14 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
                 _task, [(_task_loosest, (limits, tradeoff, w_loose)), (_task_tightest, (limits, tradeoff))],
                 tick)
             hi = float(relaxed.measures[tradeoff])
+            exact = None if gs is None else _tightest_exact(problem, method, gs.cloud, others, tradeoff,
+                                                            w_start)
+            if exact is not None:  # the range in the exact simulator's terms (frontseed.tightest)
+                lo_min, w_start, tight_limits = exact
             lo = lo_min * (1 + TIGHT_MARGIN)
             info = {"source": "auto", "tightest_feasible": lo_min, "tight_margin": TIGHT_MARGIN,
+                    "tightest_by": "collocation epigraph" if exact is None else
+                    "collocation epigraph, then SLSQP epigraph on the exact simulator",
                     "loosest_active": hi, "relaxed_limit": relax,
                     "relaxed_solve": {"status": relaxed.status, "iterations": relaxed.iterations},
                     "epigraph_solve": {k: v for k, v in epi.items() if k != "wall_s"}}
@@ -204,7 +211,7 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
         if relaxed is not None:
             todo = todo[:-1]             # the relaxed solve is the last point
         half = (len(todo) + 1) // 2
-        chains = [(_task_chain, (limits, tradeoff, todo[:half], w_start)),
+        chains = [(_task_chain, (tight_limits or limits, tradeoff, todo[:half], w_start)),
                   (_task_chain, (limits, tradeoff, todo[half:][::-1], relaxed))]
         solved = [r for chain in executor.map(_task, chains, tick) for r in chain]
     finally:
@@ -223,7 +230,10 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
     timing["sweep_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     measures, metrics = resimulate(problem, [p.values for p in pts] + [{}])
-    backed = _backoff(method, problem, pts, sols, measures, others, tradeoff, tol, limits)
+    t1 = time.perf_counter()
+    backed = _backoff(method, problem, pts, sols, measures, others, tradeoff, tol,
+                      [tight_limits or limits if k < half else limits for k in range(len(pts))])
+    timing["backoff_s"] = time.perf_counter() - t1
     if backed:  # the backed-off points' metrics, in one more batch
         m2, r2 = resimulate(problem, [pts[k].values for k in backed])
         for k, m, row in zip(backed, m2, r2):
@@ -231,6 +241,10 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
     if gs is not None and relaxed is not None:
         _keep_candidate(problem, pts[-1], gs.best, measures, metrics, len(pts) - 1,
                         {**others, tradeoff: pts[-1].limit}, tol)
+    t1 = time.perf_counter()
+    if gs is not None and gs.cloud is not None:
+        _seed(problem, gs.cloud, pts, measures, metrics, others, tradeoff, tol, jobs)
+    timing["seed_s"] = time.perf_counter() - t1
     for p, m, row in zip(pts, measures, metrics):
         p.resim, p.metrics = m, row
         p.objective = problem.objective_value(m)
@@ -273,7 +287,8 @@ def _global_start(problem, method: Collocation, limits, tradeoff, starts):
     relaxed = dict(limits)
     relaxed[tradeoff] = RELAX_FACTOR * problem.nominal[tradeoff]
     gs = globalsearch.search(problem.with_limits(relaxed),
-                             globalsearch.DEFAULT_STARTS if starts is None else starts)
+                             globalsearch.DEFAULT_STARTS if starts is None else starts,
+                             screen=frontseed.SCREEN)
     best = gs.best.solution
     tr = method.transcription
     w = tr.guess(best.values)
@@ -281,6 +296,58 @@ def _global_start(problem, method: Collocation, limits, tradeoff, starts):
     nlp = calibrated_limits(others, tr.measure(w), best.measures)
     nlp[tradeoff] = limits[tradeoff]
     return gs, w, nlp
+
+
+def _tightest_exact(problem, method: Collocation, cloud, others, tradeoff, w):
+    """The exact tight end (:func:`optimizer.frontseed.tightest`) from the collocation
+    epigraph's design and the cloud: ``(value, primal start there, the other limits
+    calibrated there)`` or ``None``. The tight chain solves with those limits: the
+    collocation's reading of the peaks differs more at the stiff tight-end designs
+    than at the loose end, where the sweep's limits are calibrated."""
+    tr = method.transcription
+    design = dict(zip(problem.design, (tr.theta_of(w) * tr.scale_p).tolist()))
+    exact = frontseed.tightest(problem, cloud, others, tradeoff, [design])
+    if exact is None:
+        return None
+    w0 = tr.guess(exact[1])
+    limits = calibrated_limits(others, tr.measure(w0), problem.evaluate(exact[1]))
+    return exact[0], w0, {**limits, tradeoff: exact[0]}
+
+
+def _seed(problem, cloud, pts, measures, metrics, others, tradeoff, tol, jobs) -> None:
+    """Seed every point from the global phase's cloud (:func:`optimizer.frontseed.improve`:
+    SLSQP polishes on the exact simulator, side by side in ``jobs`` processes), then give
+    each point the best tighter verified design where that is better
+    (:func:`optimizer.frontseed.carry_tighter`); in place."""
+    own = [{**others, tradeoff: p.limit} for p in pts]
+
+    def verified():
+        return [problem.objective_value(m)
+                if classify(p.converged, p.solver_status, m, o, tol)[0] == "optimal" else None
+                for p, m, o in zip(pts, measures, own)]
+
+    executor = Executor(jobs)
+    try:
+        cands = frontseed.improve(problem, cloud, own, [p.values for p in pts], verified(), tol,
+                                  mapper=lambda fn, tasks: executor.map(fn, tasks))
+    finally:
+        executor.close()
+    changed = [k for k, c in enumerate(cands) if c is not None]
+    if changed:
+        m2, r2 = resimulate(problem, [cands[k].solution.values for k in changed])
+        for k, m, row in zip(changed, m2, r2):
+            p, sol = pts[k], cands[k].solution
+            p.values, p.solver_measures = dict(sol.values), dict(sol.measures)
+            p.converged, p.solver_status = True, sol.status
+            p.start += f", seeded: SLSQP from a {cands[k].source} design"
+            measures[k], metrics[k] = m, row
+    for k, j in enumerate(frontseed.carry_tighter(verified())):
+        if j is not None:
+            p, q = pts[k], pts[j]
+            p.values, p.solver_measures = dict(q.values), dict(q.solver_measures)
+            p.converged, p.solver_status = True, q.solver_status
+            p.start += f", kept point {q.index}'s design"
+            measures[k], metrics[k] = dict(measures[j]), dict(metrics[j])
 
 
 def _keep_candidate(problem, p, cand, measures, metrics, k, own, tol) -> None:
@@ -303,8 +370,8 @@ def _keep_candidate(problem, p, cand, measures, metrics, k, own, tol) -> None:
 def _backoff(method: Collocation, problem, pts, sols, measures, others, tradeoff, tol,
              nlp_limits) -> list[int]:
     """Back off every converged point that exceeds a limit on re-simulation
-    (:mod:`optimizer.backoff`), in place, from the NLP limits it was solved with;
-    the indices of the points changed."""
+    (:mod:`optimizer.backoff`), in place, from the NLP limits it was solved with
+    (``nlp_limits[k]`` for point ``k``); the indices of the points changed."""
     changed = []
     for k, p in enumerate(pts):
         own = {**others, tradeoff: p.limit}
@@ -315,7 +382,7 @@ def _backoff(method: Collocation, problem, pts, sols, measures, others, tradeoff
             return method.solve(nlp, prev)  # warm: primal and dual
 
         bo = solve_with_backoff(solve, problem.evaluate, own, tol, first=sols[p.index],
-                                first_resim=measures[k], nlp_limits={**nlp_limits, tradeoff: p.limit})
+                                first_resim=measures[k], nlp_limits={**nlp_limits[k], tradeoff: p.limit})
         sol = bo.solution
         p.backoff_rounds = bo.rounds
         p.iterations += sum(h["iterations"] for h in bo.history[1:])
