@@ -22,7 +22,6 @@ defects, quadratures and path-constraint values form an SX Function that is
 """
 from __future__ import annotations
 
-import os
 import time
 from dataclasses import dataclass
 
@@ -39,8 +38,6 @@ from .solution import Solution
 from .start_state import MAX_RECENTRES, RADIUS, StartModel
 
 __all__ = ["IPOPT_OPTIONS", "WARM_MAX_ITER", "Grid", "Solution", "Transcription", "radau_coefficients"]
-
-THREADS = max(1, min(2, os.cpu_count() or 1))  # the grid map evaluates in parallel
 
 # CasADi's OpenBLAS threads: a process-wide setting, made at the CLI entry (optimizer/cli.py).
 
@@ -71,6 +68,12 @@ WARM_MAX_ITER = 60
 #: near the start instead of pushing it into the interior first (measured by the
 #: speed engineer: 12 iterations from a shooting optimum).
 STARTED_OPTIONS = {"ipopt.mu_init": 1e-4, "ipopt.bound_push": 1e-6, "ipopt.bound_frac": 1e-6}
+#: IPOPT options of a solve warm-started from a neighbour's primal and dual solution.
+WARM_OPTIONS = {"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-9,
+                "ipopt.warm_start_mult_bound_push": 1e-9, "ipopt.mu_init": 1e-6,
+                "ipopt.max_iter": WARM_MAX_ITER}
+#: The IPOPT solvers of one NLP, by kind, and their options beyond :data:`IPOPT_OPTIONS`.
+SOLVER_KINDS = {"cold": {}, "started": STARTED_OPTIONS, "warm": WARM_OPTIONS}
 
 
 #: Most collocation points (intervals x degree) of one NLP: about a million NLP
@@ -125,10 +128,21 @@ def radau_coefficients(d: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.n
 class Transcription:
     """The collocation NLP of a :class:`DesignProblem`, built once, solved many times."""
 
-    def __init__(self, problem: DesignProblem, grid: Grid | None = None, progress=None) -> None:
+    def __init__(self, problem: DesignProblem, grid: Grid | None = None, progress=None,
+                 first: str = "cold") -> None:
         """Build the NLP; ``progress(iteration, objective, infeasibility)`` is called by IPOPT
-        after every iteration of the cold solver when given (see :mod:`optimizer.progress`)."""
+        after every iteration of every solver when given (see :mod:`optimizer.progress`).
+
+        ``first`` is the kind of the first solve (:data:`SOLVER_KINDS`: ``cold``
+        or ``started``, see :meth:`solve`): its IPOPT solver is built with the
+        NLP, and its constraint Jacobian serves the initial guesses. The other
+        kinds are built when first used, so a run never builds a solver it
+        does not use (each costs 0.5-0.7 s of CPU on the default problem).
+        """
+        if first not in SOLVER_KINDS:
+            raise ValueError(f"first must be one of {', '.join(SOLVER_KINDS)}, got {first!r}")
         t0 = time.perf_counter()
+        self._first = first
         self.problem = problem
         self._progress = progress
         self.grid = grid or Grid()
@@ -277,7 +291,10 @@ class Transcription:
             path.append(g)
         self.interval = ca.Function("interval", [x0, xc, theta, u],
                                     [ca.horzcat(*defects), quad, ca.horzcat(*path)])
-        self._map = self.interval.map(self.k, "thread", THREADS)
+        # a serial map: CasADi's 2-thread map gave the same iterates bit for bit and cost more
+        # (a cold default solve, 24 iterations, at load 5: 7.0-7.7 s CPU against 5.1-5.3 s
+        # serial; on a quiet machine nothing measurable, issue 9)
+        self._map = self.interval.map(self.k)
         self.n_quad = nq
 
     def _inputs(self) -> ca.DM:
@@ -371,8 +388,8 @@ class Transcription:
             self._callback = ipopt_callback(int(w.numel()), int(g.numel()), self.lbg, self.ubg,
                                             self._progress)
             self._callback_opts = {"iteration_callback": self._callback}
-        self.solver = ca.nlpsol("colloc", "ipopt", self._nlp, {**IPOPT_OPTIONS, **self._callback_opts})
-        self._jac_g = self.solver.get_function("nlp_jac_g")
+        self._solvers: dict[str, ca.Function] = {}
+        self._jac_g = self._solver(self._first).get_function("nlp_jac_g")
         # the measures read the collocation points only, not the start state; the
         # parameter input is there because the grid map's outputs share its inputs
         self._measures = ca.Function("measures", [w, ca.vertcat(par, pstart)], [
@@ -480,15 +497,9 @@ class Transcription:
         :data:`STARTED_OPTIONS` of a good start without multipliers; else cold."""
         args = dict(x0=w0, lbx=self.lbw, ubx=self.ubw, lbg=self.lbg, ubg=self.ubg,
                     p=self.parameters(limits, centre))
-        solver = self.solver
         if lam is not None:
             args.update(lam_x0=lam[0], lam_g0=lam[1])
-            solver = self._warm_solver()
-        elif started:
-            if not hasattr(self, "_started"):
-                self._started = ca.nlpsol("colloc_started", "ipopt", self._nlp,
-                                          {**IPOPT_OPTIONS, **STARTED_OPTIONS, **self._callback_opts})
-            solver = self._started
+        solver = self._solver("warm" if lam is not None else "started" if started else "cold")
         t0 = time.perf_counter()
         res = solver(**args)
         check_interrupt()  # CasADi turns Ctrl-C into an IPOPT failure status: not a failure
@@ -509,11 +520,14 @@ class Transcription:
         theta = np.clip(theta, self.lbp, self.ubp)
         return self._initial_guess(theta, self._trajectory(theta))
 
-    def _warm_solver(self):
-        if not hasattr(self, "_warm"):
-            opts = dict(IPOPT_OPTIONS)
-            opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-9,
-                         "ipopt.warm_start_mult_bound_push": 1e-9, "ipopt.mu_init": 1e-6,
-                         "ipopt.max_iter": WARM_MAX_ITER})
-            self._warm = ca.nlpsol("colloc_warm", "ipopt", self._nlp, {**opts, **self._callback_opts})
-        return self._warm
+    def _solver(self, kind: str) -> ca.Function:
+        """The IPOPT solver of kind ``kind`` (:data:`SOLVER_KINDS`), built on first use."""
+        if kind not in self._solvers:
+            self._solvers[kind] = ca.nlpsol(f"colloc_{kind}", "ipopt", self._nlp, {
+                **IPOPT_OPTIONS, **SOLVER_KINDS[kind], **self._callback_opts})
+        return self._solvers[kind]
+
+    @property
+    def solver(self) -> ca.Function:
+        """The cold IPOPT solver of the NLP (built on first use)."""
+        return self._solver("cold")

@@ -295,7 +295,7 @@ def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | N
     def evaluate(values):
         return measure_simulation(simulation(values), MEASURES)
 
-    m = make_method(method, problem, grid, progress)
+    m = make_method(method, problem, grid, progress, started=bool(start) or gs is not None)
     if method == "collocation":
         tr = m.transcription
         w_start, nlp0 = None, None

@@ -110,9 +110,12 @@ class Collocation:
 
     name = "collocation"
 
-    def __init__(self, problem: DesignProblem, grid: Grid | None = None, progress=None) -> None:
+    def __init__(self, problem: DesignProblem, grid: Grid | None = None, progress=None,
+                 started: bool = False) -> None:
+        """Build the NLP and the IPOPT solver of its first solve: the started one when
+        ``started`` (the first solve starts from a good design), else the cold one."""
         self.problem = problem
-        self.transcription = Transcription(problem, grid, progress)
+        self.transcription = Transcription(problem, grid, progress, "started" if started else "cold")
         self.build_s = self.transcription.build_s
         self.nlp_variables = int(self.transcription.nlp_variables)
 
@@ -238,11 +241,16 @@ def grid_of(keys: Mapping[str, Any]) -> Grid:
 METHODS: dict[str, type] = {"collocation": Collocation, "shooting": Shooting, "lyapunov": Lyapunov}
 
 
-def make_method(name: str, problem: DesignProblem, grid: Grid | None = None, progress=None) -> Method:
+def make_method(name: str, problem: DesignProblem, grid: Grid | None = None, progress=None,
+                started: bool = False) -> Method:
     """Build method ``name`` for ``problem`` (the NLP, if any, is built here, once);
-    ``progress(iteration, objective, infeasibility)`` is reported by its solver."""
+    ``progress(iteration, objective, infeasibility)`` is reported by its solver.
+    ``started``: the first solve starts from a good design (collocation then builds
+    that solver with its NLP, not the cold one)."""
     try:
         cls = METHODS[name]
     except KeyError:
         raise UsageError(f"unknown method '{name}' ({', '.join(METHODS)})") from None
+    if cls is Collocation:
+        return Collocation(problem, grid, progress, started=started)
     return cls(problem, grid, progress)

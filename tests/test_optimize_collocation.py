@@ -88,3 +88,26 @@ def test_transcription_measures_of_the_nominal_design_match_the_simulator(short_
     for c in ("susp_defl", "seat_defl", "tire_load"):
         # peaks at collocation points can only miss the true peak slightly
         assert meas[c] == pytest.approx(exact[c], rel=0.02), c
+
+
+def test_only_the_solver_of_the_first_solve_is_built_and_it_changes_no_number(short_problem):
+    prob, cold = short_problem
+    started = Transcription(prob, Grid(intervals_per_s=100), first="started")
+    # the initial guesses come from the first solver's constraint Jacobian, whichever it is
+    np.testing.assert_array_equal(started.w_nominal, cold.w_nominal)
+    assert set(started._solvers) == {"started"}
+    sol = started.solve(dict(prob.limits), start=started.guess(prob.base))
+    assert "cold" not in started._solvers  # a re-centring solve is warm; nothing cold is built
+    ref = cold.solve(dict(prob.limits), start=cold.guess(prob.base))
+    assert sol.iterations == ref.iterations and sol.objective == ref.objective
+    with pytest.raises(ValueError, match="first"):
+        Transcription(prob, Grid(intervals_per_s=100), first="hot")
+
+
+def test_the_driver_builds_one_solver_for_a_started_run():
+    from qcar.optimizer.driver import optimize
+
+    prob = build_problem(scenario=Scenario(duration_s=1.0, lead_in_s=0.5))
+    res = optimize(prob, grid=Grid(intervals_per_s=100), starts=1)
+    assert res.ok
+    assert set(res.extra["transcription"]._solvers) <= {"started", "warm"}  # warm: re-centring, back-off
