@@ -531,3 +531,9 @@ class Transcription:
     def solver(self) -> ca.Function:
         """The cold IPOPT solver of the NLP (built on first use)."""
         return self._solver("cold")
+
+    def prepare(self, *kinds: str) -> None:
+        """Build the solvers of ``kinds`` (:data:`SOLVER_KINDS`) now: before worker
+        processes fork, so that they share one build instead of each making its own."""
+        for kind in kinds:
+            self._solver(kind)

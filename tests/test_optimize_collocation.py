@@ -102,6 +102,9 @@ def test_only_the_solver_of_the_first_solve_is_built_and_it_changes_no_number(sh
     assert sol.iterations == ref.iterations and sol.objective == ref.objective
     with pytest.raises(ValueError, match="first"):
         Transcription(prob, Grid(intervals_per_s=100), first="hot")
+    built = started._solvers["started"]
+    started.prepare("started", "cold")  # built now (a sweep does this before its workers fork)
+    assert set(started._solvers) >= {"started", "cold"} and started._solvers["started"] is built
 
 
 def test_the_driver_builds_one_solver_for_a_started_run():

@@ -174,6 +174,8 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
     if jobs is None:  # a stationary solve takes milliseconds: forking would cost more
         jobs = 1 if problem.statistic == "stationary" else default_jobs()
     _WORKER.clear()
+    if isinstance(method, Collocation):  # every chain warm-starts: one build for all workers
+        method.transcription.prepare("warm")
     _WORKER["method"] = method  # before the executor forks its workers: they inherit the NLP
     executor = Executor(jobs)
     try:
