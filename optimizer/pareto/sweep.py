@@ -1,5 +1,6 @@
 """The epsilon-constraint sweep: one NLP, two warm-started chains, one batched verification,
-and the back-off of points over a limit (:mod:`optimizer.backoff`)."""
+the back-off of points over a limit (:mod:`optimizer.backoff`), and the seeding of every
+point from the global phase's screen (:mod:`optimizer.frontseed`)."""
 from __future__ import annotations
 
 import os
@@ -144,6 +145,10 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
         first: the loose end starts from its best candidate, and every NLP
         limit of the other constraints is calibrated there (see
         :func:`optimizer.driver.calibrated_limits`). Only with an automatic range.
+        It also finds the tight end again on the exact simulator (the range starts
+        there, the tight chain's limits calibrated there) and seeds every point
+        from the phase's Sobol screen (:func:`optimizer.frontseed.improve` and
+        :func:`optimizer.frontseed.carry_tighter`).
     starts : int, optional
         Local solves of the global phase (default its own).
 
