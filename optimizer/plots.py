@@ -15,18 +15,10 @@ Fast and deterministic by construction:
   where it is.
 - **Deterministic bytes.** PNG metadata (software name) is stripped; the same
   data give the same file.
-- **Rendered side by side.** Inside :func:`parallel`, :func:`save` hands a
-  figure to a forked child process when a CPU is free and goes on building
-  the next one: layout, rasterising and PNG encoding (0.1-0.5 s a figure) are
-  most of a command's fixed work, and each figure's bytes are the same as
-  when rendered in the parent (tested).
 """
 from __future__ import annotations
 
-import os
-import sys
-from collections.abc import Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -39,12 +31,6 @@ DPI = 110
 _META = {"Software": None}
 #: Cleared figures waiting to be reused, by size (inches).
 _POOL: dict[tuple[float, float], list[Figure]] = {}
-#: Rendering children inside :func:`parallel`: slots, and (pid, pipe, path) of each running one.
-_FORK: dict = {"slots": 0, "running": []}
-
-
-class PlotError(RuntimeError):
-    """A figure rendered in a child process could not be written."""
 
 
 def figure(figsize: tuple[float, float]) -> Figure:
@@ -85,126 +71,12 @@ def save(fig: Figure, path: Path, tight: bool = True, dpi: int = DPI) -> None:
     ``tight`` applies :meth:`~matplotlib.figure.Figure.tight_layout` first;
     a caller that sets fixed margins passes ``tight=False`` (tight_layout
     draws the figure once more, ~0.5 s for a many-panel figure). ``dpi`` is
-    the PNG's resolution (dots per inch). Inside :func:`parallel` the file
-    may be written by a child process: it exists once the ``with`` block ends.
+    the PNG's resolution (dots per inch).
     """
-    if not (_FORK["slots"] and _free_slot() and _fork_render(fig, path, tight, dpi)):
-        _render(fig, path, tight, dpi)
-    release(fig)
-
-
-def _render(fig: Figure, path: Path, tight: bool, dpi: int) -> None:
     if tight:
         fig.tight_layout()
     fig.savefig(path, format="png", dpi=dpi, metadata=_META)
-
-
-def render_slots() -> int:
-    """Child processes :func:`parallel` uses by default: the CPUs this process may
-    run on, less the one it runs on; 0 where fork is not safe (not Linux)."""
-    if not sys.platform.startswith("linux"):
-        return 0
-    return max(0, min(len(os.sched_getaffinity(0)), 8) - 1)
-
-
-@contextmanager
-def parallel(slots: int | None = None) -> Iterator[None]:
-    """Let :func:`save` render figures in up to ``slots`` forked children.
-
-    The block waits for every child at its end and raises :class:`PlotError`
-    if one failed; on an exception (Ctrl-C included) the children are killed
-    and reaped before it propagates, so no file is written afterwards.
-    ``slots`` defaults to :func:`render_slots`; 0 renders in this process.
-    """
-    slots = render_slots() if slots is None else max(0, int(slots))
-    outer = _FORK["slots"]
-    _FORK["slots"] = slots if not outer else outer
-    try:
-        yield
-    except BaseException:
-        _reap(kill=True)
-        raise
-    finally:
-        _FORK["slots"] = outer
-    _reap(kill=False)
-
-
-def _free_slot() -> bool:
-    """True when fewer children than slots are still rendering (finished ones are reaped;
-    :class:`PlotError` if one of them failed)."""
-    still, done = [], []
-    for job in _FORK["running"]:
-        pid, status = os.waitpid(job[0], os.WNOHANG)
-        (done if pid else still).append((job, status))
-    _FORK["running"] = [job for job, _ in still]
-    for job, status in done:
-        _check(job, status)
-    return len(still) < _FORK["slots"]
-
-
-def _fork_render(fig: Figure, path: Path, tight: bool, dpi: int) -> bool:
-    """Render ``fig`` in a forked child; False if the fork failed (render here)."""
-    sys.stdout.flush()
-    sys.stderr.flush()
-    r, w = os.pipe()
-    try:
-        pid = os.fork()
-    except OSError:
-        os.close(r)
-        os.close(w)
-        return False
-    if pid == 0:  # the child: render, report, and leave without running any parent cleanup
-        code = 1
-        try:
-            import signal
-
-            signal.signal(signal.SIGINT, signal.SIG_DFL)  # Ctrl-C ends the child at once
-            os.close(r)
-            from .process import die_with_parent
-
-            die_with_parent()
-            _render(fig, path, tight, dpi)
-            code = 0
-        except BaseException as exc:  # noqa: BLE001 - reported to the parent through the pipe
-            try:
-                os.write(w, f"{type(exc).__name__}: {exc}".encode()[:4000])
-            except BaseException:  # noqa: BLE001
-                pass
-        finally:
-            os._exit(code)
-    os.close(w)
-    _FORK["running"].append((pid, r, Path(path)))
-    return True
-
-
-def _check(job, status: int) -> None:
-    """Close the child's pipe; raise :class:`PlotError` unless it exited 0."""
-    pid, r, path = job
-    with os.fdopen(r, "rb") as f:
-        msg = f.read().decode(errors="replace")
-    if not os.WIFEXITED(status) or os.WEXITSTATUS(status) != 0:
-        raise PlotError(f"could not write {path.name}: {msg or f'renderer ended with status {status}'}")
-
-
-def _reap(kill: bool) -> None:
-    """Wait for every rendering child (after SIGKILL when ``kill``); raise the first failure."""
-    import signal
-
-    jobs, _FORK["running"] = _FORK["running"], []
-    first = None
-    for job in jobs:
-        if kill:
-            try:
-                os.kill(job[0], signal.SIGKILL)
-            except ProcessLookupError:
-                pass
-        _, status = os.waitpid(job[0], 0)
-        try:
-            _check(job, status)
-        except PlotError as exc:
-            first = first or exc
-    if first is not None and not kill:
-        raise first
+    release(fig)
 
 
 def columns(fig: Figure) -> int:

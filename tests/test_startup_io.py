@@ -9,7 +9,6 @@ the libraries' own ``__version__``, a brute-force per-column min/max, and
 import hashlib
 import json
 import math
-import os
 import subprocess
 import sys
 
@@ -160,52 +159,6 @@ def test_plots_are_deterministic_on_fresh_and_reused_figures(tmp_path):
     plots._POOL.clear()
     plots.time_series(tmp_path / "again.png", t, series, "y (m)", "title")
     assert _digest(tmp_path / "fresh.png") == _digest(tmp_path / "again.png")
-
-
-def _four_plots(folder):
-    t = np.linspace(0.0, 4.0, 4001)
-    for k in range(4):
-        y = np.sin(2 * math.pi * (1.1 + k) * t)
-        plots.time_series(folder / f"p{k}.png", t, [("a", y), ("b", 0.5 * y)], "y (m)", f"title {k}")
-
-
-@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="children on Linux only")
-def test_figures_rendered_in_children_have_the_same_bytes(tmp_path, monkeypatch):
-    forked = []
-    real = plots._fork_render
-    monkeypatch.setattr(plots, "_fork_render", lambda *a: forked.append(real(*a)) or forked[-1])
-    (tmp_path / "serial").mkdir()
-    (tmp_path / "children").mkdir()
-    _four_plots(tmp_path / "serial")
-    with plots.parallel(slots=2):
-        _four_plots(tmp_path / "children")
-    assert forked and all(forked)  # at least one figure really went to a child
-    assert not plots._FORK["running"] and plots._FORK["slots"] == 0
-    for k in range(4):
-        assert _digest(tmp_path / "serial" / f"p{k}.png") == _digest(tmp_path / "children" / f"p{k}.png")
-
-
-@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="children on Linux only")
-def test_a_child_that_cannot_write_fails_the_block(tmp_path):
-    t = np.linspace(0.0, 1.0, 11)
-    with pytest.raises(plots.PlotError, match="missing.png"):
-        with plots.parallel(slots=1):
-            plots.time_series(tmp_path / "no-such-folder" / "missing.png", t, [("a", t)], "y", "t")
-    assert not plots._FORK["running"]
-
-
-@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="children on Linux only")
-def test_an_error_in_the_block_kills_and_reaps_the_children(tmp_path):
-    t = np.linspace(0.0, 4.0, 4001)
-    with pytest.raises(KeyboardInterrupt):
-        with plots.parallel(slots=1):
-            plots.time_series(tmp_path / "a.png", t, [("a", np.sin(t))], "y", "t")
-            pids = [job[0] for job in plots._FORK["running"]]
-            raise KeyboardInterrupt
-    assert pids and not plots._FORK["running"]
-    for pid in pids:
-        with pytest.raises(ChildProcessError):  # reaped: no longer our child
-            os.waitpid(pid, os.WNOHANG)
 
 
 @pytest.mark.parametrize("n,count", [(1, 5), (7, 3), (2820, 9001), (300, 24001)])
