@@ -65,9 +65,10 @@ WARM_MAX_ITER = 60
 
 #: IPOPT options of a solve started from a good design without multipliers (the
 #: global phase's candidate): a small barrier parameter and bound push keep IPOPT
-#: near the start instead of pushing it into the interior first (measured by the
-#: speed engineer: 12 iterations from a shooting optimum).
-STARTED_OPTIONS = {"ipopt.mu_init": 1e-4, "ipopt.bound_push": 1e-6, "ipopt.bound_frac": 1e-6}
+#: near the start instead of pushing it into the interior first. mu_init 1e-5, not
+#: 1e-4: on five problems (benchmarks/bench_started.py) 10-23 iterations instead of
+#: 14-30 (the default 10 instead of 14), the same optima to 2e-7.
+STARTED_OPTIONS = {"ipopt.mu_init": 1e-5, "ipopt.bound_push": 1e-6, "ipopt.bound_frac": 1e-6}
 #: IPOPT options of a solve warm-started from a neighbour's primal and dual solution.
 WARM_OPTIONS = {"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-9,
                 "ipopt.warm_start_mult_bound_push": 1e-9, "ipopt.mu_init": 1e-6,
