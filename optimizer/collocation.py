@@ -126,6 +126,32 @@ def radau_coefficients(d: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.n
     return tau, c, dvec, b
 
 
+def grid_intervals(duration_s: float, grid: Grid) -> tuple[float, int]:
+    """The interval length (s) and the number of collocation intervals of a record.
+
+    Raises
+    ------
+    UsageError
+        If the duration is not a whole number of intervals, or the grid would
+        exceed :data:`MAX_POINTS` collocation points (checked before anything
+        is allocated).
+    """
+    from .errors import UsageError
+
+    h = 1.0 / grid.intervals_per_s
+    k = int(round(duration_s / h))
+    if abs(k * h - duration_s) > 1e-9:
+        raise UsageError("the duration must be a whole multiple of the collocation "
+                         f"step {h:g} s (see --grid-rate)")
+    points = k * grid.degree
+    if points > MAX_POINTS:
+        raise UsageError(f"the collocation grid has {k} intervals x degree {grid.degree} "
+                         f"= {points:,} points (about {points * VARIABLES_PER_POINT / 1e6:.2g} million "
+                         f"NLP variables); at most {MAX_POINTS:,}: lower --grid-rate or shorten "
+                         "the drive")
+    return h, k
+
+
 class Transcription:
     """The collocation NLP of a :class:`DesignProblem`, built once, solved many times."""
 
@@ -147,78 +173,26 @@ class Transcription:
         self.problem = problem
         self._progress = progress
         self.grid = grid or Grid()
-        sc = problem.scenario
         d = self.grid.degree
-        from .errors import UsageError
-
-        self.h = 1.0 / self.grid.intervals_per_s
+        self.h, self.k = grid_intervals(problem.scenario.duration_s, self.grid)
+        self.k_eval = self.k
         self.k_lead = 0  # the lead-in is the start-state model's (optimizer.start_state)
-        self.k_eval = int(round(sc.duration_s / self.h))
-        if abs(self.k_eval * self.h - sc.duration_s) > 1e-9:
-            raise UsageError("the duration must be a whole multiple of the collocation "
-                             f"step {self.h:g} s (see --grid-rate)")
-        points = self.k_eval * d
-        if points > MAX_POINTS:  # before anything is allocated
-            raise UsageError(f"the collocation grid has {self.k_eval} intervals x degree {d} "
-                             f"= {points:,} points (about {points * VARIABLES_PER_POINT / 1e6:.2g} million "
-                             f"NLP variables); at most {MAX_POINTS:,}: lower --grid-rate or shorten "
-                             "the drive")
-        self.k = self.k_eval
         self.hk = np.full(self.k, self.h)
-        t_start = self.h * np.arange(self.k)
         tau, cmat, _, bq = radau_coefficients(d)
         self.tau, self.bq = tau, bq
         # Collocation times, interval-major: t[k, j] for j = 1..d
-        self.t = t_start[:, None] + tau[None, 1:] * self.hk[:, None]
-        road = sc.make_road()
-        # Within each part of the grid the points of one Radau offset are uniform: sample fast.
-        self.road_z = np.empty((self.k, d))
-        self.road_v = np.empty((self.k, d))
-        for j in range(d):
-            x0, dx = sc.speed * self.t[0, j], sc.speed * self.h
-            self.road_z[:, j] = road.sample(x0, dx, self.k)
-            self.road_v[:, j] = sc.speed * road.sample_slope(x0, dx, self.k)
-
-        model = problem.model
-        self.nv = model.nstates
-        af, bf, cf, df = weighting.statespace("wk")
-        self.nf = af.shape[0]
-        nx = self.nv + self.nf
-        self.nx = nx
+        self.t = (self.h * np.arange(self.k))[:, None] + tau[None, 1:] * self.hk[:, None]
+        self.road_z, self.road_v = self._road_samples()
+        self.nv = problem.model.nstates
+        self.nf = weighting.statespace("wk")[0].shape[0]
+        self.nx = self.nv + self.nf
         # Design variables, scaled by nominal (or bound midpoint if nominal is 0)
         self.scale_p = np.array([problem.base[n] or 0.5 * sum(problem.bounds[n]) for n in problem.design])
-        theta = ca.SX.sym("theta", len(problem.design))
-        p_sym = dict(problem.base)
-        for i, n in enumerate(problem.design):
-            p_sym[n] = theta[i] * self.scale_p[i]
-        static_load = float(model.static_wheel_load(problem.base))
-
-        xs = ca.SX.sym("x", nx)
-        xr, vr = ca.SX.sym("xr"), ca.SX.sym("vr")
-        xv = [xs[i] for i in range(self.nv)]
-        sig = model.signals(p_sym, xv, xr, vr)
-        dxv = model.rhs(p_sym, xv, xr, vr)
-        z = xs[self.nv:]
-        dz = ca.mtimes(ca.DM(af), z) + ca.DM(bf) * sig["seat_acc"]
-        sig = dict(sig)
-        sig["seat_wacc"] = ca.dot(ca.DM(cf), z) + df * sig["seat_acc"]
-        rhs = ca.vertcat(*dxv, dz)
-
         self.obj_names = tuple(dict.fromkeys(n for n, _ in problem.objective))
         self.peak_names = tuple(c for c in problem.limits if CONSTRAINTS[c].power == 0)
         self.rms_names = tuple(c for c in problem.limits if CONSTRAINTS[c].power != 0)
         quad_measures = [OBJECTIVES[n] for n in self.obj_names] + [CONSTRAINTS[c] for c in self.rms_names]
-
-        def value(m):
-            s = sig[m.signal]
-            return s / static_load if m.per_static_load else s
-
-        point = ca.Function("point", [xs, theta, xr, vr], [
-            rhs,
-            ca.vertcat(*[value(m) ** m.power for m in quad_measures]) if quad_measures else ca.SX(0, 1),
-            ca.vertcat(*[value(CONSTRAINTS[c]) for c in self.peak_names]) if self.peak_names else ca.SX(0, 1),
-        ])
-
+        point = self._point_function(quad_measures)
         self._point = point
         self.start_model = StartModel(problem, self.scale_p)
         self._fits: dict[bytes, np.ndarray] = {}
@@ -232,6 +206,49 @@ class Transcription:
         x_nom = self._trajectory(theta_nom)
         self.w_nominal = self._initial_guess(theta_nom, x_nom)
         self.build_s = time.perf_counter() - t0
+
+    def _road_samples(self) -> tuple[np.ndarray, np.ndarray]:
+        """Road height (m) and velocity (m/s) at every collocation point, (K, d) each.
+        Within the grid the points of one Radau offset are uniform: sampled fast."""
+        sc, d = self.problem.scenario, self.grid.degree
+        road = sc.make_road()
+        z, v = np.empty((self.k, d)), np.empty((self.k, d))
+        for j in range(d):
+            x0, dx = sc.speed * self.t[0, j], sc.speed * self.h
+            z[:, j] = road.sample(x0, dx, self.k)
+            v[:, j] = sc.speed * road.sample_slope(x0, dx, self.k)
+        return z, v
+
+    def _point_function(self, quad_measures) -> ca.Function:
+        """``point(x, theta, xr, vr) -> (state derivative, integrands, peak signals)`` at one
+        collocation point: the model's own equations (``VehicleModel.rhs``/``signals``) and
+        the Wk filter driven by the seat acceleration; the design enters as
+        ``theta * scale_p``."""
+        problem, model = self.problem, self.problem.model
+        af, bf, cf, df = weighting.statespace("wk")
+        theta = ca.SX.sym("theta", len(problem.design))
+        p_sym = dict(problem.base)
+        for i, n in enumerate(problem.design):
+            p_sym[n] = theta[i] * self.scale_p[i]
+        static_load = float(model.static_wheel_load(problem.base))
+        xs = ca.SX.sym("x", self.nx)
+        xr, vr = ca.SX.sym("xr"), ca.SX.sym("vr")
+        xv = [xs[i] for i in range(self.nv)]
+        sig = dict(model.signals(p_sym, xv, xr, vr))
+        dxv = model.rhs(p_sym, xv, xr, vr)
+        z = xs[self.nv:]
+        dz = ca.mtimes(ca.DM(af), z) + ca.DM(bf) * sig["seat_acc"]
+        sig["seat_wacc"] = ca.dot(ca.DM(cf), z) + df * sig["seat_acc"]
+
+        def value(m):
+            s = sig[m.signal]
+            return s / static_load if m.per_static_load else s
+
+        return ca.Function("point", [xs, theta, xr, vr], [
+            ca.vertcat(*dxv, dz),
+            ca.vertcat(*[value(m) ** m.power for m in quad_measures]) if quad_measures else ca.SX(0, 1),
+            ca.vertcat(*[value(CONSTRAINTS[c]) for c in self.peak_names]) if self.peak_names else ca.SX(0, 1),
+        ])
 
     def _state_scales(self, values: dict[str, float]) -> np.ndarray:
         """Peak |state| of a design from the exact simulator (vehicle) and the
