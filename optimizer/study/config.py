@@ -46,7 +46,6 @@ VARY_KEYS = ("name", "values")
 OPTIMIZE_KEYS = ProblemSpec.keys(study=True)
 PARETO_KEYS = ("tradeoff", "points", "range", "intervals_per_s", "degree")
 SAMPLE_METHODS = ("lhs", "random")
-OPTIMIZE_METHODS = ("collocation", "shooting")
 REFERENCES = ("paper",)
 
 #: Designs per vectorised batch (one task); part of the study, so results never
