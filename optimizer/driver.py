@@ -111,11 +111,6 @@ class OptimizationResult(VerifiedResult):
     extra: dict[str, Any] = field(default_factory=dict)
 
 
-def objective_value(problem: DesignProblem, vals: dict[str, float]) -> float:
-    """The problem's (weighted) objective from measure values ``vals``."""
-    return problem.objective_value(vals)
-
-
 def cap_lift_off(problem: DesignProblem, tolerance: float = TOLERANCE) -> DesignProblem:
     """The problem with its tyre-load limit held below lift-off, whatever the user or the
     nominal design set (the same problem when it already is).

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
 from qcar.models.vehicle import DEFAULT_MODEL, MODELS, VehicleModel, get_model, model_help
@@ -97,11 +98,13 @@ def model_and_params(args: argparse.Namespace, base: dict[str, float] | None = N
     return model, model.params({**(base or {}), **over})
 
 
-def split_sets(args: argparse.Namespace) -> tuple[dict[str, float], dict[str, float]]:
-    """``--set`` as (vehicle parameter overrides, travel limits in m)."""
+def split_sets(args: argparse.Namespace, base: Mapping[str, Any] | None = None,
+               ) -> tuple[dict[str, float], dict[str, float]]:
+    """``--set`` over ``base`` (a config's ``[parameters]``) as (vehicle parameter
+    overrides, travel limits in m)."""
     from qcar.models.validity import split_rattle
 
-    sets = parse_assignments(getattr(args, "set", []) or [], "--set")
+    sets = {**(base or {}), **parse_assignments(getattr(args, "set", []) or [], "--set")}
     over = {k: to_float(v, f"parameter {k}") for k, v in sets.items()}
     try:
         return split_rattle(over)

@@ -133,19 +133,13 @@ def spec_from_args(args: argparse.Namespace, cfg: dict | None = None):
         grid=grid or None, statistic=args.statistic, sigma=args.sigma)
     # [parameters] and --set without the travel limits (rattle_space), which are no vehicle parameters
     return replace(spec, parameters=rattle_split(args, cfg)[0])
+
+
 def rattle_split(args: argparse.Namespace, cfg: dict) -> tuple[dict[str, float], dict[str, float]]:
     """``[parameters]`` and ``--set`` as (vehicle parameters, travel limits in m)."""
-    from qcar.models.validity import split_rattle
+    from ..options import split_sets
 
-    from ..errors import UsageError
-    from ..options import parse_assignments, to_float
-
-    params = {k: to_float(v, f"parameter {k}") for k, v in (cfg.get("parameters") or {}).items()}
-    params.update({k: to_float(v, f"parameter {k}") for k, v in parse_assignments(args.set, "--set").items()})
-    try:
-        return split_rattle(params)
-    except ValueError as exc:
-        raise UsageError(str(exc)) from None
+    return split_sets(args, cfg.get("parameters"))
 
 
 def start_values(args: argparse.Namespace, prob) -> dict[str, float] | None:
