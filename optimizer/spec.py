@@ -180,7 +180,14 @@ class ProblemSpec:
             Naming the key and, for an unknown name, the nearest valid one.
         models.parameters.ParameterError, models.scenario.ScenarioError, models.road.RoadError
             For vehicle parameters or scenario fields out of range.
+
+        A spec this returned is returned as it is (the command line validates
+        before resolving, and :func:`optimizer.problem.resolve` validates what it
+        is given): a changed spec is a new object (:meth:`merged`,
+        :func:`dataclasses.replace`), checked again.
         """
+        if self.__dict__.get("_validated"):
+            return self
         model = self.vehicle()
         params = {k: to_float(v, f"parameter {k}") for k, v in self.parameters.items()}
         base = model.params(params)  # ParameterError names the parameter
@@ -208,9 +215,11 @@ class ProblemSpec:
         if scenarios is None and aggregate != "mean":
             raise UsageError("aggregate applies to [[scenarios]] only")
         grid = self._grid()
-        return replace(self, parameters=params, scenario=scenario, design=design,
-                       bounds=bounds, limits=limits, grid=grid, statistic=statistic, sigma=sigma,
-                       scenarios=scenarios, aggregate=aggregate)
+        out = replace(self, parameters=params, scenario=scenario, design=design,
+                      bounds=bounds, limits=limits, grid=grid, statistic=statistic, sigma=sigma,
+                      scenarios=scenarios, aggregate=aggregate)
+        out.__dict__["_validated"] = True  # not a field: replace() and asdict() leave it behind
+        return out
 
     def vehicle(self) -> VehicleModel:
         """The model named by :attr:`model`."""
