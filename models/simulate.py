@@ -45,8 +45,8 @@ class Simulation:
         Road height under the tyre (m).
     signals : dict of ndarray, each (N, T)
         Outputs named as :data:`models.vehicle.OUTPUTS`, plus ``seat_wacc`` and
-        ``body_wacc``: the ISO 2631-1 Wk-weighted seat and body accelerations
-        (m/s^2).
+        (when ``body_acc`` is among the outputs) ``body_wacc``: the ISO 2631-1
+        Wk-weighted seat and body accelerations (m/s^2).
     params : dict
         Parameter values used (scalars or (N,) arrays).
     """
@@ -280,7 +280,8 @@ def simulate(model: VehicleModel, params: Mapping[str, Any] | None = None,
     # the discarded lead-in absorbs the FFT's wrap-round, so it needs less padding
     hist = lead * scenario.dt
     sig["seat_wacc"] = weighting.apply(y[:, ss.row("seat_acc")], scenario.dt, "wk", hist)[:, lead:]
-    sig["body_wacc"] = weighting.apply(y[:, ss.row("body_acc")], scenario.dt, "wk", hist)[:, lead:]
+    if "body_acc" in outputs:  # a third of a batch's cost: only when the body is asked for
+        sig["body_wacc"] = weighting.apply(y[:, ss.row("body_acc")], scenario.dt, "wk", hist)[:, lead:]
     t = scenario.grid()[lead:]
     return Simulation(t=t, road=u[lead:], signals=sig, params=p, model=model, scenario=scenario,
                       static_load=np.broadcast_to(model.static_wheel_load(p), (nd,)).astype(float))

@@ -33,9 +33,11 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable, Mapping, Sequence
+from functools import partial
 
 import numpy as np
 
+from . import lockstep
 from .backoff import margins, over
 from .globalsearch import Candidate, Cloud, best_first, local_solve
 from .problem import DesignProblem
@@ -101,8 +103,9 @@ def polish(problem: DesignProblem, limits: Mapping[str, float],
     if not starts:
         return []
     own = dataclasses.replace(problem, limits=dict(limits))
-    sh = Shooting(own)
-    return best_first([local_solve(own, sh, dict(d), src) for d, src in starts])
+    # side by side, one batched simulation a round (optimizer.lockstep)
+    return best_first(lockstep.run([partial(local_solve, own, Shooting(own), dict(d), src)
+                                    for d, src in starts]))
 
 
 def polish_task(task: tuple[DesignProblem, Mapping[str, float], Sequence]) -> list[Candidate]:
@@ -256,8 +259,9 @@ def tightest(problem: DesignProblem, cloud: Cloud | None, limits: Mapping[str, f
     starts = [d for d, _ in starts_for(cloud, dataclasses.replace(problem, objective=((tradeoff, 1.0),)),
                                        others, count, extra)] if cloud is not None else list(extra)
     best = None
-    for d in starts:
-        value, design, ok = tightest_exact(problem, others, tradeoff, d)
+    # side by side, one batched simulation a round (optimizer.lockstep)
+    for value, design, ok in lockstep.run([partial(tightest_exact, problem, others, tradeoff, d)
+                                          for d in starts]):
         if ok and (best is None or value < best[0]):
             best = (value, design)
     return best

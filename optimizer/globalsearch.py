@@ -13,7 +13,8 @@ one), and a local solver stays in the window it starts in. The global phase:
 3. **Solves locally** with SLSQP over the exact simulator
    (:class:`optimizer.shooting.Shooting`) from the nominal design and from the
    best-ranked screened designs that are not close to an earlier start, ``starts``
-   solves in all.
+   solves in all, side by side (:mod:`optimizer.lockstep`: one batched simulation
+   a round, the same results as one after another).
 4. Returns the local optima, best first (feasible by objective, then the rest
    by excess): the candidates the collocation solve starts from.
 
@@ -27,10 +28,12 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Any
 
 import numpy as np
 
+from . import lockstep
 from .backoff import margins
 from .problem import DesignProblem
 from .shooting import Shooting, ShootingSolution
@@ -248,7 +251,12 @@ def search(problem: DesignProblem, starts: int = DEFAULT_STARTS, screen: int | N
                        "max_excess": float(cloud.excess(problem.limits)[i0])}
         for i in cloud.ranked(problem.objective, problem.limits, starts - 1, problem.bounds, [nominal]):
             chosen.append((cloud.designs[i], "sobol"))
-    cands = [local_solve(problem, sh, dict(zip(names, map(float, x))), source) for x, source in chosen]
+    # the local solves side by side, one batched simulation a round (the same
+    # candidates as one after another: optimizer.lockstep)
+    shs = [Shooting(problem) for _ in chosen]
+    cands = lockstep.run([partial(local_solve, problem, s, dict(zip(names, map(float, x))), source)
+                          for s, (x, source) in zip(shs, chosen)])
+    simulations = sh.evaluations + sum(s.evaluations for s in shs)
     return GlobalSearch(candidates=best_first(cands), screened=0 if cloud is None else len(cloud.designs),
-                        starts=len(chosen), simulations=sh.evaluations, wall_s=time.perf_counter() - t0,
+                        starts=len(chosen), simulations=simulations, wall_s=time.perf_counter() - t0,
                         seed=seed, screen_best=best_screen, cloud=cloud)

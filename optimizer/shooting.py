@@ -12,8 +12,8 @@ import time
 from collections.abc import Mapping
 
 import numpy as np
-from qcar.models.simulate import simulate
 
+from . import lockstep
 from .objectives import CONSTRAINTS, OBJECTIVES
 from .problem import DesignProblem
 from .solution import Solution
@@ -45,7 +45,7 @@ class Shooting:
         for i, n in enumerate(self.problem.design):
             p[n] = thetas[:, i] * self.scale[i]
         self.evaluations += thetas.shape[0]
-        return simulate(self.problem.model, p, self.problem.scenario, _SIGNALS, self.u)
+        return lockstep.simulate(self.problem.model, p, self.problem.scenario, _SIGNALS, self.u)
 
     def _measures(self, thetas: np.ndarray) -> np.ndarray:
         sim = self._simulate(thetas)

@@ -11,9 +11,11 @@ DESCRIPTION = (
     "(--tradeoff susp_defl | seat_defl (m) | tire_load (ratio to static load) | their _rms "
     "variants) is swept over --points equally spaced values; the other limits stay (default: the "
     "nominal design's own values). The range runs from the tightest feasible limit to where the "
-    "constraint stops being active, unless --range LO:HI. One collocation NLP, the limit a "
-    "parameter, each point warm-started from its neighbour; every point re-simulated with the "
-    "exact time stepper. Writes DIR/pareto.csv (one row per point, dominated and failed points "
+    "constraint stops being active, unless --range LO:HI. --method shooting (default): every "
+    "point by SLSQP on the exact simulator from the best design of a Sobol screen, the solves "
+    "batched together; --method collocation: one collocation NLP, the limit a parameter, each "
+    "point warm-started from its neighbour. Every point re-simulated with the exact time "
+    "stepper. Writes DIR/pareto.csv (one row per point, dominated and failed points "
     "flagged), DIR/pareto.json and DIR/pareto.png. Exit status 0 when at least one point is "
     "verified, 1 when none is or the range cannot be found, 2 for bad input."
 )
@@ -32,6 +34,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--jobs", metavar="N", type=int, default=None,
                    help="processes solving side by side (default 2, or 1 on one CPU); the "
                         "front is the same for any N")
+    p.add_argument("--method", choices=("shooting", "collocation"), default=None,
+                   help="shooting (default for one record): SLSQP on the exact simulator, every limit "
+                        "held exactly; collocation: IPOPT chains on one collocation NLP (the default "
+                        "with load cases; --statistic stationary always uses its Lyapunov NLP)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_problem_arguments(p)
     add_global_arguments(p)
@@ -65,32 +71,39 @@ def run(args: argparse.Namespace) -> int:
     tradeoff, points, rng = settings(args, cfg)
     if args.jobs is not None and args.jobs < 1:
         raise UsageError(f"--jobs must be >= 1, got {args.jobs}")
-    prob, method, grid, _ = resolve(args, allow_pareto=True, cfg=cfg)
+    prob, _, grid, _ = resolve(args, allow_pareto=True, cfg=cfg)
     gopts = global_options(args)
-    if method not in ("collocation", "lyapunov"):
-        raise UsageError(f"qcar pareto uses the collocation method only, got method '{method}'")
+    grid_given = args.grid_rate is not None or args.degree is not None or bool(cfg.get("grid"))
+    requested = args.method or cfg.get("method") or (cfg.get("pareto") or {}).get("method")
+    method = pareto.front_method(requested, prob, grid_given)
     out_dir = args.out if args.out is not None else default_out("pareto")
     with OutputDir(out_dir, args.overwrite) as out:  # checked and locked before the solves
         bar, tick = pareto.progress_bar(points + (0 if rng else 2), "pareto", args.quiet)
         try:
-            front = pareto.compute(prob, tradeoff, points, rng, grid, progress=tick, jobs=args.jobs,
-                                   **gopts)
+            front = pareto.compute_front(prob, tradeoff, points, rng, method, grid, progress=tick,
+                                         jobs=args.jobs, **gopts)
         finally:
             bar.close()
         target = pareto.write(front, out, versions())
     tm = front.timing
     lo, hi = front.range
+    how = (f"SLSQP on the exact simulator, {front.nlp_constraints} constraints a solve"
+           if front.method == "shooting" else f"{front.nlp_variables} NLP variables, built once")
     print(f"{prob.model.title}: minimise {prob.objective_spec} against {tradeoff} over "
           f"{', '.join(prob.design)}; {points} points, range {lo:.6g}..{hi:.6g} ({front.range_source}); "
-          f"{front.nlp_variables} NLP variables, built once")
+          f"{how}")
     print("\n".join(pareto.summary_lines(front)))
     from qcar.models import validity
 
     for line in validity.lines(pareto.findings(front)):
         sys.stderr.write(f"qcar pareto: {line}\n")
-    print(f"time: build {tm['build_s']:.2f} s, range {tm['range_s']:.2f} s, sweep {tm['sweep_s']:.2f} s, "
-          f"re-simulation {tm['resim_s']:.2f} s (back-off {tm.get('backoff_s', 0):.2f} s, seeding "
-          f"{tm.get('seed_s', 0):.2f} s), total {tm['total_s']:.2f} s")
+    if front.method == "shooting":
+        print(f"time: range {tm['range_s']:.2f} s, points {tm['sweep_s']:.2f} s, re-simulation "
+              f"{tm['resim_s']:.2f} s, total {tm['total_s']:.2f} s")
+    else:
+        print(f"time: build {tm['build_s']:.2f} s, range {tm['range_s']:.2f} s, sweep {tm['sweep_s']:.2f} s, "
+              f"re-simulation {tm['resim_s']:.2f} s (back-off {tm.get('backoff_s', 0):.2f} s, seeding "
+              f"{tm.get('seed_s', 0):.2f} s), total {tm['total_s']:.2f} s")
     bad = [p for p in front.points if not p.ok]
     if bad:
         sys.stderr.write(f"qcar pareto: {len(bad)} of {points} points not verified ("

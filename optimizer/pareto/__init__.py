@@ -57,6 +57,7 @@ from .settings import DEFAULT_POINTS, MAX_POINTS, check_settings, parse_range
 
 #: Names served from the heavier submodules on first use (they import CasADi).
 _LAZY = {
+    "compute_front": "methods", "front_method": "methods", "FRONT_METHODS": "methods",
     "compute": "sweep", "resimulate": "sweep", "default_jobs": "sweep", "MAX_JOBS": "sweep",
     "TIGHT_MARGIN": "sweep", "RELAX_FACTOR": "solves",
     "write": "writers", "csv_text": "writers", "csv_columns": "writers", "document": "writers",

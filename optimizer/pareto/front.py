@@ -58,6 +58,8 @@ class Front:
     nlp_limits: dict[str, float] = field(default_factory=dict)  # the other limits as the NLP saw them
     nominal_resim: dict[str, float] = field(default_factory=dict)
     simulation_check: dict[str, Any] | None = None
+    method: str = "collocation"                   # collocation, lyapunov or shooting (the solves)
+    sweep: dict[str, Any] = field(default_factory=dict)  # what the method's sweep did (shooting)
 
     @property
     def nominal_tradeoff(self) -> float:

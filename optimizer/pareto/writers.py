@@ -117,26 +117,7 @@ def document(front: Front, versions: dict[str, str] | None = None) -> dict[str, 
         "model": prob.model.name,
         "vehicle": dict(prob.base),
         "statistic": prob.statistic_record(),
-        "solver": {
-            "method": "collocation" if prob.statistic == "record" else "lyapunov",
-            "nlp_variables": front.nlp_variables,
-            "nlp_constraints": front.nlp_constraints, "grid": front.grid,
-            "nlp_builds": 1,
-            "iterations_total": int(sum(p.iterations for p in front.points if p.start != "relaxed")
-                                    + sum(front.range_info.get(k, {}).get("iterations", 0)
-                                          for k in ("relaxed_solve", "epigraph_solve"))),
-            "sweep": "two chains, from the tight end and from the loose end to the middle; each "
-                     "point warm-starts (primal and dual) from the last converged neighbour in "
-                     "its chain",
-            "points": [{"point": p.index, "limit": p.limit, "start": p.start,
-                        "iterations": p.iterations, "status": p.solver_status,
-                        "backoff_rounds": p.backoff_rounds}
-                       for p in front.points],
-            "nlp_limits": dict(front.nlp_limits),
-            "global": front.global_search,
-            "ipopt_options": ipopt_options("lyapunov" if prob.statistic == "stationary"
-                                           else "collocation"),
-        },
+        "solver": solver_record(front),
         "verification": {"simulator": simulator_text(prob.scenario.dt), "tolerance": TOLERANCE,
                          "dominance_rtol": DOMINANCE_RTOL},
         "files": ["pareto.csv", "pareto.json", "pareto.png", "report.html", "report.md"],
@@ -149,6 +130,43 @@ def document(front: Front, versions: dict[str, str] | None = None) -> dict[str, 
     if versions:
         doc["versions"] = versions
     return doc
+
+
+def solver_record(front: Front) -> dict[str, Any]:
+    """``pareto.json``'s ``solver`` section: how the points were solved (no wall times)."""
+    prob = front.problem
+    points = [{"point": p.index, "limit": p.limit, "start": p.start, "iterations": p.iterations,
+               "status": p.solver_status, "backoff_rounds": p.backoff_rounds} for p in front.points]
+    if front.method == "shooting":
+        return {
+            "method": "shooting",
+            "design_variables": front.nlp_variables,
+            "constraints_per_solve": front.nlp_constraints,
+            "iterations_total": int(sum(p.iterations for p in front.points)),
+            "sweep": "every point by SLSQP on the exact simulator (every sample of the peaks "
+                     "constrained) from the best screened design under its limits, then from a "
+                     "neighbour's design where that lies elsewhere; the solves of a round share one "
+                     "batched simulation",
+            **front.sweep,
+            "points": points,
+            "global": front.global_search,
+        }
+    return {
+        "method": "collocation" if prob.statistic == "record" else "lyapunov",
+        "nlp_variables": front.nlp_variables,
+        "nlp_constraints": front.nlp_constraints, "grid": front.grid,
+        "nlp_builds": 1,
+        "iterations_total": int(sum(p.iterations for p in front.points if p.start != "relaxed")
+                                + sum(front.range_info.get(k, {}).get("iterations", 0)
+                                      for k in ("relaxed_solve", "epigraph_solve"))),
+        "sweep": "two chains, from the tight end and from the loose end to the middle; each "
+                 "point warm-starts (primal and dual) from the last converged neighbour in "
+                 "its chain",
+        "points": points,
+        "nlp_limits": dict(front.nlp_limits),
+        "global": front.global_search,
+        "ipopt_options": ipopt_options("lyapunov" if prob.statistic == "stationary" else "collocation"),
+    }
 
 
 def findings(front: Front) -> list:

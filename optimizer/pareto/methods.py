@@ -1,0 +1,75 @@
+"""Which method computes a front, and the one entry point for every front.
+
+* ``shooting`` (the default for one record): every point by SLSQP on the exact
+  simulator, the solves batched together (:mod:`.exact`). Its points hold their
+  limits exactly, and it is the fastest (README, Pareto fronts).
+* ``collocation``: one collocation NLP, two warm-started chains of IPOPT solves,
+  back-off and seeding (:mod:`.sweep`); the default for load cases.
+* ``lyapunov``: the stationary statistic's NLP in the same chains (always, for
+  ``--statistic stationary``).
+"""
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from ..errors import UsageError
+from .front import Front
+from .settings import DEFAULT_POINTS
+
+#: The methods a user can ask for (``qcar pareto --method``, ``[pareto] method``).
+FRONT_METHODS = ("shooting", "collocation")
+
+
+def front_method(requested: str | None, problem, grid_given: bool = False) -> str:
+    """The method that computes ``problem``'s front: ``shooting``, ``collocation`` or ``lyapunov``.
+
+    Parameters
+    ----------
+    requested : str or None
+        What the user asked for (None: the default).
+    problem : DesignProblem
+        The resolved problem.
+    grid_given : bool
+        The user set the collocation grid (``--grid-rate``, ``--degree``): without
+        a ``requested`` method, that means collocation.
+
+    Raises
+    ------
+    UsageError
+        An unknown method, or one that cannot solve the problem.
+    """
+    if requested is not None and requested not in FRONT_METHODS:
+        raise UsageError(f"unknown front method '{requested}' ({', '.join(FRONT_METHODS)})")
+    if problem.statistic == "stationary":
+        if requested == "shooting":
+            raise UsageError("--method shooting computes fronts of the record statistic; "
+                             "--statistic stationary uses its Lyapunov NLP")
+        return "lyapunov"
+    if requested is None:
+        return "collocation" if problem.cases or grid_given else "shooting"
+    if requested == "shooting" and problem.cases:
+        raise UsageError("--method shooting computes fronts of one record; load cases use "
+                         "--method collocation")
+    if requested == "shooting" and grid_given:
+        raise UsageError("--grid-rate and --degree set the collocation grid: they apply to "
+                         "--method collocation, not shooting")
+    return requested
+
+
+def compute_front(problem, tradeoff: str, points: int = DEFAULT_POINTS,
+                  range_: tuple[float, float] | None = None, method: str | None = None, grid=None,
+                  progress: Callable[[str], None] | None = None, tolerance: float | None = None,
+                  jobs: int | None = None, global_phase: bool = True, starts: int | None = None,
+                  grid_given: bool = False) -> Front:
+    """The front of ``problem``'s objective against ``tradeoff`` by ``method``
+    (:func:`front_method`); the arguments as :func:`.sweep.compute` takes them."""
+    chosen = front_method(method, problem, grid_given)
+    if chosen == "shooting":
+        from .exact import compute
+
+        return compute(problem, tradeoff, points, range_, progress=progress, tolerance=tolerance, jobs=jobs,
+                       global_phase=global_phase, starts=starts)
+    from .sweep import compute
+
+    return compute(problem, tradeoff, points, range_, grid, progress=progress, tolerance=tolerance,
+                   jobs=jobs, global_phase=global_phase, starts=starts)
