@@ -327,20 +327,23 @@ def pareto(tradeoff: str, points: int = 15, range: tuple[float, float] | None = 
            scenario: Scenario | Mapping[str, Any] | None = None, objective: str = "wrms",
            design: tuple[str, ...] | list[str] | str | None = None,
            bounds: Mapping[str, Any] | None = None, limits: Mapping[str, Any] | None = None,
-           grid: Grid | Mapping[str, Any] | None = None, **scenario_fields: Any) -> Front:
+           grid: Grid | Mapping[str, Any] | None = None, method: str | None = None,
+           **scenario_fields: Any) -> Front:
     """The trade-off front of the objective against constraint ``tradeoff``, as ``qcar pareto``.
 
     ``points``, ``range`` (``(lo, hi)`` in the trade-off's unit; default found
-    automatically) and ``jobs`` as the command's options; the other arguments
-    as :func:`optimize`.
+    automatically), ``jobs`` and ``method`` (``"shooting"``, the default for one
+    record, or ``"collocation"``; a ``grid`` means collocation) as the command's
+    options; the other arguments as :func:`optimize`.
     """
+    from .pareto.methods import compute_front
     from .pareto.settings import check_settings
-    from .pareto.sweep import compute
 
     tradeoff, points, rng = check_settings(tradeoff, points, range, model, limits)
     spec = _spec(model, parameters, scenario, scenario_fields, objective=objective, design=design,
                  bounds=dict(bounds or {}), limits=dict(limits or {}), grid=_grid_keys(grid))
-    return Front(compute(resolve(spec), tradeoff, points, rng, grid_of(spec.grid), jobs=jobs))
+    return Front(compute_front(resolve(spec), tradeoff, points, rng, method, grid_of(spec.grid), jobs=jobs,
+                               grid_given=grid is not None))
 
 
 # --------------------------------------------------------------------------- study

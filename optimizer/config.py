@@ -6,7 +6,8 @@ Keys: ``model``, ``objective``, ``design`` (list or comma string), ``method``,
 ``[scenario]`` (road, speed_kmh, duration_s, seed, dt, lead_in_s),
 ``[parameters]`` (vehicle overrides, SI), ``[bounds]`` (name = [lo, hi]),
 ``[limits]`` (name = value), ``[grid]`` (intervals_per_s, degree) and, for
-pareto, ``[pareto]`` (tradeoff, points, range = [lo, hi]). Command-line
+pareto, ``[pareto]`` (tradeoff, points, range = [lo, hi], method = shooting or
+collocation). Command-line
 options override the file.
 """
 from __future__ import annotations
@@ -18,7 +19,7 @@ from .errors import UsageError, suggest
 from .spec import ProblemSpec, read_toml
 
 #: Keys of the ``[pareto]`` table.
-PARETO_KEYS = ("tradeoff", "points", "range")
+PARETO_KEYS = ("tradeoff", "points", "range", "method")
 
 
 def load(path: str, allow_pareto: bool = False) -> dict[str, Any]:

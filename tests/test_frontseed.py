@@ -162,11 +162,13 @@ def test_improve_rescues_a_failed_point_and_replaces_a_local_optimum_only(k2_sca
 
 
 @pytest.mark.slow
-def test_default_front_verifies_strictly_and_nsga2_dominates_no_point(tmp_path):
-    """The default 15-point ``susp_defl`` front: every point verifies (the tight end
-    included), and pymoo's NSGA-II (population 100, 10,000 evaluations, seed 1), held to
-    the same exact limits on the exact batched simulator (``models.metrics.evaluate``),
-    dominates no point by more than 0.1 %."""
+@pytest.mark.parametrize("method", ["shooting", "collocation"])
+def test_default_front_verifies_strictly_and_nsga2_dominates_no_point(tmp_path, method):
+    """The default 15-point ``susp_defl`` front, by each method: every point verifies (the
+    tight end included; the shooting front's points hold every limit exactly), and pymoo's
+    NSGA-II (population 100, 10,000 evaluations, seed 1), held to the same exact limits on
+    the exact batched simulator (``models.metrics.evaluate``), dominates no point by more
+    than 0.1 %."""
     import csv
     import json
     import subprocess
@@ -181,13 +183,14 @@ def test_default_front_verifies_strictly_and_nsga2_dominates_no_point(tmp_path):
 
     out = tmp_path / "front"
     r = subprocess.run([sys.executable, "-m", "qcar", "pareto", "--tradeoff", "susp_defl", "--quiet",
-                        "--out", str(out)], capture_output=True, text=True)
+                        "--method", method, "--out", str(out)], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     doc = json.loads((out / "pareto.json").read_text())
     rows = list(csv.DictReader((out / "pareto.csv").open()))
     assert doc["status"] == "complete" and len(rows) == 15
+    strict = 1e-6 if method == "shooting" else 1e-3
     for row in rows:
-        assert row["status"] == "optimal" and all(float(v) >= -1e-3 for k, v in row.items()
+        assert row["status"] == "optimal" and all(float(v) >= -strict for k, v in row.items()
                                                   if k.endswith("_margin")), row
     lim = {c["name"]: c["limit"] for c in doc["limits"]}
     names = list(doc["design"])

@@ -32,11 +32,13 @@ def rows_of(path):
     return list(csv.DictReader(io.StringIO(Path(path).read_text())))
 
 
-@pytest.fixture(scope="module")
-def front(tmp_path_factory):
+@pytest.fixture(scope="module", params=["shooting", "collocation"])
+def front(tmp_path_factory, request):
+    """The same 5-point front by both methods (shooting is the default): every contract
+    test below holds for each."""
     out = tmp_path_factory.mktemp("pareto") / "front"
     r = qcar("pareto", "--tradeoff", "susp_defl", "--points", "5", *SHORT, "--quiet", "--jobs", "2",
-             "--out", str(out))
+             "--method", request.param, "--out", str(out))
     assert r.returncode == 0, r.stderr
     doc = json.loads((out / "pareto.json").read_text())
     return out, rows_of(out / "pareto.csv"), doc
@@ -56,13 +58,19 @@ def test_files_and_csv_columns_as_contracted(front):
     assert len(rows) == 5 and [int(r["point"]) for r in rows] == list(range(5))
     for key in ("scenario", "bounds", "limits", "solver", "versions", "tradeoff", "nominal"):
         assert key in doc
-    assert doc["solver"]["nlp_builds"] == 1
     starts = [p["start"] for p in doc["solver"]["points"]]
-    # how each solve started (a point the seeding replaced says so after a comma)
-    assert [s.split(",")[0] for s in starts[:-1]] == ["epigraph"] + ["warm"] * 3
-    assert all(s.split(", ")[1:] in ([], ["seeded: SLSQP from a cloud design"],
-                                     ["seeded: SLSQP from a given design"]) or "kept point" in s
-               for s in starts[:-1]), starts
+    if doc["solver"]["method"] == "collocation":
+        assert doc["solver"]["nlp_builds"] == 1
+        # how each solve started (a point the seeding replaced says so after a comma)
+        assert [s.split(",")[0] for s in starts[:-1]] == ["epigraph"] + ["warm"] * 3
+        assert all(s.split(", ")[1:] in ([], ["seeded: SLSQP from a cloud design"],
+                                         ["seeded: SLSQP from a given design"]) or "kept point" in s
+                   for s in starts[:-1]), starts
+    else:
+        assert doc["solver"]["method"] == "shooting" and "ipopt_options" not in doc["solver"]
+        assert doc["solver"]["screened"] == 256 and doc["solver"]["constraints_per_solve"] > 1000
+        assert all(s.startswith("SLSQP from ") for s in starts[:-1]), starts
+        assert all(p["backoff_rounds"] == 0 for p in doc["front"])
     # the loose end: the relaxed solve from the global phase's best candidate
     assert starts[-1].startswith("relaxed, global candidate"), starts[-1]
     g = doc["solver"]["global"]
@@ -167,7 +175,8 @@ def test_loosest_point_matches_one_optimize_with_that_limit(front):
     last = rows[-1]
     prob = build_problem("seat3", None, Scenario(**doc["scenario"]), "wrms", None, None,
                          {"susp_defl": float(last["tradeoff_limit"])})
-    res = optimize(prob, grid=Grid(**{k: doc["solver"]["grid"][k] for k in ("intervals_per_s", "degree")}))
+    grid = doc["solver"].get("grid") or {"intervals_per_s": Grid.intervals_per_s, "degree": Grid.degree}
+    res = optimize(prob, grid=Grid(**{k: grid[k] for k in ("intervals_per_s", "degree")}))
     assert res.ok, res.message
     assert float(last["objective"]) == pytest.approx(res.objective_resim, rel=1e-3)
     for n in ("b1", "b2", "k1", "k2"):
@@ -195,11 +204,12 @@ def test_bad_input_exit_2_one_line_nothing_written(tmp_path, args, needle):
 
 
 def test_same_inputs_same_files_in_one_process_or_two(front, tmp_path):
-    """The fixture ran the two chains in two processes; --jobs 1 runs them in one."""
-    out0, _, _ = front
+    """The fixture ran the solves in two processes (collocation: its two chains; shooting:
+    half the polishes each, in lockstep); --jobs 1 runs them in one."""
+    out0, _, doc = front
     out = tmp_path / "again"
     r = qcar("pareto", "--tradeoff", "susp_defl", "--points", "5", *SHORT, "--quiet", "--jobs", "1",
-             "--out", str(out))
+             "--method", doc["solver"]["method"], "--out", str(out))
     assert r.returncode == 0, r.stderr
     for name in ("pareto.csv", "pareto.json", "pareto.png", "report.html", "report.md"):
         assert (out / name).read_bytes() == (out0 / name).read_bytes(), name

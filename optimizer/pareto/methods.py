@@ -38,13 +38,13 @@ def front_method(requested: str | None, problem, grid_given: bool = False) -> st
     UsageError
         An unknown method, or one that cannot solve the problem.
     """
+    if problem.statistic == "stationary" and requested in (None, "collocation", "lyapunov"):
+        return "lyapunov"
     if requested is not None and requested not in FRONT_METHODS:
         raise UsageError(f"unknown front method '{requested}' ({', '.join(FRONT_METHODS)})")
     if problem.statistic == "stationary":
-        if requested == "shooting":
-            raise UsageError("--method shooting computes fronts of the record statistic; "
-                             "--statistic stationary uses its Lyapunov NLP")
-        return "lyapunov"
+        raise UsageError("--method shooting computes fronts of the record statistic; "
+                         "--statistic stationary uses its Lyapunov NLP")
     if requested is None:
         return "collocation" if problem.cases or grid_given else "shooting"
     if requested == "shooting" and problem.cases:

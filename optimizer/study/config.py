@@ -44,7 +44,7 @@ TOP_KEYS: dict[str, tuple[str, ...] | None] = {
 }
 VARY_KEYS = ("name", "values")
 OPTIMIZE_KEYS = ProblemSpec.keys(study=True)
-PARETO_KEYS = ("tradeoff", "points", "range", "intervals_per_s", "degree")
+PARETO_KEYS = ("tradeoff", "points", "range", "method", "intervals_per_s", "degree")
 SAMPLE_METHODS = ("lhs", "random")
 REFERENCES = ("paper",)
 
@@ -404,7 +404,8 @@ def _pareto(ctx: _Ctx, raw: Any, model, optimize: dict[str, Any]) -> dict[str, A
     raw = ctx.table(raw, "[pareto]")
     ctx.keys(raw, PARETO_KEYS, "[pareto]")
     if optimize["method"] != "collocation":
-        raise ctx.fail("a pareto study uses optimize.method = \"collocation\" only")
+        raise ctx.fail("a pareto study chooses its method with pareto.method = \"shooting\" "
+                       "(the default) or \"collocation\", not optimize.method")
     if "scenarios" in optimize:
         raise ctx.fail("a pareto study takes one scenario; [[optimize.scenarios]] apply to optimize studies")
     rng = raw.get("range")
@@ -420,6 +421,14 @@ def _pareto(ctx: _Ctx, raw: Any, model, optimize: dict[str, Any]) -> dict[str, A
         raise ctx.fail(f"[pareto]: {exc}") from None
     out: dict[str, Any] = {"tradeoff": tradeoff, "points": points,
                            "range": list(rng) if rng else None}
+    if "method" in raw:
+        from ..pareto.methods import FRONT_METHODS
+
+        method = ctx.string(raw["method"], "pareto.method")
+        if method not in FRONT_METHODS:
+            raise ctx.fail(f"pareto.method must be one of {', '.join(FRONT_METHODS)}, got '{method}'"
+                           f"{_suggest(method, FRONT_METHODS)}")
+        out["method"] = method
     if "intervals_per_s" in raw:
         rate = ctx.number(raw["intervals_per_s"], "pareto.intervals_per_s")
         if not 1 <= rate <= 2000:

@@ -6,7 +6,8 @@ from typing import Any
 
 from ..collocation import Grid
 from ..output import versions
-from ..pareto.sweep import compute, default_jobs
+from ..pareto.methods import compute_front
+from ..pareto.sweep import default_jobs
 from ..pareto.writers import progress_bar, summary_lines, write
 from ..problem import resolve
 from ..spec import ProblemSpec
@@ -35,7 +36,8 @@ def run_study(study, out, quiet: bool = False, jobs: int | None = None,
     bar, tick = progress_bar(n + (0 if rng else 2), study.name, quiet)
     t0 = time.perf_counter()
     try:
-        front = compute(prob, par["tradeoff"], n, rng, grid, progress=tick, jobs=jobs)
+        front = compute_front(prob, par["tradeoff"], n, rng, par.get("method"), grid, progress=tick,
+                              jobs=jobs, grid_given="intervals_per_s" in par or "degree" in par)
     finally:
         bar.close()
     wall = time.perf_counter() - t0
@@ -51,6 +53,8 @@ def run_study(study, out, quiet: bool = False, jobs: int | None = None,
     doc["versions"] = versions()
     target = write(front, out, versions(), extra={"study.json": doc})
     doc.update(out=str(target), wall_s=wall,
-               executor=f"{jobs or default_jobs()} process(es), one NLP, two warm-started chains",
+               executor=f"{jobs or default_jobs()} process(es), " + (
+                   "SLSQP on the exact simulator, batched solves" if front.method == "shooting"
+                   else "one NLP, two warm-started chains"),
                summary={}, tables_text="\n".join(summary_lines(front)))
     return doc

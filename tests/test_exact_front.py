@@ -1,0 +1,117 @@
+"""The exact front (``qcar pareto --method shooting``, :mod:`optimizer.pareto.exact`).
+
+The contract tests every front must pass (files, columns, monotone objective, no
+random design or independent local solve beating a point, the loose end against
+``qcar optimize``, same bytes for any ``--jobs``) run for both methods in
+``tests/test_pareto.py``; here are the exact front's own rules.
+"""
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+from qcar.models.scenario import Scenario
+from qcar.optimizer.errors import UsageError
+from qcar.optimizer.pareto import compute_front, front_method
+from qcar.optimizer.pareto.exact import compute
+from qcar.optimizer.problem import build_problem
+from qcar.optimizer.shooting import Shooting
+
+SHORT = Scenario(duration_s=1.0, lead_in_s=1.0)
+
+
+@pytest.fixture(scope="module")
+def problem():
+    return build_problem(scenario=SHORT)
+
+
+def test_every_point_holds_every_limit_exactly_on_resimulation(problem):
+    """Strict feasibility without the status rule's 0.1 %: SLSQP constrains every sample."""
+    fr = compute(problem, "tire_load", points=4, jobs=1)
+    assert [p.status for p in fr.points] == ["optimal"] * 4
+    for p in fr.points:
+        assert min(p.margins.values()) >= -1e-6, (p.index, p.margins)
+        assert p.backoff_rounds == 0
+    # the loose end is where the limit stops being active: the relaxed optimum itself
+    assert fr.points[-1].start.startswith("relaxed")
+    assert fr.points[-1].resim["tire_load"] == pytest.approx(fr.range[1], rel=1e-9)
+
+
+def test_a_user_range_below_the_tight_end_gives_infeasible_rows_and_goes_on(problem):
+    lo = 0.5 * problem.nominal["susp_defl"]
+    fr = compute(problem, "susp_defl", points=3, range_=(lo, problem.nominal["susp_defl"]), jobs=1)
+    assert fr.range_source == "user"
+    assert fr.points[0].status == "infeasible", fr.points[0].message
+    assert fr.points[-1].status == "optimal"
+    # the nominal design meets the loosest limit, so that point is at least as good as nominal
+    assert fr.points[-1].objective <= fr.nominal_objective * (1 + 1e-9)
+
+
+def test_without_the_global_phase_the_points_start_from_the_nominal_design(problem):
+    fr = compute(problem, "susp_defl", points=3, jobs=1, global_phase=False)
+    assert fr.global_search is None and fr.sweep["screened"] == 0
+    assert all(p.ok for p in fr.points)
+    assert fr.points[0].start.startswith("SLSQP from the nominal design")
+    # an independent check of one point: SLSQP from another start under its limits
+    p = fr.points[1]
+    own = problem.with_limits({"susp_defl": p.limit})
+    s = Shooting(own).solve(start={"b1": 1.5 * problem.base["b1"], "b2": problem.base["b2"],
+                                   "k1": problem.base["k1"], "k2": 0.8 * problem.base["k2"]})
+    assert p.objective <= s.objective * (1 + 1e-3)
+
+
+def test_the_front_is_the_same_split_over_processes_or_not(problem):
+    a = compute(problem, "susp_defl", points=3, jobs=1)
+    b = compute(problem, "susp_defl", points=3, jobs=2)
+    assert [p.values for p in a.points] == [p.values for p in b.points]
+    assert [p.start for p in a.points] == [p.start for p in b.points]
+
+
+def test_which_method_computes_a_front(problem):
+    assert front_method(None, problem) == "shooting"
+    assert front_method(None, problem, grid_given=True) == "collocation"
+    assert front_method("collocation", problem) == "collocation"
+    stationary = build_problem(statistic="stationary")
+    assert front_method(None, stationary) == "lyapunov"
+    with pytest.raises(UsageError, match="record statistic"):
+        front_method("shooting", stationary)
+    with pytest.raises(UsageError, match="apply to --method collocation"):
+        front_method("shooting", problem, grid_given=True)
+    with pytest.raises(UsageError, match="unknown front method"):
+        compute_front(problem, "susp_defl", method="nsga3")
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["--method", "shooting", "--statistic", "stationary"], "applies to --statistic record only"),
+    (["--method", "shooting", "--grid-rate", "100"], "apply to --method collocation"),
+    (["--method", "simplex"], "invalid choice"),
+])
+def test_bad_method_options_exit_2_one_line_nothing_written(tmp_path, args, needle):
+    out = tmp_path / "out"
+    r = subprocess.run([sys.executable, "-m", "qcar", "pareto", "--tradeoff", "susp_defl", *args,
+                        "--out", str(out)], capture_output=True, text=True, cwd=tmp_path)
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert needle in lines[-1], r.stderr
+    if "invalid choice" not in needle:
+        assert len(lines) == 1
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_shooting_front_is_as_good_as_polishing_each_point_alone(problem):
+    """The lockstep batching changes no number: each point equals SLSQP from the same start
+    under the same limits (in the same order: the order of SLSQP's constraints)."""
+    import dataclasses
+
+    fr = compute(problem, "susp_defl", points=3, jobs=1, global_phase=False)
+    others = {c: v for c, v in problem.limits.items() if c != "susp_defl"}
+    checked = 0
+    for p in fr.points:
+        if p.start != "SLSQP from the nominal design":
+            continue
+        own = dataclasses.replace(problem, limits={**others, "susp_defl": p.limit})
+        alone = Shooting(own).solve(start=dict(problem.base))
+        assert alone.values == p.values and alone.iterations == p.iterations
+        checked += 1
+    assert checked >= 2
