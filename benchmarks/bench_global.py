@@ -12,11 +12,15 @@ Run: ``python benchmarks/bench_global.py [--evals 2000,5000,10000] [--seeds 1,2,
   ``qcar.models.simulate.simulate`` of the whole population, scored with qcar's own
   measures (``optimizer.objectives``): the evaluator qcar's global phase uses.
   Its wall time is measured in this process (no import or start-up cost).
-* **qcar**: ``qcar optimize`` and ``qcar pareto --tradeoff susp_defl`` (15 points),
-  each a whole process with its defaults (imports and output files included).
-* **Equal limits and strict feasibility**: a design counts when it holds every limit
-  within the status rule's 0.1 % on exact re-simulation, for both (NSGA-II's
-  constraints are given the same 0.1 %).
+* **qcar**: ``qcar optimize`` and ``qcar pareto --tradeoff susp_defl``: the default
+  15-point front (``--method shooting``), the same with ``--points 20``, and
+  ``--method collocation`` (skip it with ``--no-collocation``); each a whole process
+  with its defaults (imports and output files included).
+* **Equal limits and strict feasibility**: NSGA-II is run twice: with the status
+  rule's 0.1 % on its constraints (a design counts when it holds every limit within
+  0.1 % on exact re-simulation, as qcar's status rule accepts), and held to the exact
+  limits (``--strict-evals``), which is what the shooting front's points hold. The
+  largest excess of each qcar front's points is printed.
 * **Measures**, objectives scaled by the nominal design's (x = susp_defl / nominal,
   y = a_w / nominal):
 
@@ -144,42 +148,14 @@ def max_dominance(a: np.ndarray, b: np.ndarray) -> float:
     return worst
 
 
-def seeded_front(problem, points: int = 15, screen: int = 256, tradeoff: str = "susp_defl"):
-    """Prototype of issue 13's seeded front on public functions, all on the exact simulator:
-    the global phase with the trade-off relaxed (its Sobol cloud of ``screen`` designs), the
-    exact tight end (:func:`optimizer.frontseed.tightest` from the best candidate and the
-    cloud), then each point from tight to loose polished by SLSQP
-    (:func:`optimizer.frontseed.seed_point`) from its tighter neighbour's design and the
-    best cloud design under its limits. Returns the points' exact measures (N, 4) as
-    :func:`evaluator` orders them, and the wall and CPU time (s)."""
-    import dataclasses
-
-    from qcar.optimizer import frontseed, globalsearch
-
-    t0, c0 = time.perf_counter(), time.process_time()
-    others = {c: v for c, v in problem.limits.items() if c != tradeoff}
-    relaxed = {**problem.limits, tradeoff: 10 * problem.nominal[tradeoff]}
-    gs = globalsearch.search(dataclasses.replace(problem, limits=relaxed), 2, screen=screen)
-    hi = gs.best.solution.measures[tradeoff]
-    lo, prev = frontseed.tightest(problem, gs.cloud, others, tradeoff, [gs.best.solution.values])
-    designs = []
-    for limit in np.linspace(lo * (1 + 1e-3), hi, points)[:-1]:
-        best = frontseed.seed_point(problem, gs.cloud, {**others, tradeoff: float(limit)}, 1, [prev])[0]
-        prev = best.solution.values
-        designs.append(prev)
-    designs.append(gs.best.solution.values)
-    x = np.array([[d[n] for n in problem.design] for d in designs])
-    return evaluator(problem)(x), time.perf_counter() - t0, time.process_time() - c0
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--evals", default="2000,5000,10000", help="NSGA-II evaluation budgets")
     ap.add_argument("--seeds", default="1,2,3", help="NSGA-II seeds")
     ap.add_argument("--strict-evals", default="10000",
                     help="budgets of NSGA-II held to the exact limits (tolerance 0); '' for none")
-    ap.add_argument("--no-processes", action="store_true",
-                    help="skip the qcar optimize / qcar pareto processes (the prototype front only)")
+    ap.add_argument("--no-collocation", action="store_true",
+                    help="skip the collocation front (qcar pareto --method collocation, the slow one)")
     args = ap.parse_args(argv)
     evals = [int(v) for v in args.evals.split(",") if v]
     strict = [int(v) for v in args.strict_evals.split(",") if v]
@@ -193,29 +169,29 @@ def main(argv: list[str] | None = None) -> int:
         return np.column_stack([m[:, 1] / nom["susp_defl"], m[:, 0] / nom["wrms"]])
 
     fronts, times = {}, {}
-    if not args.no_processes:
-        with tempfile.TemporaryDirectory() as work:
-            work = Path(work)
-            w_opt, c_opt, r = timed_cpu([*QCAR, "optimize", "--out", str(work / "opt")])
-            odoc = json.loads((work / "opt" / "optimum.json").read_text())
-            w_par, c_par, r = timed_cpu([*QCAR, "pareto", "--tradeoff", "susp_defl", "--quiet",
-                                         "--out", str(work / "par")])
-            if not (work / "par" / "pareto.csv").exists():
-                raise SystemExit(f"qcar pareto wrote no pareto.csv: {r.stderr.strip()}")
-            rows = list(csv.DictReader(io.StringIO((work / "par" / "pareto.csv").read_text())))
-        fronts["qcar pareto"] = np.array([[float(x["suspension_defl_max"]) / nom["susp_defl"],
-                                           float(x["objective"]) / nom["wrms"]]
-                                          for x in rows if x["status"] == "optimal"])
-        times["qcar pareto"] = (w_par, c_par)
+    runs = [("qcar pareto", []), ("qcar pareto --points 20", ["--points", "20"])]
+    if not args.no_collocation:
+        runs.append(("qcar pareto --method collocation", ["--method", "collocation"]))
+    with tempfile.TemporaryDirectory() as work:
+        work = Path(work)
+        w_opt, c_opt, r = timed_cpu([*QCAR, "optimize", "--out", str(work / "opt")])
+        odoc = json.loads((work / "opt" / "optimum.json").read_text())
         print(f"qcar optimize: a_w {objective_of(odoc):.5f} ({odoc['status']}), {w_opt:.1f} s wall, "
-              f"{c_opt:.1f} s CPU; qcar pareto: {len(fronts['qcar pareto'])}/{len(rows)} points verified, "
-              f"{w_par:.1f} s wall, {c_par:.1f} s CPU")
-    m_seed, w_seed, c_seed = seeded_front(prob)
-    fronts["seeded prototype"] = scaled(m_seed)
-    times["seeded prototype"] = (w_seed, c_seed)
-    held = np.all(m_seed[:, 2:] <= np.array([lim["seat_defl"], lim["tire_load"]]) * (1 + 1e-6), axis=1)
-    print(f"seeded prototype: {held.sum()}/{len(held)} points within the exact limits, {w_seed:.1f} s wall, "
-          f"{c_seed:.1f} s CPU")
+              f"{c_opt:.1f} s CPU")
+        for k, (name, extra) in enumerate(runs):
+            out = work / f"par{k}"
+            w_par, c_par, r = timed_cpu([*QCAR, "pareto", "--tradeoff", "susp_defl", "--quiet", *extra,
+                                         "--out", str(out)])
+            if not (out / "pareto.csv").exists():
+                raise SystemExit(f"{name} wrote no pareto.csv: {r.stderr.strip()}")
+            rows = list(csv.DictReader(io.StringIO((out / "pareto.csv").read_text())))
+            ok = [x for x in rows if x["status"] == "optimal"]
+            fronts[name] = np.array([[float(x["suspension_defl_max"]) / nom["susp_defl"],
+                                      float(x["objective"]) / nom["wrms"]] for x in ok])
+            times[name] = (w_par, c_par)
+            worst = max(-float(v) for x in ok for c, v in x.items() if c.endswith("_margin"))
+            print(f"{name}: {len(ok)}/{len(rows)} points verified, largest excess over a limit "
+                  f"{100 * max(worst, 0):.4f}%, {w_par:.1f} s wall, {c_par:.1f} s CPU")
     y_max = 1.001 * max(f[:, 1].max() for f in fronts.values())
     refs = {"near nominal": (1.0, 1.0), "whole range": (1.0, y_max)}
     table = []
@@ -241,7 +217,7 @@ def main(argv: list[str] | None = None) -> int:
             table.append((n, tol, {k: statistics.median(r[k] for r in runs) for k in runs[0]}))
     print(f"\nlimits (exact nominal): {json.dumps({k: round(v, 6) for k, v in lim.items()})}; "
           f"whole-range reference a_w / nominal {y_max:.4f}")
-    print("| front | points | HV near nominal | HV whole range | wall (CPU) |")
+    print("| front | points verified | HV near nominal | HV whole range | wall (CPU) |")
     print("|---|---|---|---|---|")
     for name, q in fronts.items():
         wall, cpu = times[name]

@@ -263,7 +263,7 @@ def _study_case(capsys, monkeypatch, doc, real: bool):
     def no_front(*a, **k):
         raise Reached
 
-    monkeypatch.setattr(pareto_study, "compute", no_front)
+    monkeypatch.setattr(pareto_study, "compute_front", no_front)
     monkeypatch.setattr(driver, "optimize", no_front)  # optimize-study cases become error rows
     # stopped before the cases: the lock is released, nothing is left
     _toml_case(capsys, doc, lambda f, out: ["study", str(f), "--out", str(out), "--quiet", "--jobs", "1"],
