@@ -115,3 +115,56 @@ def test_a_shooting_front_is_as_good_as_polishing_each_point_alone(problem):
         assert alone.values == p.values and alone.iterations == p.iterations
         checked += 1
     assert checked >= 2
+
+
+# --------------------------------------------------------------------------- nsga2
+
+def test_an_nsga2_front_holds_its_limits_and_dominates_no_shooting_point(problem):
+    """--method nsga2: each verified point is an evaluated design within its exact limits,
+    and none beats the exact (shooting) front by more than 0.1 %: the shooting front is
+    the reference it is measured against (README, Pareto fronts)."""
+    pytest.importorskip("pymoo")
+    from qcar.optimizer.pareto import nsga2
+
+    ga = nsga2.compute(problem, "susp_defl", points=5, evaluations=2000)
+    assert ga.method == "nsga2" and ga.sweep["evaluations"] == 2000
+    ok = [p for p in ga.points if p.ok]
+    assert len(ok) >= 3
+    for p in ok:
+        assert min(p.margins.values()) >= -1e-9, p.margins
+        assert p.resim == pytest.approx(p.solver_measures, rel=1e-12)  # the archive's own values
+    ex = compute(problem, "susp_defl", points=5, jobs=1)
+    for q in (p for p in ex.points if p.ok):
+        for p in ok:
+            better_both = p.resim["susp_defl"] <= q.resim["susp_defl"] and p.objective <= q.objective
+            assert not (better_both and (p.objective < q.objective * (1 - 1e-3)
+                                         or p.resim["susp_defl"] < q.resim["susp_defl"] * (1 - 1e-3))), (
+                p.index, q.index)
+
+
+def test_nsga2_without_pymoo_is_a_one_line_usage_error(problem, monkeypatch):
+    from qcar.optimizer.pareto import nsga2
+
+    monkeypatch.setitem(sys.modules, "pymoo", None)
+    monkeypatch.setitem(sys.modules, "pymoo.algorithms.moo.nsga2", None)
+    with pytest.raises(UsageError, match=r"pip install 'qcar\[nsga2\]'"):
+        nsga2.compute(problem, "susp_defl", points=3, evaluations=200)
+
+
+def test_nsga2_from_the_command_line_writes_the_same_files(tmp_path):
+    pytest.importorskip("pymoo")
+    out = tmp_path / "ga"
+    r = subprocess.run([sys.executable, "-m", "qcar", "pareto", "--tradeoff", "tire_load", "--points", "3",
+                        "--duration", "1", "--lead-in", "1", "--method", "nsga2", "--quiet", "--out",
+                        str(out)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["pareto.csv", "pareto.json", "pareto.png",
+                                                     "report.html", "report.md"]
+    import json
+
+    doc = json.loads((out / "pareto.json").read_text())
+    assert doc["solver"]["method"] == "nsga2" and doc["solver"]["evaluations"] == 10000
+    r = subprocess.run([sys.executable, "-m", "qcar", "pareto", "--tradeoff", "tire_load", "--method",
+                        "nsga2", "--starts", "3", "--out", str(tmp_path / "x")], capture_output=True,
+                       text=True)
+    assert r.returncode == 2 and "has none" in r.stderr and not (tmp_path / "x").exists()

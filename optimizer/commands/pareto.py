@@ -34,10 +34,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--jobs", metavar="N", type=int, default=None,
                    help="processes solving side by side (default 2, or 1 on one CPU); the "
                         "front is the same for any N")
-    p.add_argument("--method", choices=("shooting", "collocation"), default=None,
+    p.add_argument("--method", choices=("shooting", "collocation", "nsga2"), default=None,
                    help="shooting (default for one record): SLSQP on the exact simulator, every limit "
                         "held exactly; collocation: IPOPT chains on one collocation NLP (the default "
-                        "with load cases; --statistic stationary always uses its Lyapunov NLP)")
+                        "with load cases; --statistic stationary always uses its Lyapunov NLP); "
+                        "nsga2: pymoo's NSGA-II, 10,000 evaluations, the best design it saw per point "
+                        "(needs pip install 'qcar[nsga2]')")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_problem_arguments(p)
     add_global_arguments(p)
@@ -76,6 +78,9 @@ def run(args: argparse.Namespace) -> int:
     grid_given = args.grid_rate is not None or args.degree is not None or bool(cfg.get("grid"))
     requested = args.method or cfg.get("method") or (cfg.get("pareto") or {}).get("method")
     method = pareto.front_method(requested, prob, grid_given)
+    if method == "nsga2" and (args.starts is not None or args.global_phase == "off"):
+        raise UsageError("--starts and --global set the global phase of --method shooting and "
+                         "collocation; --method nsga2 has none")
     out_dir = args.out if args.out is not None else default_out("pareto")
     with OutputDir(out_dir, args.overwrite) as out:  # checked and locked before the solves
         bar, tick = pareto.progress_bar(points + (0 if rng else 2), "pareto", args.quiet)
@@ -87,8 +92,9 @@ def run(args: argparse.Namespace) -> int:
         target = pareto.write(front, out, versions())
     tm = front.timing
     lo, hi = front.range
-    how = (f"SLSQP on the exact simulator, {front.nlp_constraints} constraints a solve"
-           if front.method == "shooting" else f"{front.nlp_variables} NLP variables, built once")
+    how = {"shooting": f"SLSQP on the exact simulator, {front.nlp_constraints} constraints a solve",
+           "nsga2": f"NSGA-II, {front.sweep.get('evaluations')} designs evaluated"}.get(
+        front.method, f"{front.nlp_variables} NLP variables, built once")
     print(f"{prob.model.title}: minimise {prob.objective_spec} against {tradeoff} over "
           f"{', '.join(prob.design)}; {points} points, range {lo:.6g}..{hi:.6g} ({front.range_source}); "
           f"{how}")
@@ -97,7 +103,10 @@ def run(args: argparse.Namespace) -> int:
 
     for line in validity.lines(pareto.findings(front)):
         sys.stderr.write(f"qcar pareto: {line}\n")
-    if front.method == "shooting":
+    if front.method == "nsga2":
+        print(f"time: NSGA-II {tm['sweep_s']:.2f} s, re-simulation {tm['resim_s']:.2f} s, total "
+              f"{tm['total_s']:.2f} s")
+    elif front.method == "shooting":
         print(f"time: range {tm['range_s']:.2f} s, points {tm['sweep_s']:.2f} s, re-simulation "
               f"{tm['resim_s']:.2f} s, total {tm['total_s']:.2f} s")
     else:

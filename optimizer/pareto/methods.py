@@ -5,6 +5,9 @@
   limits exactly, and it is the fastest (README, Pareto fronts).
 * ``collocation``: one collocation NLP, two warm-started chains of IPOPT solves,
   back-off and seeding (:mod:`.sweep`); the default for load cases.
+* ``nsga2``: pymoo's NSGA-II on the exact batched simulator, each point the best
+  design it evaluated within the point's limits (:mod:`.nsga2`); a familiar
+  alternative, slower and worse than ``shooting`` on the default problem.
 * ``lyapunov``: the stationary statistic's NLP in the same chains (always, for
   ``--statistic stationary``).
 """
@@ -17,7 +20,7 @@ from .front import Front
 from .settings import DEFAULT_POINTS
 
 #: The methods a user can ask for (``qcar pareto --method``, ``[pareto] method``).
-FRONT_METHODS = ("shooting", "collocation")
+FRONT_METHODS = ("shooting", "collocation", "nsga2")
 
 
 def front_method(requested: str | None, problem, grid_given: bool = False) -> str:
@@ -43,16 +46,16 @@ def front_method(requested: str | None, problem, grid_given: bool = False) -> st
     if requested is not None and requested not in FRONT_METHODS:
         raise UsageError(f"unknown front method '{requested}' ({', '.join(FRONT_METHODS)})")
     if problem.statistic == "stationary":
-        raise UsageError("--method shooting computes fronts of the record statistic; "
+        raise UsageError(f"--method {requested} computes fronts of the record statistic; "
                          "--statistic stationary uses its Lyapunov NLP")
     if requested is None:
         return "collocation" if problem.cases or grid_given else "shooting"
-    if requested == "shooting" and problem.cases:
-        raise UsageError("--method shooting computes fronts of one record; load cases use "
+    if requested != "collocation" and problem.cases:
+        raise UsageError(f"--method {requested} computes fronts of one record; load cases use "
                          "--method collocation")
-    if requested == "shooting" and grid_given:
+    if requested != "collocation" and grid_given:
         raise UsageError("--grid-rate and --degree set the collocation grid: they apply to "
-                         "--method collocation, not shooting")
+                         f"--method collocation, not {requested}")
     return requested
 
 
@@ -64,6 +67,10 @@ def compute_front(problem, tradeoff: str, points: int = DEFAULT_POINTS,
     """The front of ``problem``'s objective against ``tradeoff`` by ``method``
     (:func:`front_method`); the arguments as :func:`.sweep.compute` takes them."""
     chosen = front_method(method, problem, grid_given)
+    if chosen == "nsga2":
+        from .nsga2 import compute
+
+        return compute(problem, tradeoff, points, range_, progress=progress, tolerance=tolerance)
     if chosen == "shooting":
         from .exact import compute
 

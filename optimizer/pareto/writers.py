@@ -137,6 +137,13 @@ def solver_record(front: Front) -> dict[str, Any]:
     prob = front.problem
     points = [{"point": p.index, "limit": p.limit, "start": p.start, "iterations": p.iterations,
                "status": p.solver_status, "backoff_rounds": p.backoff_rounds} for p in front.points]
+    if front.method == "nsga2":
+        return {"method": "nsga2", "design_variables": front.nlp_variables,
+                "constraints": front.nlp_constraints,
+                "sweep": "pymoo's NSGA-II on the objective and the trade-off measure, the other limits "
+                         "as constraints at their exact values; each point is the best evaluated "
+                         "design within its limits",
+                **front.sweep, "points": points}
     if front.method == "shooting":
         return {
             "method": "shooting",
