@@ -83,7 +83,8 @@ def test_which_method_computes_a_front(problem):
 
 
 @pytest.mark.parametrize("args,needle", [
-    (["--method", "shooting", "--statistic", "stationary"], "applies to --statistic record only"),
+    (["--method", "shooting", "--statistic", "stationary"], "computes fronts of the record statistic"),
+    (["--method", "nsga2", "--statistic", "stationary"], "computes fronts of the record statistic"),
     (["--method", "shooting", "--grid-rate", "100"], "apply to --method collocation"),
     (["--method", "simplex"], "invalid choice"),
 ])
@@ -132,7 +133,7 @@ def test_an_nsga2_front_holds_its_limits_and_dominates_no_shooting_point(problem
     assert len(ok) >= 3
     for p in ok:
         assert min(p.margins.values()) >= -1e-9, p.margins
-        assert p.resim == pytest.approx(p.solver_measures, rel=1e-12)  # the archive's own values
+        assert {k: p.resim[k] for k in p.solver_measures} == pytest.approx(p.solver_measures, rel=1e-12)
     ex = compute(problem, "susp_defl", points=5, jobs=1)
     for q in (p for p in ex.points if p.ok):
         for p in ok:

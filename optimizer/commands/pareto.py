@@ -34,7 +34,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--jobs", metavar="N", type=int, default=None,
                    help="processes solving side by side (default 2, or 1 on one CPU); the "
                         "front is the same for any N")
-    p.add_argument("--method", choices=("shooting", "collocation", "nsga2"), default=None,
+    # its own dest: the front's method is not the problem spec's (optimize's) method
+    p.add_argument("--method", dest="front_method", choices=("shooting", "collocation", "nsga2"),
+                   default=None,
                    help="shooting (default for one record): SLSQP on the exact simulator, every limit "
                         "held exactly; collocation: IPOPT chains on one collocation NLP (the default "
                         "with load cases; --statistic stationary always uses its Lyapunov NLP); "
@@ -76,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
     prob, _, grid, _ = resolve(args, allow_pareto=True, cfg=cfg)
     gopts = global_options(args)
     grid_given = args.grid_rate is not None or args.degree is not None or bool(cfg.get("grid"))
-    requested = args.method or cfg.get("method") or (cfg.get("pareto") or {}).get("method")
+    requested = args.front_method or (cfg.get("pareto") or {}).get("method") or cfg.get("method")
     method = pareto.front_method(requested, prob, grid_given)
     if method == "nsga2" and (args.starts is not None or args.global_phase == "off"):
         raise UsageError("--starts and --global set the global phase of --method shooting and "
