@@ -5,6 +5,12 @@ trade-off measure (``susp_defl``, ``tire_load``, ``seat_defl`` or an r.m.s.
 variant) is swept across its useful range; the other constraints keep their
 limits (by default the nominal design's own values, as in ``qcar optimize``).
 
+Three methods compute a front (:mod:`.methods` chooses): ``shooting``, the
+default for one record, solves every point by SLSQP on the exact simulator
+(:mod:`.exact`); ``collocation`` is the IPOPT sweep described below
+(:mod:`.sweep`); ``nsga2`` reads the points from a pymoo NSGA-II run
+(:mod:`.nsga2`). The rest of this text describes the collocation sweep.
+
 * **One NLP.** The collocation NLP is built once; the swept limit is one of
   its parameters, so every point changes a number, not the problem.
 * **The range, found automatically** (unless given):
@@ -45,8 +51,10 @@ limits (by default the nominal design's own values, as in ``qcar optimize``).
 
 Modules, one concept each: :mod:`.settings` (validation), :mod:`.front`
 (result types, dominance), :mod:`.solves` (the range solves), :mod:`.sweep`
-(:func:`compute`) and :mod:`.writers` (files and terminal lines); the study
-kind is :mod:`optimizer.study.pareto`.
+(the collocation sweep, :func:`compute`), :mod:`.exact` (the shooting front),
+:mod:`.nsga2`, :mod:`.methods` (:func:`compute_front`, the one entry point) and
+:mod:`.writers` (files and terminal lines); the study kind is
+:mod:`optimizer.study.pareto`.
 """
 from __future__ import annotations
 
