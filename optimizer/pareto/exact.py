@@ -55,6 +55,7 @@ from ..driver import TOLERANCE, classify
 from ..errors import SolverFailure, UsageError
 from ..executor import Executor, report
 from ..globalsearch import FEASIBLE_EXCESS, MIN_DISTANCE, Candidate, best_first, local_solve
+from ..objectives import CONSTRAINTS
 from ..shooting import Shooting
 from .front import Front, Point, mark_dominated
 from .settings import DEFAULT_POINTS
@@ -295,8 +296,9 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
         p.dominated = f
     timing["resim_s"] = time.perf_counter() - t0
     timing["total_s"] = time.perf_counter() - t_all
-    sh = Shooting(problem)
-    constraints = int(sh._f_and_c(np.ones((1, len(problem.design))))[1].shape[1])
+    # SLSQP's constraints a solve: every sample of a peak limit, one per r.m.s. limit
+    samples = problem.scenario.steps + 1
+    constraints = sum(1 if CONSTRAINTS[c].power else samples for c in problem.limits)
     return Front(problem=problem, tradeoff=tradeoff, points=pts, range=(float(lo), float(hi)),
                  range_source=source, limits=others, range_info=info, nominal_metrics=metrics[-1],
                  nominal_objective=problem.objective_value(measures[-1]), grid=None,
