@@ -19,7 +19,6 @@ def simulations(monkeypatch):
     """Every call of the exact simulator, wherever it is imported, as (designs, outputs)."""
     import qcar.optimizer.collocation as colloc
     import qcar.optimizer.problem as problem
-    import qcar.optimizer.shooting as shooting
 
     calls = []
     real = sim_mod.simulate
@@ -31,7 +30,9 @@ def simulations(monkeypatch):
         calls.append((designs, tuple(outputs)))
         return real(model, params, scenario, outputs, *a, **k)
 
-    for mod in (sim_mod, problem, colloc, shooting):
+    # shooting simulates through optimizer.lockstep, which looks models.simulate.simulate
+    # up at each call: patching sim_mod counts those calls too
+    for mod in (sim_mod, problem, colloc):
         monkeypatch.setattr(mod, "simulate", counted)
     return calls
 

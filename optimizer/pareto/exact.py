@@ -57,9 +57,9 @@ from ..executor import Executor, report
 from ..globalsearch import FEASIBLE_EXCESS, MIN_DISTANCE, Candidate, best_first, local_solve
 from ..objectives import CONSTRAINTS
 from ..shooting import Shooting
-from .front import Front, Point, mark_dominated
+from .front import Front, Point, flag_dominated
 from .settings import DEFAULT_POINTS
-from .solves import RELAX_FACTOR
+from .solves import RELAX_FACTOR, check_binds
 from .sweep import TIGHT_MARGIN, default_jobs, resimulate
 
 #: Designs of the global phase's Sobol screen (the cloud the points start from).
@@ -158,28 +158,13 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
             starts: int | None = None) -> Front:
     """The front of ``problem``'s objective against ``tradeoff``, on the exact simulator.
 
-    Parameters
-    ----------
-    problem : DesignProblem
-        The resolved problem, record statistic, one scenario; it is not changed.
-    tradeoff : str
-        A constraint name (:data:`optimizer.objectives.CONSTRAINTS`).
-    points : int
-        Number of points (>= 2), equally spaced in the limit.
-    range_ : (lo, hi), optional
-        Limits of the tightest and loosest point; found automatically if None.
-    progress : callable, optional
-        Called with a short label after each stage (for a progress bar).
-    tolerance : float, optional
-        Relative excess over a limit accepted on re-simulation (the status rule;
-        default the driver's, 0.1 %). The solves themselves hold the exact limits.
-    jobs : int, optional
-        Processes (default :func:`.sweep.default_jobs`); the front is the same for any value.
-    global_phase : bool
-        Screen the bounds (:data:`SCREEN` Sobol designs) and start every point from
-        the best screened design under its limits; else from the nominal design.
-    starts : int, optional
-        Local solves of the global phase (default its own).
+    ``problem`` (record statistic, one scenario; not changed), ``tradeoff``,
+    ``points``, ``range_``, ``jobs`` and ``starts`` as :func:`.sweep.compute` takes
+    them; ``progress`` is called after each stage and each point's first polish.
+    ``tolerance`` is the status rule's (default 0.1 %): the solves themselves hold
+    the exact limits. ``global_phase``: screen the bounds (:data:`SCREEN` Sobol
+    designs) and start every point from the best screened design under its limits;
+    else from the nominal design. The front is the same for any ``jobs``.
 
     Raises
     ------
@@ -216,11 +201,7 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
         lo_min = tight[0]
         tick("tight end")
         lo = lo_min * (1 + TIGHT_MARGIN)
-        if not hi > lo * (1 + 1e-6):
-            raise SolverFailure(
-                f"no trade-off: with the other limits, the smallest feasible {tradeoff} "
-                f"({lo_min:.6g}) is already its value at the optimum ({hi:.6g}); the "
-                f"{tradeoff} constraint never binds. Loosen the other limits or give --range LO:HI")
+        check_binds(tradeoff, lo_min, lo, hi)
         source = "auto"
         info = {"source": "auto", "tightest_feasible": lo_min, "tight_margin": TIGHT_MARGIN,
                 "tightest_by": "SLSQP epigraph on the exact simulator", "loosest_active": hi,
@@ -291,9 +272,7 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
         if p.status == "failed" and p.converged:
             p.message = p.message.replace("the collocation optimum", "the SLSQP optimum")
         pts.append(p)
-    flags = mark_dominated([p.resim[tradeoff] for p in pts], [p.objective for p in pts], [p.ok for p in pts])
-    for p, f in zip(pts, flags):
-        p.dominated = f
+    flag_dominated(pts, tradeoff)
     timing["resim_s"] = time.perf_counter() - t0
     timing["total_s"] = time.perf_counter() - t_all
     # SLSQP's constraints a solve: every sample of a peak limit, one per r.m.s. limit

@@ -99,6 +99,15 @@ def mark_dominated(xs: list[float], ys: list[float], ok: list[bool],
     return out
 
 
+def flag_dominated(points: list[Point], tradeoff: str) -> None:
+    """Set every point's ``dominated`` flag (:func:`mark_dominated` on the re-simulated
+    trade-off measure and objective), in place."""
+    flags = mark_dominated([p.resim[tradeoff] for p in points], [p.objective for p in points],
+                           [p.ok for p in points])
+    for p, f in zip(points, flags):
+        p.dominated = f
+
+
 def front_status(front: Front) -> str:
     """``complete`` (every point verified), ``partial`` (some), else ``infeasible``
     (every point infeasible) or ``failed``: a front without a verified point never

@@ -28,7 +28,7 @@ from ..backoff import margins
 from ..driver import TOLERANCE, classify
 from ..errors import SolverFailure, UsageError
 from ..shooting import Shooting
-from .front import Front, Point, mark_dominated
+from .front import Front, Point, flag_dominated
 from .settings import DEFAULT_POINTS
 from .sweep import resimulate
 
@@ -55,23 +55,11 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
             tolerance: float | None = None, evaluations: int = EVALUATIONS, seed: int = SEED) -> Front:
     """The front of ``problem``'s objective against ``tradeoff`` from an NSGA-II run.
 
-    Parameters
-    ----------
-    problem : DesignProblem
-        The resolved problem, record statistic, one scenario; it is not changed.
-    tradeoff : str
-        A constraint name (:data:`optimizer.objectives.CONSTRAINTS`).
-    points : int
-        Number of points (>= 2), equally spaced in the limit.
-    range_ : (lo, hi), optional
-        Limits of the tightest and loosest point; from the evaluated designs if None.
-    progress : callable, optional
-        Called with a short label as the generations pass (for a progress bar of
-        ``points + 2`` steps, or ``points`` with a range).
-    tolerance : float, optional
-        The status rule's relative excess (default the driver's, 0.1 %).
-    evaluations, seed : int
-        NSGA-II's budget and seed.
+    ``problem`` (record statistic, one scenario; not changed), ``tradeoff``,
+    ``points``, ``range_`` (default: from the evaluated designs) and ``tolerance``
+    (the status rule's) as :func:`.sweep.compute` takes them; ``progress`` is called
+    as the generations pass (``points + 2`` steps, or ``points`` with a range);
+    ``evaluations`` and ``seed`` are NSGA-II's budget and seed.
 
     Raises
     ------
@@ -183,9 +171,7 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
             p.status, p.message = "infeasible", (f"none of the {len(x)} designs NSGA-II evaluated "
                                                  "holds these limits; loosen them or widen --bounds")
         pts.append(p)
-    flags = mark_dominated([p.resim[tradeoff] for p in pts], [p.objective for p in pts], [p.ok for p in pts])
-    for p, f in zip(pts, flags):
-        p.dominated = f
+    flag_dominated(pts, tradeoff)
     timing["resim_s"] = time.perf_counter() - t0
     timing["total_s"] = time.perf_counter() - t_all
     return Front(problem=problem, tradeoff=tradeoff, points=pts, range=(float(lo), float(hi)),

@@ -53,3 +53,14 @@ def tightest(method: Collocation, limits: Mapping[str, float],
              tradeoff: str) -> tuple[float, np.ndarray, dict[str, Any]]:
     """Smallest feasible trade-off value, the primal point there, and the solve's record."""
     return method.minimise_limit(limits, tradeoff)
+
+
+def check_binds(tradeoff: str, lo_min: float, lo: float, hi: float) -> None:
+    """Raise :class:`SolverFailure` unless the loose end ``hi`` lies above the first
+    point's limit ``lo`` (``lo_min``: the smallest feasible value): else the trade-off
+    constraint never binds, and there is no front."""
+    if not hi > lo * (1 + 1e-6):
+        raise SolverFailure(
+            f"no trade-off: with the other limits, the smallest feasible {tradeoff} "
+            f"({lo_min:.6g}) is already its value at the optimum ({hi:.6g}); the "
+            f"{tradeoff} constraint never binds. Loosen the other limits or give --range LO:HI")

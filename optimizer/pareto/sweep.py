@@ -15,13 +15,12 @@ from qcar.models.simulate import simulate
 from .. import frontseed, globalsearch
 from ..backoff import margins, over, solve_with_backoff
 from ..driver import TOLERANCE, calibrated_limits, classify
-from ..errors import SolverFailure
 from ..executor import Executor, report
 from ..methods import Collocation, make_method
 from ..objectives import CONSTRAINTS, OBJECTIVES, measure_simulation
-from .front import Front, Point, mark_dominated
+from .front import Front, Point, flag_dominated
 from .settings import DEFAULT_POINTS
-from .solves import RELAX_FACTOR, loosest, tightest
+from .solves import RELAX_FACTOR, check_binds, loosest, tightest
 
 #: The tight end point's limit, relative to the smallest feasible value.
 TIGHT_MARGIN = 1e-3
@@ -201,11 +200,7 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
                     "loosest_active": hi, "relaxed_limit": relax,
                     "relaxed_solve": {"status": relaxed.status, "iterations": relaxed.iterations},
                     "epigraph_solve": {k: v for k, v in epi.items() if k != "wall_s"}}
-            if not hi > lo * (1 + 1e-6):
-                raise SolverFailure(
-                    f"no trade-off: with the other limits, the smallest feasible {tradeoff} "
-                    f"({lo_min:.6g}) is already its value at the optimum ({hi:.6g}); the "
-                    f"{tradeoff} constraint never binds. Loosen the other limits or give --range LO:HI")
+            check_binds(tradeoff, lo_min, lo, hi)
             source = "auto"
         else:
             lo, hi = range_
@@ -270,10 +265,7 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
                 p.status, p.message = "failed", (
                     f"the long simulation differs from the Lyapunov values by {100 * worst:.2f}% "
                     f"(tolerance {100 * check['tolerance']:g}%)")
-    flags = mark_dominated([p.resim[tradeoff] for p in pts], [p.objective for p in pts],
-                           [p.ok for p in pts])
-    for p, f in zip(pts, flags):
-        p.dominated = f
+    flag_dominated(pts, tradeoff)
     timing["resim_s"] = time.perf_counter() - t0
     timing["total_s"] = time.perf_counter() - t_all
     return Front(problem=problem, tradeoff=tradeoff, points=pts, range=(float(lo), float(hi)),
