@@ -333,7 +333,7 @@ def pareto(tradeoff: str, points: int = 15, range: tuple[float, float] | None = 
 
     ``points``, ``range`` (``(lo, hi)`` in the trade-off's unit; default found
     automatically), ``jobs`` and ``method`` (``"shooting"``, the default for one
-    record, or ``"collocation"``; a ``grid`` means collocation) as the command's
+    record, ``"collocation"`` or ``"nsga2"``; a ``grid`` means collocation) as the command's
     options; the other arguments as :func:`optimize`.
     """
     from .pareto.methods import compute_front

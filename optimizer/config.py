@@ -6,8 +6,9 @@ Keys: ``model``, ``objective``, ``design`` (list or comma string), ``method``,
 ``[scenario]`` (road, speed_kmh, duration_s, seed, dt, lead_in_s),
 ``[parameters]`` (vehicle overrides, SI), ``[bounds]`` (name = [lo, hi]),
 ``[limits]`` (name = value), ``[grid]`` (intervals_per_s, degree) and, for
-pareto, ``[pareto]`` (tradeoff, points, range = [lo, hi], method = shooting or
-collocation). Command-line
+pareto, ``[pareto]`` (tradeoff, points, range = [lo, hi], method = shooting,
+collocation or nsga2; ``qcar pareto`` also reads a top-level ``method``, as
+``qcar optimize`` does). Command-line
 options override the file.
 """
 from __future__ import annotations

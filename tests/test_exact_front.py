@@ -169,3 +169,28 @@ def test_nsga2_from_the_command_line_writes_the_same_files(tmp_path):
                         "nsga2", "--starts", "3", "--out", str(tmp_path / "x")], capture_output=True,
                        text=True)
     assert r.returncode == 2 and "has none" in r.stderr and not (tmp_path / "x").exists()
+
+
+def test_with_one_start_the_points_still_start_from_a_screen(problem):
+    """--starts 1: the global phase screens nothing itself, so the front screens the
+    bounds on its own (the points start from the cloud, as with more starts)."""
+    fr = compute(problem, "susp_defl", points=3, jobs=1, starts=1)
+    assert fr.sweep["screened"] == 256
+    assert all(p.start.startswith("SLSQP from a cloud design") or "point" in p.start
+               for p in fr.points[:-1]), [p.start for p in fr.points]
+
+
+def test_a_point_takes_the_best_converged_candidate():
+    """A better candidate that did not converge never hides a converged one that holds."""
+    from qcar.optimizer.globalsearch import Candidate
+    from qcar.optimizer.pareto.exact import _take
+    from qcar.optimizer.solution import Solution
+
+    def cand(obj, ok):
+        sol = Solution(success=ok, status="x", values={"b1": obj}, measures={}, objective=obj,
+                       iterations=1, wall_s=0.0)
+        return Candidate(sol, {}, f"c{obj}", obj, -0.01)
+
+    best, how = [cand(1.0, True)], [""]
+    changed = _take(best, how, [0, 0], [cand(0.5, False), cand(0.8, True)])
+    assert changed == {0} and best[0].objective == 0.8 and how[0] == "SLSQP from c0.8"

@@ -246,6 +246,10 @@ def test_shipped_pareto_studies_load():
     ('kind = "pareto"\n[pareto]\ntradeoff = "susp_defl"\npoints = 1\n', "--points must be >= 2"),
     ('kind = "pareto"\n[pareto]\ntradeoff = "susp_defl"\nrange = [0.02, 0.01]\n', "LO must be < HI"),
     ('kind = "pareto"\n[pareto]\ntradeof = "susp_defl"\n', "did you mean 'tradeoff'"),
+    ('kind = "pareto"\n[pareto]\ntradeoff = "susp_defl"\nmethod = "bogus"\n',
+     "unknown pareto.method 'bogus'"),
+    ('kind = "pareto"\n[pareto]\ntradeoff = "susp_defl"\nmethod = "shooting"\nintervals_per_s = 100\n',
+     "set the collocation grid"),
 ])
 def test_bad_pareto_study_exit_2(tmp_path, text, needle):
     f = tmp_path / "p.toml"

@@ -128,18 +128,22 @@ def _far(a: Mapping[str, float], b: Mapping[str, float], problem) -> bool:
 
 
 def _loose_end(problem, tradeoff: str, global_phase: bool, starts: int | None
-               ) -> tuple[Candidate, float, globalsearch.GlobalSearch | None]:
-    """The relaxed optimum (the loose end), its relaxed limit and the global phase."""
+               ) -> tuple[Candidate, float, globalsearch.GlobalSearch | None, Any]:
+    """The relaxed optimum (the loose end), its relaxed limit, the global phase and
+    the relaxed problem."""
     relax = RELAX_FACTOR * problem.nominal[tradeoff]
-    for _ in range(3):
+    for attempt in range(3):
+        if attempt:
+            relax *= RELAX_FACTOR  # still active: relax it further
         relaxed = problem.with_limits({tradeoff: relax})
         if global_phase:
             gs = globalsearch.search(relaxed, globalsearch.DEFAULT_STARTS if starts is None else starts,
                                      screen=SCREEN)
-            cand = gs.best
+            cands = gs.candidates
         else:
             gs = None
-            cand = local_solve(relaxed, Shooting(relaxed), dict(problem.base), "nominal")
+            cands = [local_solve(relaxed, Shooting(relaxed), dict(problem.base), "nominal")]
+        cand = _first_held(cands)
         if not _held(cand):
             raise SolverFailure(
                 f"cannot find where the {tradeoff} limit stops being active: the optimisation "
@@ -148,8 +152,13 @@ def _loose_end(problem, tradeoff: str, global_phase: bool, starts: int | None
                 "or give --range LO:HI")
         if cand.solution.measures[tradeoff] < relax * (1 - 1e-3):
             break
-        relax *= RELAX_FACTOR
-    return cand, relax, gs
+    return cand, relax, gs, relaxed
+
+
+def _first_held(cands: Sequence[Candidate]) -> Candidate:
+    """The best candidate that converged within its limits (else the best of all)."""
+    held = [c for c in cands if _held(c)]
+    return best_first(held or list(cands))[0]
 
 
 def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
@@ -187,8 +196,10 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
     loose, gs, cloud = None, None, None
     t0 = time.perf_counter()
     if range_ is None:
-        loose, relax, gs = _loose_end(problem, tradeoff, global_phase, starts)
+        loose, relax, gs, relaxed = _loose_end(problem, tradeoff, global_phase, starts)
         cloud = None if gs is None else gs.cloud
+        if global_phase and cloud is None:  # --starts 1: the phase screened nothing
+            cloud = globalsearch.screen_cloud(relaxed, SCREEN)
         tick("loose end")
         hi = float(loose.solution.measures[tradeoff])
         extra = [loose.solution.values] + ([] if cloud is not None else [dict(problem.base)])
@@ -297,7 +308,7 @@ def _take(best: list, how: list[str], owner: Sequence[int], cands: Sequence[Cand
     for k, c in zip(owner, cands):
         by.setdefault(k, []).append(c)
     for k, cs in by.items():
-        first, cur = best_first(cs)[0], best[k]
+        first, cur = _first_held(cs), best[k]
         if (cur is None or _better(first, cur)
                 or not (_held(cur) or _held(first)) and first.excess < cur.excess):
             best[k], how[k] = first, f"SLSQP from {first.source}"

@@ -56,6 +56,15 @@ def front_method(requested: str | None, problem, grid_given: bool = False) -> st
     if requested != "collocation" and grid_given:
         raise UsageError("--grid-rate and --degree set the collocation grid: they apply to "
                          f"--method collocation, not {requested}")
+    if requested == "nsga2":
+        from importlib.util import find_spec
+
+        try:
+            missing = find_spec("pymoo") is None
+        except (ImportError, ValueError):  # a broken or blocked install
+            missing = True
+        if missing:  # before any work or output folder
+            raise UsageError("--method nsga2 needs pymoo: pip install 'qcar[nsga2]'")
     return requested
 
 

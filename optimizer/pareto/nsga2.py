@@ -30,7 +30,8 @@ from ..errors import SolverFailure, UsageError
 from ..shooting import Shooting
 from .front import Front, Point, flag_dominated
 from .settings import DEFAULT_POINTS
-from .sweep import resimulate
+from .solves import check_binds
+from .sweep import TIGHT_MARGIN, resimulate
 
 #: Designs NSGA-II evaluates.
 EVALUATIONS = 10_000
@@ -128,9 +129,8 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
         i_best = int(np.flatnonzero(feasible)[np.argmin(obj[feasible])])
         lo = float(m[feasible, j_trade].min())
         hi = float(m[i_best, j_trade])
-        if not hi > lo * (1 + 1e-6):
-            raise SolverFailure(f"no trade-off: the best design NSGA-II found within the other limits "
-                                f"already has the smallest {tradeoff} ({lo:.6g}); give --range LO:HI")
+        # the same rule as the other methods: the first point would sit TIGHT_MARGIN above lo
+        check_binds(tradeoff, lo, lo * (1 + TIGHT_MARGIN), hi)
         source = "auto"
         info = {"source": "auto", "tightest_feasible": lo, "tight_margin": 0.0,
                 "tightest_by": "the smallest value among the designs NSGA-II evaluated within the other "

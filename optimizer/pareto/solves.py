@@ -34,7 +34,9 @@ def loosest(method: Collocation, limits: Mapping[str, float], tradeoff: str,
     """
     nominal = max(method.problem.nominal[tradeoff], method.measure()[tradeoff])
     relax = RELAX_FACTOR * nominal
-    for _ in range(3):
+    for attempt in range(3):
+        if attempt:
+            relax *= RELAX_FACTOR  # still active: relax it further
         lim = dict(limits)
         lim[tradeoff] = relax
         sol = method.transcription.solve(lim, start=start)
@@ -44,9 +46,8 @@ def loosest(method: Collocation, limits: Mapping[str, float], tradeoff: str,
                 f"without it stopped with '{sol.status}'; check the other limits and --bounds, "
                 "or give --range LO:HI")
         if sol.measures[tradeoff] < relax * (1 - 1e-3):
-            return sol, relax
-        relax *= RELAX_FACTOR
-    return sol, relax
+            break
+    return sol, relax  # the relaxed limit of the last solve
 
 
 def tightest(method: Collocation, limits: Mapping[str, float],

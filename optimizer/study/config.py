@@ -398,7 +398,7 @@ def _optimize(ctx: _Ctx, raw: Any, model, scenario: dict, overrides: dict) -> di
 
 
 def _pareto(ctx: _Ctx, raw: Any, model, optimize: dict[str, Any]) -> dict[str, Any]:
-    """``[pareto]``: tradeoff, points, range = [lo, hi], intervals_per_s, degree."""
+    """``[pareto]``: tradeoff, points, range = [lo, hi], method, intervals_per_s, degree."""
     if raw is None:
         raise ctx.fail("a pareto study needs a [pareto] table with tradeoff = \"NAME\"")
     raw = ctx.table(raw, "[pareto]")
@@ -426,8 +426,13 @@ def _pareto(ctx: _Ctx, raw: Any, model, optimize: dict[str, Any]) -> dict[str, A
 
         method = ctx.string(raw["method"], "pareto.method")
         if method not in FRONT_METHODS:
-            raise ctx.fail(f"pareto.method must be one of {', '.join(FRONT_METHODS)}, got '{method}'"
-                           f"{_suggest(method, FRONT_METHODS)}")
+            raise ctx.fail(f"unknown pareto.method '{method}'{_suggest(method, FRONT_METHODS)}")
+        if method != "collocation" and optimize.get("statistic") == "stationary":
+            raise ctx.fail(f"pareto.method = \"{method}\" computes fronts of the record statistic; "
+                           "a stationary study sweeps its Lyapunov NLP (omit pareto.method)")
+        if method != "collocation" and ("intervals_per_s" in raw or "degree" in raw):
+            raise ctx.fail("pareto.intervals_per_s and pareto.degree set the collocation grid; they "
+                           f"apply to pareto.method = \"collocation\", not \"{method}\"")
         out["method"] = method
     if "intervals_per_s" in raw:
         rate = ctx.number(raw["intervals_per_s"], "pareto.intervals_per_s")

@@ -53,8 +53,8 @@ def run_study(study, out, quiet: bool = False, jobs: int | None = None,
     doc["versions"] = versions()
     target = write(front, out, versions(), extra={"study.json": doc})
     doc.update(out=str(target), wall_s=wall,
-               executor=f"{jobs or default_jobs()} process(es), " + (
-                   "SLSQP on the exact simulator, batched solves" if front.method == "shooting"
-                   else "one NLP, two warm-started chains"),
+               executor=f"{jobs or default_jobs()} process(es), " + {
+                   "shooting": "SLSQP on the exact simulator, batched solves",
+                   "nsga2": "NSGA-II in one process"}.get(front.method, "one NLP, two warm-started chains"),
                summary={}, tables_text="\n".join(summary_lines(front)))
     return doc
