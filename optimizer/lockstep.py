@@ -61,6 +61,8 @@ class Stats:
         Designs simulated in all.
     largest : int
         Designs in the largest batch.
+    batches : list of int
+        Designs in each batch, in order.
     """
 
     rounds: int = 0
@@ -72,12 +74,12 @@ class Stats:
 class _Rounds:
     """The coordinator: collects the requests of a round and serves them."""
 
-    def __init__(self, count: int) -> None:
+    def __init__(self, count: int, stats: Stats) -> None:
         self.cond = threading.Condition()
         self.pending: dict[int, _Request] = {}
         self.alive = count
         self.aborted = False
-        self.stats = Stats()
+        self.stats = stats
 
     def request(self, index: int, req: _Request):
         with self.cond:
@@ -200,7 +202,7 @@ def run(solves: Sequence[Callable[[], T]], stats: Stats | None = None) -> list[T
 
     if len(solves) <= 1:  # nothing to share a round with
         return [s() for s in solves]
-    rounds = _Rounds(len(solves))
+    rounds = _Rounds(len(solves), Stats() if stats is None else stats)
     out: list[Any] = [None] * len(solves)
     errors: dict[int, BaseException] = {}
 
@@ -227,10 +229,6 @@ def run(solves: Sequence[Callable[[], T]], stats: Stats | None = None) -> list[T
     finally:
         for t in threads:
             t.join(timeout=None if not rounds.aborted else 5.0)
-    if stats is not None:
-        stats.rounds, stats.designs, stats.largest = (rounds.stats.rounds, rounds.stats.designs,
-                                                      rounds.stats.largest)
-        stats.batches = rounds.stats.batches
     first = [errors[i] for i in sorted(errors) if not isinstance(errors[i], Aborted)]
     if first:
         raise first[0]

@@ -92,7 +92,6 @@ def run(args: argparse.Namespace) -> int:
         finally:
             bar.close()
         target = pareto.write(front, out, versions())
-    tm = front.timing
     lo, hi = front.range
     how = {"shooting": f"SLSQP on the exact simulator, {front.nlp_constraints} constraints a solve",
            "nsga2": f"NSGA-II, {front.sweep.get('evaluations')} designs evaluated"}.get(
@@ -105,16 +104,7 @@ def run(args: argparse.Namespace) -> int:
 
     for line in validity.lines(pareto.findings(front)):
         sys.stderr.write(f"qcar pareto: {line}\n")
-    if front.method == "nsga2":
-        print(f"time: NSGA-II {tm['sweep_s']:.2f} s, re-simulation {tm['resim_s']:.2f} s, total "
-              f"{tm['total_s']:.2f} s")
-    elif front.method == "shooting":
-        print(f"time: range {tm['range_s']:.2f} s, points {tm['sweep_s']:.2f} s, re-simulation "
-              f"{tm['resim_s']:.2f} s, total {tm['total_s']:.2f} s")
-    else:
-        print(f"time: build {tm['build_s']:.2f} s, range {tm['range_s']:.2f} s, sweep {tm['sweep_s']:.2f} s, "
-              f"re-simulation {tm['resim_s']:.2f} s (back-off {tm.get('backoff_s', 0):.2f} s, seeding "
-              f"{tm.get('seed_s', 0):.2f} s), total {tm['total_s']:.2f} s")
+    print(pareto.time_line(front))
     bad = [p for p in front.points if not p.ok]
     if bad:
         sys.stderr.write(f"qcar pareto: {len(bad)} of {points} points not verified ("

@@ -70,7 +70,7 @@ _LAZY = {
     "TIGHT_MARGIN": "sweep", "RELAX_FACTOR": "solves",
     "write": "writers", "csv_text": "writers", "csv_columns": "writers", "document": "writers",
     "rows": "writers", "plot": "writers", "findings": "writers", "progress_bar": "writers",
-    "summary_lines": "writers",
+    "summary_lines": "writers", "time_line": "writers",
     "metric_columns": "writers", "LEAD_METRICS": "writers", "PARAM_COLUMNS": "writers",
 }
 

@@ -306,3 +306,17 @@ def summary_lines(front: Front) -> list[str]:
     lines.append(f"  {'nominal':>5s} {'':>11s} {front.nominal_tradeoff:>13.5g} "
                  f"{front.nominal_objective:>12.5g}")
     return lines
+
+
+def time_line(front: Front) -> str:
+    """The terminal's ``time:`` line: the stages of the front's method (wall times, s)."""
+    tm = front.timing
+    if front.method == "nsga2":
+        return (f"time: NSGA-II {tm['sweep_s']:.2f} s, re-simulation {tm['resim_s']:.2f} s, total "
+                f"{tm['total_s']:.2f} s")
+    if front.method == "shooting":
+        return (f"time: range {tm['range_s']:.2f} s, points {tm['sweep_s']:.2f} s, re-simulation "
+                f"{tm['resim_s']:.2f} s, total {tm['total_s']:.2f} s")
+    return (f"time: build {tm['build_s']:.2f} s, range {tm['range_s']:.2f} s, sweep {tm['sweep_s']:.2f} s, "
+            f"re-simulation {tm['resim_s']:.2f} s (back-off {tm.get('backoff_s', 0):.2f} s, seeding "
+            f"{tm.get('seed_s', 0):.2f} s), total {tm['total_s']:.2f} s")
