@@ -4,21 +4,34 @@ All functions take uniformly sampled weighted acceleration ``aw`` (m/s^2)
 along the last axis, with sample step ``dt`` (s); integrals use the
 trapezoidal rule, so ``wrms = sqrt(1/T int aw^2 dt)`` exactly as defined.
 
-Start-up. A weighting filter started at rest on a record that begins
-abruptly rings for a few seconds (a 1 Hz sine: the 1 s running r.m.s. +6%,
-the peak +5%; a 2 Hz sine's peak +14%). Following ISO 8041 instrument
-practice (a measurement starts once the weighting filter has settled after
-switch-on), the MTVV and the crest factor are read from ``settle_s`` on:
-:func:`qcar.models.weighting.settling_time`, 2.6 s for Wk and Wd, after which
-the start-up transient's envelope is below 1% (1 Hz sine: MTVV +0.05%).
-The simulator's filter starts at rest at the start of its lead-in, so for
-it ``settle_s`` is what the lead-in has not already covered (0 by default).
-The dose measures a_w and VDV integrate the whole record, as ISO 2631-1
-defines them.
+Every measure reads the whole record, from t = 0: a_w and VDV as ISO 2631-1
+defines them, and the MTVV and the crest factor too, so that an event early in
+the record counts as much as a late one. (qcar used to skip the weighting's
+2.6 s settling time for these two, and so missed a shock at 1 s.)
+
+Start-up. The weighting starts at rest before the first sample
+(:func:`qcar.models.weighting.apply`). A record that does not start at rest
+(its first sample is not zero: an offset, or a vibration cut in the middle)
+makes the filter ring at the start, and no record says what came before it.
+:func:`start_up` measures how much that matters: each figure again with the
+filter in the steady state of the first sample held constant before the
+record, and a ``weighting_start_up`` warning for a figure that moves by more
+than :data:`START_UP_TOL`. A record that starts from zero (a car settled
+before a bump, a quiet instrument before a shock) gets none.
+
+Scaling. Squares and fourth powers of tiny or huge records under- or
+overflow (a +-1e-320 record squares to 0). Records whose peak lies outside
+:data:`SAFE_PEAK` are divided by their peak before squaring and the result
+multiplied back, so that every measure is finite and correct (relatively) for
+any finite record; inside that range nothing is rescaled, so results stay
+bit for bit as they were.
 """
 from __future__ import annotations
 
 import numpy as np
+
+from . import weighting
+from .validity import Finding
 
 #: Crest factor above which the basic (r.m.s.) method is not valid (ISO 2631-1, 6.2.1).
 CREST_LIMIT = 9.0
@@ -39,36 +52,67 @@ BOUNDARIES = (0.315, float(np.sqrt(0.5 * 0.63)), float(np.sqrt(0.8 * 1.0)),
               float(np.sqrt(1.25 * 1.6)), float(np.sqrt(2.0 * 2.5)))
 
 
+#: Peaks (in the record's unit) between which a record is squared as it is; outside, it is
+#: divided by its peak first. Fourth powers (VDV) of values in this range stay normal doubles.
+SAFE_PEAK = (1e-75, 1e75)
+
+#: Relative change of a figure, between the weighting started at rest and started in the
+#: steady state of the first sample, above which :func:`start_up` warns.
+START_UP_TOL = 0.01
+
+#: The figures :func:`start_up` compares: key, name, unit.
+START_UP_FIGURES = (("wrms", "a_w", "m/s^2"), ("vdv", "VDV", "m/s^1.75"),
+                    ("mtvv", "MTVV", "m/s^2"), ("crest_factor", "crest factor", "-"))
+
+
 def _integral(y: np.ndarray, dt: float) -> np.ndarray:
     return dt * (y.sum(axis=-1) - 0.5 * (y[..., 0] + y[..., -1]))
 
 
-def rms(y: np.ndarray, dt: float) -> np.ndarray:
-    """``sqrt(1/T int y^2 dt)`` over the record (same unit as ``y``)."""
+def _peak(y: np.ndarray) -> np.ndarray:
+    """``max |y|`` along the last axis (NaN if any sample is NaN), without an ``abs`` temporary."""
+    return np.maximum(y.max(axis=-1), -y.min(axis=-1))
+
+
+def _scaled(y: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    """``(y / s, s)`` with ``s`` the peak of each record whose peak is outside :data:`SAFE_PEAK`
+    (1 for the others), or ``(y, None)`` when no record needs it (the common case: no copy)."""
     y = np.asarray(y, dtype=float)
-    return np.sqrt(_integral(y * y, dt) / (dt * (y.shape[-1] - 1)))
+    if y.shape[-1] == 0:
+        return y, None
+    peak = _peak(y)
+    need = np.isfinite(peak) & (peak > 0) & ((peak < SAFE_PEAK[0]) | (peak > SAFE_PEAK[1]))
+    if not np.any(need):
+        return y, None
+    s = np.where(need, peak, 1.0)
+    return y / s[..., None], s
+
+
+def _rescale(v: np.ndarray, s: np.ndarray | None) -> np.ndarray:
+    return v if s is None else v * s
+
+
+def rms(y: np.ndarray, dt: float) -> np.ndarray:
+    """``sqrt(1/T int y^2 dt)`` over the record (same unit as ``y``), scaled (module docstring)."""
+    y, s = _scaled(y)
+    return _rescale(np.sqrt(_integral(y * y, dt) / (dt * (y.shape[-1] - 1))), s)
 
 
 def vdv(aw: np.ndarray, dt: float) -> np.ndarray:
-    """Vibration dose value ``(int aw^4 dt)^(1/4)`` (m/s^1.75)."""
-    aw = np.asarray(aw, dtype=float)
+    """Vibration dose value ``(int aw^4 dt)^(1/4)`` (m/s^1.75), scaled (module docstring)."""
+    aw, s = _scaled(aw)
     sq = aw * aw  # squared twice: numpy's ``aw ** 4`` goes through pow(), 12% of a study's time
-    return _integral(sq * sq, dt) ** 0.25
+    return _rescale(_integral(sq * sq, dt) ** 0.25, s)
 
 
-def _settled(aw: np.ndarray, dt: float, settle_s: float) -> np.ndarray:
-    return np.asarray(aw, dtype=float)[..., int(round(settle_s / dt)):]
-
-
-def mtvv(aw: np.ndarray, dt: float, tau: float = 1.0, settle_s: float = 0.0) -> np.ndarray:
+def mtvv(aw: np.ndarray, dt: float, tau: float = 1.0) -> np.ndarray:
     """Maximum transient vibration value: the largest running r.m.s. (m/s^2).
 
     Running r.m.s. with linear integration over the last ``tau`` seconds,
-    evaluated wherever a full window fits after ``settle_s`` (s, the
-    weighting filter's start-up, see the module docstring); NaN when no
-    window of ``tau`` fits.
+    evaluated wherever a full window fits, from t = 0 on; NaN when no window
+    of ``tau`` fits.
     """
-    aw = _settled(aw, dt, settle_s)
+    aw, s = _scaled(aw)
     w = int(round(tau / dt))
     if aw.shape[-1] <= w:
         return np.full(aw.shape[:-1], np.nan)
@@ -76,19 +120,19 @@ def mtvv(aw: np.ndarray, dt: float, tau: float = 1.0, settle_s: float = 0.0) -> 
     cum = np.concatenate([np.zeros(aw.shape[:-1] + (1,)),
                           np.cumsum(0.5 * (sq[..., 1:] + sq[..., :-1]) * dt, axis=-1)], axis=-1)
     run = (cum[..., w:] - cum[..., :-w]) / (w * dt)
-    return np.sqrt(np.maximum(run.max(axis=-1), 0.0))
+    return _rescale(np.sqrt(np.maximum(run.max(axis=-1), 0.0)), s)
 
 
-def crest_factor(aw: np.ndarray, dt: float, settle_s: float = 0.0) -> np.ndarray:
-    """Peak ``|aw|`` over the weighted r.m.s. (dimensionless), both after ``settle_s`` (s).
+def crest_factor(aw: np.ndarray, dt: float) -> np.ndarray:
+    """Peak ``|aw|`` over the weighted r.m.s. (dimensionless), both over the whole record.
 
-    NaN when fewer than two samples are left after ``settle_s``.
+    NaN for fewer than two samples and for a zero record.
     """
-    aw = _settled(aw, dt, settle_s)
+    aw = np.asarray(aw, dtype=float)
     if aw.shape[-1] < 2:
         return np.full(aw.shape[:-1], np.nan)
     with np.errstate(divide="ignore", invalid="ignore"):
-        return np.abs(aw).max(axis=-1) / rms(aw, dt)
+        return _peak(aw) / rms(aw, dt)
 
 
 def comfort_label(a_w: float) -> str | None:
@@ -106,11 +150,11 @@ def comfort_label(a_w: float) -> str | None:
     return ANNEX_C[-1][2]
 
 
-def summary(aw: np.ndarray, dt: float, settle_s: float = 0.0) -> dict:
-    """All ISO 2631-1 measures of one weighted record, as plain floats.
+def summary(aw: np.ndarray, dt: float, scale: float = 1.0) -> dict:
+    """All ISO 2631-1 measures of one weighted record, as plain floats, from t = 0.
 
-    ``settle_s`` (s) is the weighting filter's start-up excluded from the MTVV
-    and the crest factor (module docstring).
+    ``scale`` multiplies the figures in m/s^2 and m/s^1.75 (and decides the
+    label): ``aw`` may be a record divided by its peak (:func:`assess`).
 
     Returns
     -------
@@ -119,15 +163,93 @@ def summary(aw: np.ndarray, dt: float, settle_s: float = 0.0) -> dict:
         ``crest_factor`` (-), ``comfort`` (Annex C label) and, when the crest
         factor exceeds 9, a ``note`` that the r.m.s. method is not valid.
     """
-    a = float(rms(aw, dt))
-    cf = float(crest_factor(aw, dt, settle_s))
-    m = float(mtvv(aw, dt, settle_s=settle_s))
-    out = {"wrms": a, "vdv": float(vdv(aw, dt)), "mtvv": None if np.isnan(m) else m,
+    a = float(rms(aw, dt)) * scale
+    cf = float(crest_factor(aw, dt))
+    m = float(mtvv(aw, dt)) * scale
+    out = {"wrms": a, "vdv": float(vdv(aw, dt)) * scale, "mtvv": None if np.isnan(m) else m,
            "crest_factor": None if np.isnan(cf) else cf, "comfort": comfort_label(a)}
     if np.isnan(m):
-        out["mtvv_note"] = (f"MTVV needs {settle_s + 1.0:.3g} s of record (the weighting's "
-                            f"{settle_s:.3g} s start-up and a 1 s window)")
+        out["mtvv_note"] = "MTVV needs 1 s of record (its running r.m.s. window)"
     if np.isfinite(cf) and cf > CREST_LIMIT:
         out["note"] = (f"crest factor {cf:.1f} > {CREST_LIMIT:g}: the basic r.m.s. method of "
                        "ISO 2631-1 is not valid here; judge by the VDV")
+    return out
+
+
+def assess(acc: np.ndarray, dt: float, weighting_name: str = "wk") -> tuple[dict, list[Finding]]:
+    """:func:`summary` of a record weighted from rest, and its :func:`start_up` findings.
+
+    A record whose peak lies outside :data:`SAFE_PEAK` is weighted and scored
+    divided by its peak, and the figures multiplied back: a +-1e-320 record's
+    weighted samples would be subnormal, with a few bits left, and its crest
+    factor garbage; divided by the peak they are ordinary numbers.
+
+    Parameters
+    ----------
+    acc : ndarray (T,)
+        Unweighted acceleration (m/s^2), step ``dt`` (s).
+    weighting_name : {"wk", "wd"}
+        The weighting.
+    """
+    acc = np.asarray(acc, dtype=float)
+    _, s = _scaled(acc)
+    scale = 1.0 if s is None else float(s)
+    unit = acc if s is None else acc / scale
+    res = summary(weighting.apply(unit, dt, weighting_name), dt, scale)
+    return res, start_up(unit, dt, weighting_name, res, scale)
+
+
+def start_up(acc: np.ndarray, dt: float, weighting_name: str = "wk",
+             at_rest: dict | None = None, scale: float = 1.0) -> list[Finding]:
+    """``weighting_start_up`` findings: the figures that depend on how the weighting starts.
+
+    The weighting filter starts at rest before the first sample. The other
+    start this compares with is the filter in the steady state of the first
+    sample ``acc[0]`` held constant before the record. Wk and Wd have zero
+    gain at 0 Hz (the 0.4 Hz high-pass), so that start gives exactly the
+    response at rest to ``acc - acc[0]``: the frequency-domain weighting of
+    the record less its first sample. A figure whose two values differ by more
+    than :data:`START_UP_TOL` of the larger gets a finding; a record whose
+    first sample is 0 gets none.
+
+    Parameters
+    ----------
+    acc : ndarray (T,)
+        Unweighted acceleration (m/s^2), step ``dt`` (s).
+    weighting_name : {"wk", "wd"}
+        The weighting used.
+    at_rest : dict, optional
+        :func:`summary` of the record weighted from rest, if already computed.
+    scale : float
+        The record is ``acc * scale`` (:func:`assess`); figures and messages are scaled.
+
+    Returns
+    -------
+    list of Finding
+        ``value`` is the difference of the two values and ``limit`` the
+        threshold, both in the figure's unit.
+    """
+    acc = np.asarray(acc, dtype=float)
+    first = float(acc[0])
+    if first == 0.0:
+        return []
+    if at_rest is None:
+        at_rest = summary(weighting.apply(acc, dt, weighting_name), dt, scale)
+    held = summary(weighting.apply(acc - first, dt, weighting_name), dt, scale)
+    out = []
+    for key, name, unit in START_UP_FIGURES:
+        rest, alt = at_rest.get(key), held.get(key)
+        if rest is None or alt is None or not (np.isfinite(rest) and np.isfinite(alt)):
+            continue
+        diff, big = abs(rest - alt), max(abs(rest), abs(alt))
+        limit = START_UP_TOL * big
+        if diff > limit:
+            u = "" if unit == "-" else f" {unit}"
+            out.append(Finding(
+                "weighting_start_up",
+                f"the {name} depends on the weighting filter's start: {rest:.4g}{u} with the filter at "
+                f"rest before the first sample, {alt:.4g}{u} with it in the steady state of the first "
+                f"sample ({first * scale:.4g} m/s^2) held before the record, {100 * diff / big:.3g}% "
+                "apart; the record does not start at rest and what came before it is unknown",
+                diff, limit))
     return out

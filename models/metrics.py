@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from . import comfort, weighting
+from . import comfort
 from .road import ISO8608Road
 from .scenario import Scenario
 from .simulate import Simulation, simulate
@@ -55,16 +55,6 @@ def _mx(y: np.ndarray) -> np.ndarray:
     return np.abs(y).max(axis=-1)
 
 
-def settle_s(scenario: Scenario) -> float:
-    """Start-up of the seat's Wk filter (s) not covered by the lead-in.
-
-    The simulator starts the filter at rest at ``-lead_in_s``; the MTVV and the
-    crest factor skip what remains of :func:`weighting.settling_time` after
-    t = 0 (0 s with the default 5 s lead-in). See :mod:`qcar.models.comfort`.
-    """
-    return max(0.0, weighting.settling_time("wk") - scenario.lead_steps * scenario.dt)
-
-
 def batch_metrics(sim: Simulation) -> dict[str, np.ndarray]:
     """Flattened metrics (``section_field``) of every design, as arrays (N,).
 
@@ -72,13 +62,12 @@ def batch_metrics(sim: Simulation) -> dict[str, np.ndarray]:
     """
     s, dt = sim.signals, sim.scenario.dt
     aw = s["seat_wacc"]
-    settle = settle_s(sim.scenario)
     out = {
         "seat_acc_max": _mx(s["seat_acc"]), "seat_acc_rms": comfort.rms(s["seat_acc"], dt),
         "seat_disp_max": _mx(s["seat_disp"]), "seat_disp_rms": comfort.rms(s["seat_disp"], dt),
         "seat_wrms": comfort.rms(aw, dt), "seat_vdv": comfort.vdv(aw, dt),
-        "seat_mtvv": comfort.mtvv(aw, dt, settle_s=settle),
-        "seat_crest_factor": comfort.crest_factor(aw, dt, settle),
+        "seat_mtvv": comfort.mtvv(aw, dt),  # from t = 0: an event at once counts
+        "seat_crest_factor": comfort.crest_factor(aw, dt),
         "body_acc_max": _mx(s["body_acc"]), "body_acc_rms": comfort.rms(s["body_acc"], dt),
         "body_disp_max": _mx(s["body_disp"]), "body_disp_rms": comfort.rms(s["body_disp"], dt),
         "body_wrms": comfort.rms(s["body_wacc"], dt),
@@ -165,7 +154,7 @@ def metrics_document(sim: Simulation, index: int = 0) -> dict:
     written as null.
     """
     flat = {k: v[index] for k, v in batch_metrics(sim).items()}
-    seat = comfort.summary(sim.signals["seat_wacc"][index], sim.scenario.dt, settle_s(sim.scenario))
+    seat = comfort.summary(sim.signals["seat_wacc"][index], sim.scenario.dt)
     doc = {
         "seat": {"acc_max": _f(flat["seat_acc_max"]), "acc_rms": _f(flat["seat_acc_rms"]),
                  "disp_max": _f(flat["seat_disp_max"]), "disp_rms": _f(flat["seat_disp_rms"]),

@@ -9,7 +9,8 @@ Road specs
                          ``iso8608:C,nmin=0.011,nmax=2.83,dn=0.001``
                          (band limits and spacing in cycles/m).
 ``bump:h=0.05,l=0.5``    circular hump (arc) of height ``h`` (m) and chord
-                         length ``l`` (m), starting at x = 0.
+                         length ``l`` (m), starting at x = 0; h <= l/2
+                         (at most a half circle).
 ``step:h=0.05``          step of height ``h`` (m) at x = 0.
 ``sine:a=0.01,wl=5``     ``a sin(2 pi x / wl)`` for x >= 0, amplitude ``a``
                          (m), wavelength ``wl`` (m); flat before.
@@ -198,7 +199,7 @@ class ISO8608Road(Road):
 
 @dataclass(frozen=True)
 class BumpRoad(Road):
-    """Circular hump: an arc of height ``h`` (m) over chord ``l`` (m) from x = 0."""
+    """Circular hump: an arc of height ``h`` (m) over chord ``l`` (m) from x = 0, ``h <= l/2``."""
 
     h: float = 0.05
     l: float = 0.5
@@ -330,6 +331,11 @@ def parse(spec: str, seed: int = 1) -> Road:
         f = _fields(rest, spec, {"h": float, "l": float})
         road = BumpRoad(spec=spec, **f)
         _positive(spec, h=road.h, l=road.l)
+        if road.h > road.l / 2:
+            # a taller arc on the chord is more than a half circle: not a function of x over the
+            # chord, and :meth:`BumpRoad.height` would start it with a step
+            raise RoadError(f"road '{spec}': h = {road.h:g} m is more than half the chord l = {road.l:g} m; "
+                            "a circular hump's arc over its chord is at most a half circle (h <= l/2)")
         return road
     if kind == "step":
         f = _fields(rest, spec, {"h": float})

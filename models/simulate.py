@@ -221,11 +221,24 @@ def propagate(ss: StateSpace, u: np.ndarray, dt: float, x0: np.ndarray) -> np.nd
     for lo in range(0, nd, CHUNK):
         sl = slice(lo, lo + CHUNK)
         a, b1, c = ss.A[sl], ss.B1[sl], ss.C[sl]
-        bz = np.einsum("nij,nj->ni", a, b1) + ss.B0[sl]
-        xi0 = x0[sl] - b1 * u[0]
-        d0 = np.einsum("nij,nj->ni", c, b1) + ss.D0[sl]
-        d1 = ss.D1[sl] if slope is not None else None
         rows = np.arange(lo, lo + a.shape[0])
+        with np.errstate(all="ignore"):
+            bz = np.einsum("nij,nj->ni", a, b1) + ss.B0[sl]
+            d0 = np.einsum("nij,nj->ni", c, b1) + ss.D0[sl]
+        xi0 = x0[sl] - b1 * u[0]
+        d1 = ss.D1[sl] if slope is not None else None
+        # a design whose matrices overflowed (mu = 1e-320: 1/mu is inf) has no response: NaN
+        # outputs, which the callers report as a metric that is not finite (exit 1)
+        fin = (np.isfinite(a).all(axis=(1, 2)) & np.isfinite(c).all(axis=(1, 2)) & np.isfinite(bz).all(axis=1)
+               & np.isfinite(d0).all(axis=1) & np.isfinite(xi0).all(axis=1))
+        if d1 is not None:
+            fin &= np.isfinite(d1).all(axis=1)
+        if not fin.all():
+            y[rows[~fin]] = np.nan
+            if not fin.any():
+                continue
+            a, bz, c, xi0, d0, rows = a[fin], bz[fin], c[fin], xi0[fin], d0[fin], rows[fin]
+            d1 = None if d1 is None else d1[fin]
         ok = _modal(a, bz, c, xi0, u, dt, d0, d1, slope, y, rows)
         if not ok.all():
             bad = ~ok

@@ -93,8 +93,15 @@ def _output_variances(a: np.ndarray, b: np.ndarray, c: np.ndarray, q: float) -> 
     Vectorised by eigendecomposition, ``A = V L V^-1``: with ``b~ = V^-1 b``,
     ``P = V (q b~ b~^H / -(l_i + conj l_j)) V^H``. Designs whose eigenvectors
     are ill-conditioned, or that are not asymptotically stable, are solved
-    (or marked NaN) one by one with Bartels-Stewart.
+    (or marked NaN) one by one with Bartels-Stewart. Designs whose matrices
+    overflowed (``mu = 1e-320``: ``1/mu`` is inf) are NaN.
     """
+    finite = np.isfinite(a).all(axis=(1, 2)) & np.isfinite(b).all(axis=1) & np.isfinite(c).all(axis=(1, 2))
+    if not finite.all():
+        var = np.full((a.shape[0], c.shape[1]), np.nan)
+        if finite.any():
+            var[finite] = _output_variances(a[finite], b[finite], c[finite], q)
+        return var
     lam, v = np.linalg.eig(a)
     stable = np.all(lam.real < 0, axis=1)
     with np.errstate(all="ignore"):

@@ -43,7 +43,8 @@ class Finding:
     ----------
     code : str
         ``tyre_lift_off``, ``rattle_space``, ``seat_rattle_space``,
-        ``road_aliasing``, ``bump_unresolved`` or ``weighting_aliasing``.
+        ``road_aliasing``, ``bump_unresolved``, ``weighting_aliasing`` or
+        ``weighting_start_up`` (:func:`qcar.models.comfort.start_up`).
     message : str
         One sentence for a human.
     value, limit : float or None
@@ -155,10 +156,14 @@ def sampling(scenario: Scenario) -> list[Finding]:
                 f"the {road.l:g} m bump lasts {samples:.3g} samples at {scenario.speed_kmh:g} km/h and "
                 f"dt = {scenario.dt:g} s (fewer than {BUMP_SAMPLES}): its shape is not resolved",
                 samples, float(BUMP_SAMPLES)))
-    note = weighting.nyquist_note(scenario.dt)
-    if note:
-        out.append(Finding("weighting_aliasing", note, 1.0 / scenario.dt, 2 * weighting.BAND_TOP_HZ))
-    return out
+    return out + weighting_band(scenario.dt)
+
+
+def weighting_band(dt: float) -> list[Finding]:
+    """``weighting_aliasing`` when sampling at ``dt`` (s) cannot resolve the 80 Hz band
+    (``value`` the sample rate, ``limit`` the rate needed, Hz); used by every command."""
+    note = weighting.nyquist_note(dt)
+    return [Finding("weighting_aliasing", note, 1.0 / dt, 2 * weighting.BAND_TOP_HZ)] if note else []
 
 
 def records(findings: Iterable[Finding]) -> list[dict[str, Any]]:

@@ -52,6 +52,10 @@ BAND_TOP_HZ = 80.0 * 10.0 ** (1.0 / 20.0)
 #: envelope before it could wrap round onto the record's start.
 PAD_DECAY = 1e-6
 
+#: Records whose peak lies outside this range are weighted divided by their peak (their FFT
+#: would under- or overflow); inside it nothing is rescaled, so results are bit for bit the same.
+SAFE_PEAK = (1e-150, 1e150)
+
 
 @dataclass(frozen=True)
 class Section:
@@ -232,11 +236,36 @@ def apply(acc: np.ndarray, dt: float, weighting: str = "wk", history_s: float = 
     """
     acc = np.asarray(acc, dtype=float)
     n = acc.shape[-1]
-    pad_s = max(0.0, -math.log(PAD_DECAY) / decay_rate(weighting) - history_s)
-    nfft = fast_length(n + int(math.ceil(pad_s / dt)))
+    nfft = fft_length(n, dt, weighting, history_s)
+    # a record far from 1 in size (a +-1e-320 one: its FFT products are subnormal, losing
+    # digits) is weighted divided by its peak: the weighting is linear
+    scale = None
+    if n:
+        peak = np.maximum(acc.max(axis=-1), -acc.min(axis=-1))
+        need = np.isfinite(peak) & (peak > 0) & ((peak < SAFE_PEAK[0]) | (peak > SAFE_PEAK[1]))
+        if np.any(need):
+            scale = np.where(need, peak, 1.0)[..., None]
+            acc = acc / scale
     spec = np.fft.rfft(acc, nfft, axis=-1)
     spec *= _grid_response(nfft, float(dt), weighting)
-    return np.fft.irfft(spec, nfft, axis=-1)[..., :n]
+    out = np.fft.irfft(spec, nfft, axis=-1)[..., :n]
+    return out if scale is None else out * scale
+
+
+def pad_seconds(weighting: str = "wk", history_s: float = 0.0) -> float:
+    """Zero padding (s) :func:`apply` adds after a record: the impulse response's decay to
+    :data:`PAD_DECAY` (7.8 s for Wk and Wd), less the ``history_s`` the caller discards."""
+    return max(0.0, -math.log(PAD_DECAY) / decay_rate(weighting) - history_s)
+
+
+def fft_length(n: int, dt: float, weighting: str = "wk", history_s: float = 0.0) -> int:
+    """Samples :func:`apply` allocates per record of ``n`` samples at step ``dt`` (s): the record
+    and its zero padding (:func:`pad_seconds`), rounded up to a fast FFT length.
+
+    Callers check it against their size limit before weighting: a 3-sample record with a
+    1e-9 s step pads to 7.8e9 samples (58 GiB of spectrum).
+    """
+    return fast_length(n + int(math.ceil(pad_seconds(weighting, history_s) / dt)))
 
 
 @lru_cache(maxsize=16)

@@ -94,23 +94,103 @@ def test_summary_notes_invalid_rms_method_above_crest_nine():
         assert key in s_calm
 
 
-def test_mtvv_and_crest_of_an_abrupt_sine_skip_the_filter_start_up():
-    """A 1 Hz sine that starts abruptly at t = 0: its steady running r.m.s. is |Wk(1 Hz)|/sqrt(2)
-    (ISO 2631-1 Table 3: 0.482) and its crest factor sqrt(2). Read from t = 0, the weighting
-    filter's start-up inflates the MTVV by about 6%; read after its settling time, within 0.2%."""
+def pulse_record(at_s, duration=10.0, peak=20.0, width=0.05):
+    """A 20 m/s^2 half-sine shock of 50 ms starting at ``at_s`` (s) in an otherwise quiet record."""
+    t = grid(duration)
+    a = np.where((t >= at_s) & (t < at_s + width), peak * np.sin(math.pi * (t - at_s) / width), 0.0)
+    return t, a
+
+
+def test_an_early_shock_counts_as_much_as_a_late_one():
+    """The same shock at 1 s (inside the weighting's 2.6 s settling time) and at 6 s: the MTVV and
+    the crest factor are read from t = 0, so they agree (qcar skipped the first 2.6 s and gave the
+    early shock a 100 times lower MTVV). The record is quiet before the shock, so the filter's
+    start does not matter: no start-up warning."""
     from qcar.models import weighting
 
-    dt = 0.001
-    t = np.arange(0.0, 10.0 + dt / 2, dt)
-    aw = weighting.apply(np.sin(2 * math.pi * t), dt, "wk")
-    steady = 0.482 / math.sqrt(2)
-    assert float(comfort.mtvv(aw, dt)) / steady - 1 > 0.05  # the start-up case itself
-    settle = weighting.settling_time("wk")
-    s = comfort.summary(aw, dt, settle)
-    assert s["mtvv"] == pytest.approx(steady, rel=0.002)
-    assert s["crest_factor"] == pytest.approx(math.sqrt(2), rel=0.005)
+    res = []
+    for at in (1.0, 6.0):
+        _, a = pulse_record(at)
+        summ, start = comfort.assess(a, DT, "wk")
+        assert start == []
+        res.append(summ)
+        # the 1 s window holding the whole weighted shock: its r.m.s. bounds the MTVV from below
+        aw = weighting.apply(a, DT, "wk")
+        k = int(round(at / DT))
+        window = aw[k:k + 1001]
+        assert summ["mtvv"] >= math.sqrt(np.sum(window[:-1] ** 2) * DT / 1.0) * (1 - 1e-9)
+    early, late = res
+    assert early["mtvv"] == pytest.approx(late["mtvv"], rel=0.01)
+    assert early["crest_factor"] == pytest.approx(late["crest_factor"], rel=0.01)
+    assert early["crest_factor"] > 9 and "VDV" in early["note"]
 
 
-def test_mtvv_needs_a_window_after_the_start_up():
-    s = comfort.summary(np.ones(3000), DT, settle_s=2.6)
-    assert s["mtvv"] is None and "MTVV needs" in s["mtvv_note"]
+def wk_step_response(t):
+    """Step response of Wk written from ISO 2631-1 Annex A (scipy.signal), independent of qcar."""
+    from scipy import signal
+
+    w = {k: 2 * math.pi * v for k, v in {"f1": 0.4, "f2": 100.0, "f3": 12.5, "f4": 12.5,
+                                         "f5": 2.37, "f6": 3.35}.items()}
+    q = 1 / math.sqrt(2)
+    num = np.polymul([1.0, 0.0, 0.0], [w["f2"] ** 2])  # high-pass s^2 and low-pass w2^2 numerators
+    den = np.polymul([1.0, w["f1"] / q, w["f1"] ** 2], [1.0, w["f2"] / q, w["f2"] ** 2])
+    # Ht = (1 + s/w3) / (1 + s/(Q4 w4) + s^2/w4^2), Hs = (w5/w6)^2 (1 + s/(Q5 w5) + s^2/w5^2) / (...)
+    num = np.polymul(num, [w["f4"] ** 2 / w["f3"], w["f4"] ** 2])
+    den = np.polymul(den, [1.0, w["f4"] / 0.63, w["f4"] ** 2])
+    num = np.polymul(num, [1.0, w["f5"] / 0.91, w["f5"] ** 2])
+    den = np.polymul(den, [1.0, w["f6"] / 0.91, w["f6"] ** 2])
+    _, y = signal.step((num, den), T=t)
+    return y
+
+
+def test_an_offset_at_the_start_is_a_start_up_warning_of_its_size():
+    """A record of 9.81 m/s^2 (gravity left in). Started at rest, Wk rings: a_w is 9.81 times the
+    r.m.s. of Wk's step response, computed here with scipy from Annex A. Started in the steady
+    state of the first sample, the filter puts out nothing. Each figure that moves is a
+    weighting_start_up warning whose value is the difference, in the figure's unit."""
+    t = grid(6.0)
+    a = np.full(t.size, 9.81)
+    summ, start = comfort.assess(a, DT, "wk")
+    step = 9.81 * wk_step_response(t)
+    ref_wrms = math.sqrt(np.trapezoid(step ** 2, t) / t[-1])
+    # the sampled step against the analog one: they differ only near 500 Hz, where Wk is ~1e-3
+    assert summ["wrms"] == pytest.approx(ref_wrms, rel=1e-3)
+    by_figure = {f.message.split(" depends")[0]: f for f in start}
+    assert {f.code for f in start} == {"weighting_start_up"}
+    assert set(by_figure) >= {"the a_w", "the VDV", "the MTVV"}
+    # the other start gives 0: the difference is the whole figure, the limit 1% of it
+    assert by_figure["the a_w"].value == pytest.approx(summ["wrms"], rel=1e-9)
+    assert by_figure["the a_w"].limit == pytest.approx(0.01 * summ["wrms"], rel=1e-9)
+    assert by_figure["the MTVV"].value == pytest.approx(summ["mtvv"], rel=1e-9)
+    assert "m/s^2" in by_figure["the a_w"].message and "9.81" in by_figure["the a_w"].message
+
+
+def test_a_record_that_starts_at_zero_has_no_start_up_warning():
+    t = grid(6.0)
+    assert comfort.start_up(0.5 * np.sin(2 * math.pi * 4.0 * t), DT, "wk") == []
+
+
+@pytest.mark.parametrize("size", [1e-320, 1e-200, 1e200])
+def test_tiny_and_huge_records_give_finite_correct_figures(size):
+    """A +-size square wave: its r.m.s. is ``size`` exactly, whatever the size (squares of 1e-320
+    underflow to 0, of 1e200 overflow to inf). Weighted figures equal those of the same record at
+    unit size times ``size``; a subnormal figure is good to its spacing, 4.9e-324."""
+    t = grid(5.0)
+    unit = np.where(np.sin(2 * math.pi * 2.0 * t + 0.1) >= 0, 1.0, -1.0)
+    rec = unit * size
+    assert float(comfort.rms(rec, DT)) == pytest.approx(abs(rec[0]), rel=1e-12)
+    assert float(comfort.vdv(rec, DT)) == pytest.approx(abs(rec[0]) * 5.0 ** 0.25, rel=1e-12)
+    tiny, _ = comfort.assess(rec, DT, "wk")
+    ref, _ = comfort.assess(unit, DT, "wk")
+    scale = abs(rec[0])
+    for key in ("wrms", "vdv", "mtvv"):
+        assert math.isfinite(tiny[key]) and tiny[key] > 0
+        assert tiny[key] == pytest.approx(ref[key] * scale, rel=1e-9, abs=2 * 4.95e-324)
+    assert tiny["crest_factor"] == pytest.approx(ref["crest_factor"], rel=1e-9)
+    assert tiny["comfort"] == comfort.comfort_label(ref["wrms"] * scale)
+
+
+def test_mtvv_needs_a_one_second_window():
+    s = comfort.summary(np.ones(900), DT)
+    assert s["mtvv"] is None and "MTVV needs 1 s" in s["mtvv_note"]
+    assert comfort.summary(np.ones(1100), DT)["mtvv"] == pytest.approx(1.0, rel=1e-12)

@@ -92,6 +92,24 @@ def test_bump_is_a_circular_arc():
     assert np.all(z[~inside] == 0.0)
 
 
+@pytest.mark.parametrize("spec", ["bump:h=1,l=0.5", "bump:h=0.2500001,l=0.5", "bump:h=0.3"])
+def test_a_bump_taller_than_half_its_chord_is_refused(spec):
+    """A circular arc over a chord l holds at most a half circle, h <= l/2. A taller 'arc' is no
+    function of x over the chord; drawn as one it starts with a step of 2(h - R), 0.94 m for
+    h = 1, l = 0.5 (R = (l^2/4 + h^2) / (2h))."""
+    with pytest.raises(RoadError, match=r"h <= l/2"):
+        parse(spec)
+
+
+def test_a_half_circle_bump_is_a_hump_that_starts_at_zero():
+    h, l = 0.25, 0.5
+    r = parse(f"bump:h={h},l={l}")
+    x = np.array([0.0, 0.05, 0.25, 0.45, 0.5])
+    # a half circle of radius l/2 centred at (l/2, 0): z = sqrt(x (l - x))
+    assert np.allclose(r.height(x), np.sqrt(x * (l - x)), atol=1e-12)
+    assert r.height(np.array([0.0]))[0] == 0.0 and r.height(np.array([0.25]))[0] == pytest.approx(h)
+
+
 def test_step_sine_and_csv_profiles(tmp_path):
     step = parse("step:h=0.03")
     assert np.array_equal(step.height(np.array([-1.0, -1e-9, 0.0, 5.0])), [0, 0, 0.03, 0.03])

@@ -352,19 +352,24 @@ def test_a_closed_stdout_ends_quietly(tmp_path):
 def test_a_non_finite_comfort_metric_is_never_labelled(tmp_path, capsys):
     import numpy as np
 
-    t = np.arange(0, 2, 0.001)
+    # figures are computed scaled by the record's peak, so only a figure above 1.8e308 itself
+    # overflows: the VDV of 10 s of a 1.7e308 m/s^2 sine at 6.3 Hz, (3/8 |Wk|^4 T)^(1/4) = 1.6 times that
+    t = np.arange(0, 10, 0.001)
     f = tmp_path / "big.csv"
-    np.savetxt(f, np.c_[t, 1e200 * np.sin(8 * np.pi * t)], delimiter=",", header="t,a", comments="")
+    np.savetxt(f, np.c_[t, 1.7e308 * np.sin(2 * np.pi * 6.3 * t)], delimiter=",", header="t,a",
+               comments="", fmt="%.17g")
     for extra in ([], ["--json"]):
         assert main(["comfort", str(f), *extra]) == 1
         cap = capsys.readouterr()
         assert cap.out == ""
         line = cap.err.strip()
-        assert len(line.splitlines()) == 1 and "seat.wrms" in line and "not finite" in line
+        assert len(line.splitlines()) == 1 and "seat.vdv" in line and "not finite" in line
     assert sorted(p.name for p in tmp_path.iterdir()) == ["big.csv"]
 
 
-@pytest.mark.parametrize("args", [["--set", "kt=1e300"], ["--road", "step:h=1e300"]])
+# a step whose response itself overflows (tyre force kt h > 1.8e308); a 1e300 step's metrics are
+# finite and correct, as r.m.s. values are computed scaled by the signal's peak
+@pytest.mark.parametrize("args", [["--set", "kt=1e300"], ["--road", "step:h=1e305"]])
 def test_an_overflowing_design_is_refused_before_writing(tmp_path, capsys, args):
     assert main(["simulate", *QUICK, *args, "--out", str(tmp_path / "o")]) == 1
     err = capsys.readouterr().err

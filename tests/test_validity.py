@@ -42,6 +42,17 @@ def test_sampling_findings(fields, codes):
     assert [f.code for f in validity.sampling(sc)] == codes
 
 
+def test_weighting_band_is_one_finding_for_every_command():
+    """The record-only check qcar comfort uses: below 2 x 89.8 Hz (the 80 Hz band's upper edge)
+    sampling cannot honour Wk."""
+    assert validity.weighting_band(1 / 200) == []
+    (f,) = validity.weighting_band(1 / 100)
+    assert f.code == "weighting_aliasing" and f.value == pytest.approx(100.0)
+    assert f.limit == pytest.approx(2 * 80 * 10 ** (1 / 20))
+    # the simulator's check gives the same record (the 31 Hz road band is below 50 Hz)
+    assert validity.sampling(Scenario(dt=1 / 100)) == [f]
+
+
 def test_classify_never_accepts_lift_off_whatever_the_limit():
     status, msg = classify(True, "Solve_Succeeded", {"tire_load": 1.004}, {"tire_load": 5.0})
     assert status == "failed" and "lifts off" in msg
