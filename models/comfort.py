@@ -20,11 +20,13 @@ than :data:`START_UP_TOL`. A record that starts from zero (a car settled
 before a bump, a quiet instrument before a shock) gets none.
 
 Scaling. Squares and fourth powers of tiny or huge records under- or
-overflow (a +-1e-320 record squares to 0). Records whose peak lies outside
-:data:`SAFE_PEAK` are divided by their peak before squaring and the result
-multiplied back, so that every measure is finite and correct (relatively) for
-any finite record; inside that range nothing is rescaled, so results stay
-bit for bit as they were.
+overflow (a +-1e-320 record squares to 0, a 1e200 one to inf). A measure that
+comes out below :data:`TRUSTED_FROM` or not finite is computed again with the
+signal divided by its peak, and multiplied back; :func:`assess` weights a
+record whose peak lies outside :data:`SAFE_PEAK` divided by its peak. Every
+measure of a finite record is then finite (unless it exceeds 1.8e308 itself)
+and correct relatively; ordinary signals are computed once, bit for bit as
+before.
 """
 from __future__ import annotations
 
@@ -52,9 +54,14 @@ BOUNDARIES = (0.315, float(np.sqrt(0.5 * 0.63)), float(np.sqrt(0.8 * 1.0)),
               float(np.sqrt(1.25 * 1.6)), float(np.sqrt(2.0 * 2.5)))
 
 
-#: Peaks (in the record's unit) between which a record is squared as it is; outside, it is
-#: divided by its peak first. Fourth powers (VDV) of values in this range stay normal doubles.
+#: Peaks (in the record's unit) between which :func:`assess` weights a record as it is;
+#: outside, divided by its peak.
 SAFE_PEAK = (1e-75, 1e75)
+
+#: A measure (r.m.s., VDV, MTVV) at least this large, and finite, is exact as computed: its
+#: squares (fourth powers) neither overflowed nor lost more than ~1e-28 of it to underflow.
+#: Smaller or non-finite ones are computed again divided by the signal's peak.
+TRUSTED_FROM = 1e-70
 
 #: Relative change of a figure, between the weighting started at rest and started in the
 #: steady state of the first sample, above which :func:`start_up` warns.
@@ -88,21 +95,55 @@ def _scaled(y: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
     return y / s[..., None], s
 
 
-def _rescale(v: np.ndarray, s: np.ndarray | None) -> np.ndarray:
-    return v if s is None else v * s
+def _guarded(measure, y: np.ndarray) -> np.ndarray:
+    """``measure(y)`` (homogeneous of degree 1: ``measure(c y) = c measure(y)``), with the
+    records whose result is below :data:`TRUSTED_FROM` or not finite computed again divided by
+    their peak. Ordinary signals are computed once, as they always were (same bytes); a
+    +-1e-320 record, whose squares are 0, or a 1e200 one, whose squares are inf, get the right value.
+    """
+    y = np.asarray(y, dtype=float)
+    with np.errstate(over="ignore", under="ignore", invalid="ignore"):  # found and redone below
+        r = np.asarray(measure(y), dtype=float)
+        redo = ~(np.isfinite(r) & (r >= TRUSTED_FROM))
+    if y.shape[-1] == 0 or not redo.any():
+        return r
+    ys = y.reshape(-1, y.shape[-1])[redo.reshape(-1)]
+    peak = _peak(ys)
+    keep = np.isfinite(peak) & (peak > 0)  # a zero record is 0, a NaN one NaN, as computed
+    if not keep.any():
+        return r
+    flat = r.reshape(-1).copy()
+    idx = np.flatnonzero(redo.reshape(-1))[keep]
+    flat[idx] = measure(ys[keep] / peak[keep, None]) * peak[keep]
+    return flat.reshape(r.shape)
+
+
+def _rms(y: np.ndarray, dt: float) -> np.ndarray:
+    return np.sqrt(_integral(y * y, dt) / (dt * (y.shape[-1] - 1)))
 
 
 def rms(y: np.ndarray, dt: float) -> np.ndarray:
-    """``sqrt(1/T int y^2 dt)`` over the record (same unit as ``y``), scaled (module docstring)."""
-    y, s = _scaled(y)
-    return _rescale(np.sqrt(_integral(y * y, dt) / (dt * (y.shape[-1] - 1))), s)
+    """``sqrt(1/T int y^2 dt)`` over the record (same unit as ``y``), for signals of any size
+    (module docstring)."""
+    return _guarded(lambda v: _rms(v, dt), y)
+
+
+def _vdv(aw: np.ndarray, dt: float) -> np.ndarray:
+    sq = aw * aw  # squared twice: numpy's ``aw ** 4`` goes through pow(), 12% of a study's time
+    return _integral(sq * sq, dt) ** 0.25
 
 
 def vdv(aw: np.ndarray, dt: float) -> np.ndarray:
-    """Vibration dose value ``(int aw^4 dt)^(1/4)`` (m/s^1.75), scaled (module docstring)."""
-    aw, s = _scaled(aw)
-    sq = aw * aw  # squared twice: numpy's ``aw ** 4`` goes through pow(), 12% of a study's time
-    return _rescale(_integral(sq * sq, dt) ** 0.25, s)
+    """Vibration dose value ``(int aw^4 dt)^(1/4)`` (m/s^1.75), for records of any size."""
+    return _guarded(lambda v: _vdv(v, dt), aw)
+
+
+def _mtvv(aw: np.ndarray, dt: float, w: int) -> np.ndarray:
+    sq = aw * aw
+    cum = np.concatenate([np.zeros(aw.shape[:-1] + (1,)),
+                          np.cumsum(0.5 * (sq[..., 1:] + sq[..., :-1]) * dt, axis=-1)], axis=-1)
+    run = (cum[..., w:] - cum[..., :-w]) / (w * dt)
+    return np.sqrt(np.maximum(run.max(axis=-1), 0.0))
 
 
 def mtvv(aw: np.ndarray, dt: float, tau: float = 1.0) -> np.ndarray:
@@ -110,17 +151,13 @@ def mtvv(aw: np.ndarray, dt: float, tau: float = 1.0) -> np.ndarray:
 
     Running r.m.s. with linear integration over the last ``tau`` seconds,
     evaluated wherever a full window fits, from t = 0 on; NaN when no window
-    of ``tau`` fits.
+    of ``tau`` fits. Records of any size (module docstring).
     """
-    aw, s = _scaled(aw)
+    aw = np.asarray(aw, dtype=float)
     w = int(round(tau / dt))
     if aw.shape[-1] <= w:
         return np.full(aw.shape[:-1], np.nan)
-    sq = aw * aw
-    cum = np.concatenate([np.zeros(aw.shape[:-1] + (1,)),
-                          np.cumsum(0.5 * (sq[..., 1:] + sq[..., :-1]) * dt, axis=-1)], axis=-1)
-    run = (cum[..., w:] - cum[..., :-w]) / (w * dt)
-    return _rescale(np.sqrt(np.maximum(run.max(axis=-1), 0.0)), s)
+    return _guarded(lambda v: _mtvv(v, dt, w), aw)
 
 
 def crest_factor(aw: np.ndarray, dt: float) -> np.ndarray:
