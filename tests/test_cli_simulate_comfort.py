@@ -404,6 +404,12 @@ def test_a_valid_but_overflowing_mass_is_exit_1_naming_the_metric(tmp_path, caps
     assert list(work.iterdir()) == []
 
 
+def test_qcar_model_of_an_overflowing_mass_is_exit_1_and_prints_nothing(capsys):
+    code, out, err = qcar(capsys, "model", "--set", "mu=1e-320")
+    assert code == 1 and out == ""
+    assert len(err.strip().splitlines()) == 1 and "not finite" in err and "LinAlgError" not in err
+
+
 def test_csv_road_too_short_for_the_drive(tmp_path, capsys):
     d = bad_inputs(tmp_path / "in")
     pd.DataFrame({"x": [0.0, 5.0], "z": [0.0, 0.0]}).to_csv(d / "short.csv", index=False)

@@ -26,7 +26,13 @@ def modes(model, params) -> list[tuple[float, float, float]]:
     """
     import numpy as np
 
-    lam = np.linalg.eigvals(model.matrices(params, ("seat_acc",)).A[0])
+    from ..errors import NonFiniteResult
+
+    a = model.matrices(params, ("seat_acc",)).A[0]
+    if not np.all(np.isfinite(a)):  # a valid but extreme value, e.g. mu = 1e-320: 1/mu is inf
+        raise NonFiniteResult("metric modes is not finite: the state matrix overflowed for these "
+                              "parameters (e.g. 1/mu); nothing printed")
+    lam = np.linalg.eigvals(a)
     lam = lam[lam.imag >= 0]
     out = [(abs(x) / (2 * np.pi), x.imag / (2 * np.pi), -x.real / abs(x)) for x in lam]
     return sorted(out)
@@ -41,6 +47,7 @@ def run(args: argparse.Namespace) -> int:
     from .simulate import design_params
 
     model, params = model_and_params(args, *design_params(args))
+    found = modes(model, params)  # before printing: a model that overflows prints nothing
     lo, hi = BOUND_FACTORS
     print(f"{model.name}: {model.title}")
     print(f"  {'name':<5s} {'unit':<6s} {'nominal':>10s} {'value':>12s} {'bounds':>20s}  meaning")
@@ -50,6 +57,6 @@ def run(args: argparse.Namespace) -> int:
         print(f"  {n:<5s} {UNITS[n]:<6s} {nom:>10g} {params[n]:>12.6g} {bounds:>20s}  {DESCRIPTIONS[n]}")
     print(f"  static wheel load {float(model.static_wheel_load(params)):.6g} N")
     print("modes (|lambda|/2pi, damped Im(lambda)/2pi, damping ratio):")
-    for i, (fn, fd, zeta) in enumerate(modes(model, params), 1):
+    for i, (fn, fd, zeta) in enumerate(found, 1):
         print(f"  {i}: {fn:8.4f} Hz  {fd:8.4f} Hz  zeta {zeta:.4f}")
     return 0
