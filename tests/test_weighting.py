@@ -166,3 +166,26 @@ def test_settling_time_is_the_high_pass_decay():
     """0.4 Hz Butterworth high-pass: poles at w1 (-1 +- j)/sqrt(2), envelope exp(-w1 t / sqrt(2))."""
     rate = 2 * math.pi * 0.4 / math.sqrt(2)
     assert weighting.settling_time("wk") == pytest.approx(math.log(100) / rate, rel=1e-9)
+
+
+def test_a_huge_record_is_weighted_like_an_ordinary_one():
+    """The weighting is linear: a 1e306 m/s^2 sine is the unit sine's output times 1e306. Its FFT
+    sums would overflow (NaN); weighted divided by its peak, it does not."""
+    dt = 0.001
+    t = np.arange(0.0, 6.0, dt)
+    x = np.sin(2 * math.pi * 4.0 * t)
+    ref = weighting.apply(x, dt, "wk")
+    got = weighting.apply(x * 1e306, dt, "wk")
+    assert np.all(np.isfinite(got))
+    assert np.abs(got / 1e306 - ref).max() < 1e-12 * np.abs(ref).max()
+
+
+def test_fft_length_counts_the_zero_padding():
+    """The padding lets the slowest pole's envelope exp(-w1 t / sqrt(2)) (0.4 Hz Butterworth
+    high-pass) fall to 1e-6: ln(1e6) sqrt(2) / (2 pi 0.4) = 7.77 s, whatever the record's length."""
+    pad_s = math.log(1e6) * math.sqrt(2) / (2 * math.pi * 0.4)
+    assert weighting.pad_seconds("wk") == pytest.approx(pad_s, rel=1e-12)
+    assert weighting.fft_length(3, 1e-9, "wk") >= 3 + pad_s / 1e-9  # 7.8e9 samples: refused upstream
+    n = weighting.fft_length(4001, 0.001, "wk")
+    assert 4001 + pad_s / 0.001 <= n <= 1.25 * (4001 + pad_s / 0.001)
+    assert weighting.fft_length(4001, 0.001, "wk", history_s=5.0) < n  # a discarded lead-in pads less
