@@ -1,20 +1,29 @@
-"""Input errors of the physics layer, in a module that imports nothing heavy.
+"""Input errors, in a module that imports nothing heavy.
 
-The CLI catches these to report bad input in one line (exit status 2); they
-live apart from their modules (parameters, road, scenario import numpy) so
-that catching them costs no start-up time. Each is re-exported where it is
-raised.
+:class:`UsageError` is every error that is the user's input: the CLI reports
+it in one line with exit status 2, and the Python API raises it (exported as
+``qcar.UsageError``). It lives here, in the physics layer, so that the
+models' own input errors (:class:`ParameterError`, :class:`RoadError`,
+:class:`ScenarioError`) are usage errors too, while ``models/`` never imports
+the optimizer; :mod:`optimizer.errors` re-exports it. The module stays apart
+from the modules that raise these (parameters, road, scenario import numpy),
+so that catching them costs no start-up time. Each is re-exported where it
+is raised.
 """
 from __future__ import annotations
 
 
-class ParameterError(ValueError):
+class UsageError(ValueError):
+    """Bad input from the user: an option, a file or a value."""
+
+
+class ParameterError(UsageError):
     """A vehicle parameter is unknown, non-finite or out of its range."""
 
 
-class RoadError(ValueError):
+class RoadError(UsageError):
     """A road spec or profile is malformed."""
 
 
-class ScenarioError(ValueError):
+class ScenarioError(UsageError):
     """A scenario field is out of range."""

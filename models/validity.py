@@ -35,6 +35,11 @@ RATTLE_PARAMETERS: dict[str, str] = {
 BUMP_SAMPLES = 20
 
 
+class ValidityWarning(UserWarning):
+    """The Python category of a :class:`Finding` (``qcar.ValidityWarning``): the API
+    raises each finding as a :func:`warnings.warn` of this category."""
+
+
 @dataclass(frozen=True)
 class Finding:
     """One validity warning.

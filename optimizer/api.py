@@ -5,63 +5,102 @@ command line and the TOML files build), so it accepts and rejects exactly what
 they do, and returns a result object:
 
 * :class:`Simulation`: ``.metrics`` (``metrics.json``), ``.to_frame()``
-  (``timeseries.csv`` as a pandas DataFrame), ``.plot()``;
+  (``timeseries.csv`` as a pandas DataFrame), ``.plot()``, ``.save(dir)``;
 * :class:`OptimizationResult`: the ``optimum.json`` document as a dict with
   attribute access, in the spirit of :class:`scipy.optimize.OptimizeResult`
   (``.status``, ``.success``, ``.parameters``, ``.nominal``, ``.objective``,
-  ``.verification``), plus ``.to_dict()`` and ``.save(dir)``;
+  ``.verification``), plus ``.to_frame()``, ``.to_dict()`` and ``.save(dir)``;
 * :class:`Front`: ``.to_frame()`` (``pareto.csv``), ``.to_dict()``, ``.save(dir)``;
 * :class:`StudyResult`: ``.status``, ``.counts``, ``.out``, ``.to_frame()`` (``cases.csv``).
 
+Every result carries ``.warnings``, the validity records its files hold
+(:mod:`models.validity`), and each finding is also raised as a
+:func:`warnings.warn` of category :class:`models.validity.ValidityWarning`
+(``qcar.ValidityWarning``), as the command line prints it on stderr.
+
 Every value is SI (the scenario's speed is ``speed_kmh``, in km/h, as in files).
-Bad input raises :class:`optimizer.errors.UsageError` (or the models' own
-parameter, scenario and road errors), with the message the CLI prints.
+Every argument is checked before any work, by the checks the command line
+uses: bad input raises a :class:`optimizer.errors.UsageError` (``qcar.UsageError``;
+the models' parameter, scenario and road errors are subclasses of it) with the
+message the CLI prints.
 """
 from __future__ import annotations
 
+import os
+import warnings as _warnings
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from qcar.models.metrics import metrics_document
+from qcar.models import validity
 from qcar.models.scenario import Scenario
 from qcar.models.simulate import Simulation as _Simulation
 from qcar.models.simulate import simulate as _simulate
 from qcar.models.vehicle import DEFAULT_MODEL
 
 from .collocation import Grid
+from .commands.optimize import findings as optimize_findings
+from .commands.optimize import record_methods, record_only
+from .commands.simulate import document as simulation_document
 from .driver import optimize as run_driver
+from .errors import UsageError, suggest
 from .methods import grid_of
+from .options import check_jobs, split_parameters
 from .output import versions
 from .problem import DesignProblem, resolve
 from .spec import SCENARIO_FIELDS, ProblemSpec
-from .writers import optimum_document, record, timeseries_columns, write_optimize_files
+from .validation import DEFAULT_SEEDS, check_count
+from .writers import optimum_document, timeseries_columns, write_optimize_files
 
 __all__ = ["Front", "OptimizationResult", "Simulation", "StudyResult", "optimize", "pareto",
            "run_study", "simulate"]
 
+#: Significant digits of the numbers in the results' reprs.
+REPR_DIGITS = 5
 
-def _spec(model, parameters, scenario, scenario_fields, **keys) -> ProblemSpec:
-    """The validated spec of an API call; ``scenario_fields`` (road=..., speed_kmh=...)
-    update ``scenario`` (a Scenario or a mapping of its fields)."""
+
+def _num(value: Any) -> str:
+    """A number of a repr: :data:`REPR_DIGITS` significant digits (``-`` for None)."""
+    return "-" if value is None else f"{value:.{REPR_DIGITS}g}"
+
+
+def _warn(findings, stacklevel: int = 3) -> None:
+    """Each validity finding as a :class:`ValidityWarning` (the CLI's stderr lines)."""
+    for f in findings:
+        _warnings.warn(f.message, validity.ValidityWarning, stacklevel=stacklevel)
+
+
+def _spec(model: Any, parameters: Any, scenario: Any, scenario_fields: Mapping[str, Any],
+          **keys: Any) -> tuple[ProblemSpec, dict[str, float]]:
+    """The validated spec of an API call and its travel limits (``rattle_space``, m).
+
+    ``scenario_fields`` (road=..., speed_kmh=...) update ``scenario`` (a
+    Scenario or a mapping of its fields); a key given as None takes the
+    spec's default. Every check is the config files' and the command line's:
+    :meth:`ProblemSpec.from_mapping` (keys and types), then
+    :meth:`ProblemSpec.validate` (values).
+    """
     unknown = [k for k in scenario_fields if k not in SCENARIO_FIELDS]
     if unknown:
-        from .errors import UsageError, suggest
-
         raise UsageError(f"unknown argument '{unknown[0]}'{suggest(unknown[0], SCENARIO_FIELDS)}")
-    sc: Any = scenario if scenario is not None else {}
-    if scenario_fields:
-        sc = {**(sc.to_dict() if isinstance(sc, Scenario) else dict(sc)), **scenario_fields}
-    return ProblemSpec(model=model, parameters=dict(parameters or {}), scenario=sc, **keys).validate()
+    sc = scenario.to_dict() if isinstance(scenario, Scenario) else ({} if scenario is None else scenario)
+    if scenario_fields and isinstance(sc, Mapping):
+        sc = {**sc, **scenario_fields}
+    data = {"model": model, "parameters": {} if parameters is None else parameters, "scenario": sc,
+            **{k: v for k, v in keys.items() if v is not None}}
+    if isinstance(data.get("scenarios"), tuple):
+        data["scenarios"] = list(data["scenarios"])
+    spec = ProblemSpec.from_mapping(data)
+    vehicle, rattle = split_parameters(spec.parameters)
+    return ProblemSpec(**{**{k: getattr(spec, k) for k in ProblemSpec.keys()},
+                          "parameters": vehicle}).validate(), rattle
 
 
-def _grid_keys(grid: Grid | Mapping[str, Any] | None) -> dict[str, Any]:
-    """A Grid or a mapping ``{"intervals_per_s": ..., "degree": ...}`` as the spec's ``grid``."""
-    if grid is None:
-        return {}
+def _grid_keys(grid: Any) -> Any:
+    """A Grid as the spec's ``grid`` mapping; anything else as given (checked by the spec)."""
     if isinstance(grid, Grid):
         return {"intervals_per_s": grid.intervals_per_s, "degree": grid.degree}
-    return dict(grid)
+    return grid
 
 
 # --------------------------------------------------------------------------- simulate
@@ -76,24 +115,29 @@ class Simulation:
         Every output signal of the design (SI), by its ``timeseries.csv`` name.
     model, parameters, scenario
         What was simulated.
+    warnings : list of dict
+        The validity records of ``metrics.json`` (tyre lift-off, travel,
+        aliasing), empty when the run is valid.
     raw : models.simulate.Simulation
         The simulator's own result (arrays with a leading design axis).
     """
 
-    def __init__(self, raw: _Simulation, index: int = 0) -> None:
+    def __init__(self, raw: _Simulation, index: int = 0, rattle: Mapping[str, float] | None = None) -> None:
         self.raw, self.index = raw, index
         self.t = raw.t
         self.signals = {k: v[index] for k, v in raw.signals.items()}
         self.model, self.scenario = raw.model, raw.scenario
         self.parameters = {k: float(v if getattr(v, "ndim", 0) == 0 else v[index])
                            for k, v in raw.params.items()}
+        self._doc, self.findings = simulation_document(raw, self.parameters, rattle, index)
+        self.warnings = self._doc["warnings"]
 
     @property
     def metrics(self) -> dict[str, Any]:
-        """The ``metrics.json`` document (SI), with its provenance record."""
-        doc = metrics_document(self.raw, self.index)
-        doc.update(record(self.model, self.parameters, self.scenario))
-        return doc
+        """The ``metrics.json`` document (SI), with its provenance record and ``warnings``."""
+        import copy
+
+        return copy.deepcopy(self._doc)
 
     def to_frame(self):
         """``timeseries.csv`` as a pandas DataFrame (SI columns)."""
@@ -101,29 +145,63 @@ class Simulation:
 
         return pd.DataFrame(timeseries_columns(self.raw, self.index))
 
-    def plot(self, signals: tuple[str, ...] = ("seat_acc", "seat_wacc"), ax=None):
-        """Signals against time on ``ax`` (a new figure if None); returns the figure."""
+    def plot(self, signals: str | tuple[str, ...] | list[str] = ("seat_acc", "seat_wacc"), ax=None):
+        """Signals against time on ``ax`` (a new figure if None); returns the figure.
+
+        ``signals`` is one name or several, of :attr:`signals` (``timeseries.csv``'s columns).
+        """
         from qcar.models.vehicle import OUTPUT_UNITS
 
         from . import plots
 
+        names = (signals,) if isinstance(signals, str) else signals
+        try:
+            names = tuple(names)
+        except TypeError:
+            raise UsageError(f"signals must be names of {', '.join(self.signals)}, got {signals!r}") from None
+        if not names:
+            raise UsageError(f"signals must name at least one of {', '.join(self.signals)}")
+        for name in names:
+            if not isinstance(name, str) or name not in self.signals:
+                raise UsageError(f"unknown signal '{name}'{suggest(name, self.signals)}")
         if ax is None:
             fig, ax = plots.subplots(figsize=(7, 3.4))
         else:
             fig = ax.figure
-        for name in signals:
+        for name in names:
             ax.plot(self.t, self.signals[name], lw=0.9, label=name)
-        units = {OUTPUT_UNITS.get(s, "m/s^2") for s in signals}
+        units = {OUTPUT_UNITS.get(s, "m/s^2") for s in names}
         ax.set_xlabel("time t (s)")
-        ax.set_ylabel(", ".join(signals) + f" ({', '.join(sorted(units))})")
+        ax.set_ylabel(", ".join(names) + f" ({', '.join(sorted(units))})")
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize=8)
         return fig
 
+    def save(self, out_dir: str | Path, overwrite: bool = False) -> Path:
+        """Write the files ``qcar simulate`` writes (``timeseries.csv``, ``metrics.json``,
+        the plots) into ``out_dir``; returns the folder."""
+        from .commands.simulate import write_files
+        from .output import OutputDir
+
+        _check_out(out_dir, overwrite)
+        if self.index != 0:
+            raise UsageError("only a one-design simulation can be saved")
+        with OutputDir(out_dir, overwrite) as out:
+            write_files(out, self.raw, self._doc)
+            return out.commit()
+
     def __repr__(self) -> str:
-        m = self.metrics
         return (f"Simulation({self.model.name}, {self.scenario.road} at {self.scenario.speed_kmh:g} km/h "
-                f"for {self.scenario.duration_s:g} s: a_w = {m['seat']['wrms']:.4g} m/s^2)")
+                f"for {self.scenario.duration_s:g} s: a_w = {_num(self._doc['seat']['wrms'])} m/s^2"
+                + (f", {len(self.warnings)} warning(s)" if self.warnings else "") + ")")
+
+
+def _check_out(out_dir: Any, overwrite: Any) -> None:
+    """A folder argument: a path (str or os.PathLike) and a boolean ``overwrite``."""
+    if not isinstance(out_dir, (str, os.PathLike)):
+        raise UsageError(f"out must be a folder path, got {out_dir!r}")
+    if not isinstance(overwrite, bool):
+        raise UsageError(f"overwrite must be true or false, got {overwrite!r}")
 
 
 def simulate(model: str = DEFAULT_MODEL, parameters: Mapping[str, float] | None = None,
@@ -135,16 +213,31 @@ def simulate(model: str = DEFAULT_MODEL, parameters: Mapping[str, float] | None 
     model : str
         A model name (default the paper's 3-DOF car with seat).
     parameters : mapping, optional
-        Vehicle parameter overrides (SI: kg, N/m, N s/m).
+        Vehicle parameter overrides (SI: kg, N/m, N s/m), and the travel limits
+        ``rattle_space`` / ``seat_rattle_space`` (m) to check, as ``--set`` takes them.
     scenario : Scenario or mapping, optional
         The scenario (default the paper's: ISO 8608 class C, 40 km/h, 4 s).
     **scenario_fields
         ``road``, ``speed_kmh`` (km/h), ``duration_s`` (s), ``seed``, ``dt`` (s),
         ``lead_in_s`` (s), over ``scenario``.
+
+    Returns
+    -------
+    Simulation
+        Its ``warnings`` are also raised as :class:`ValidityWarning`.
+
+    Raises
+    ------
+    UsageError
+        Bad input, with the command line's message, before any simulation.
+    NonFiniteResult
+        A metric overflowed (the command line's exit status 1).
     """
-    spec = _spec(model, parameters, scenario, scenario_fields)
+    spec, rattle = _spec(model, parameters, scenario, scenario_fields)
     mdl = spec.vehicle()
-    return Simulation(_simulate(mdl, mdl.params(spec.parameters), spec.make_scenario()))
+    sim = Simulation(_simulate(mdl, mdl.params(spec.parameters), spec.make_scenario()), rattle=rattle)
+    _warn(sim.findings)
+    return sim
 
 
 # --------------------------------------------------------------------------- optimize
@@ -153,9 +246,9 @@ class OptimizationResult(dict):
 
     Like :class:`scipy.optimize.OptimizeResult`, every key is also an
     attribute (``res.status``, ``res.parameters``, ``res.objective``,
-    ``res.verification``, ``res.constraints``, ...). ``parameters`` is None
-    unless the status is ``optimal``: nothing else may look like an optimum
-    (the solver's last point is ``last_iterate``).
+    ``res.verification``, ``res.constraints``, ``res.warnings``, ...).
+    ``parameters`` is None unless the status is ``optimal``: nothing else may
+    look like an optimum (the solver's last point is ``last_iterate``).
     """
 
     def __init__(self, doc: dict[str, Any], result=None) -> None:
@@ -190,84 +283,129 @@ class OptimizationResult(dict):
         """The ``optimum.json`` document (plain values)."""
         return dict(self)
 
-    def save(self, out_dir: str | Path) -> Path:
+    def to_frame(self):
+        """Nominal against optimal as a pandas DataFrame: one row per quantity (the objective,
+        each tuned parameter, each constraint) with ``unit``, ``nominal``, ``optimal`` (the
+        solver's last point when not optimal) and ``change_pct`` (%)."""
+        import pandas as pd  # deferred: pandas is needed only here
+
+        ok = self.success
+        last = self.get("last_iterate") or {}
+        obj = self["objective"]
+        params = self["parameters"] if ok else last.get("parameters", {})
+        from qcar.models.parameters import UNITS
+
+        rows = [("objective " + obj["name"], obj["unit"], obj["nominal"],
+                 obj["optimal"] if ok else last.get("objective"))]
+        rows += [(n, UNITS[n], self["nominal_parameters"][n], params.get(n)) for n in self["design"]]
+        rows += [(c["name"], c["unit"], c["nominal"],
+                  c["optimal"] if ok else last.get("constraints", {}).get(c["name"]))
+                 for c in self["constraints"]]
+        frame = pd.DataFrame(rows, columns=["quantity", "unit", "nominal", "optimal"]).set_index("quantity")
+        frame["change_pct"] = [None if b is None or not a else 100.0 * (b / a - 1.0)
+                               for a, b in zip(frame["nominal"], frame["optimal"])]
+        return frame
+
+    def save(self, out_dir: str | Path, overwrite: bool = False) -> Path:
         """Write the files ``qcar optimize`` writes into ``out_dir``; returns the folder."""
         if self._result is None:
             raise ValueError("this result holds no simulations to write (it was loaded, not computed)")
         from .output import OutputDir
 
-        with OutputDir(out_dir) as out:
+        _check_out(out_dir, overwrite)
+        with OutputDir(out_dir, overwrite) as out:
             write_optimize_files(out, self._result, self.to_dict())
             return out.commit()
 
     def __repr__(self) -> str:
         obj = self["objective"]
+        params = self["parameters"]
+        shown = None if params is None else "{" + ", ".join(f"{k!r}: {_num(v)}" for k, v in params.items()) \
+            + "}"
+        warn = self.get("warnings") or []
         return (f"OptimizationResult(status={self['status']!r}, objective {obj['name']} "
-                f"{obj['nominal']:.5g} -> {obj['optimal']}, parameters={self['parameters']})")
+                f"{_num(obj['nominal'])} -> {_num(obj['optimal'])}, parameters={shown}"
+                + (f", {len(warn)} warning(s)" if warn else "") + ")")
 
     def __reduce__(self):  # pickles as its document (the simulations stay behind)
         return (OptimizationResult, (dict(self),))
 
 
 def optimize(model: str = DEFAULT_MODEL, parameters: Mapping[str, Any] | None = None,
-             scenario: Scenario | Mapping[str, Any] | None = None, objective: str = "wrms",
+             scenario: Scenario | Mapping[str, Any] | None = None, objective: str | None = None,
              design: tuple[str, ...] | list[str] | str | None = None,
              bounds: Mapping[str, Any] | None = None, limits: Mapping[str, Any] | None = None,
-             method: str = "collocation", grid: Grid | Mapping[str, Any] | None = None,
-             statistic: str = "record", sigma: float = 3.0, validate: int = 10,
-             scenarios: list | None = None, aggregate: str = "mean",
+             method: str | None = None, grid: Grid | Mapping[str, Any] | None = None,
+             statistic: str | None = None, sigma: float | None = None, validate: int | None = None,
+             scenarios: list | None = None, aggregate: str | None = None,
              **scenario_fields: Any) -> OptimizationResult:
     """Solve one design problem, as ``qcar optimize`` does.
+
+    An argument left None takes the command line's default.
 
     Parameters
     ----------
     model : str
         A model name (:data:`models.vehicle.MODELS`); default the paper's car.
     parameters : mapping, optional
-        Vehicle overrides (SI) of the starting design.
+        Vehicle overrides (SI) of the starting design, and the travel limits
+        ``rattle_space`` / ``seat_rattle_space`` (m) to check, as ``--set`` takes them.
     scenario : Scenario or mapping, optional
         Default: the paper's; ``**scenario_fields`` (``duration_s=1.0``, ...) update it.
-    objective : str
-        ``wrms``, ``vdv``, ``rms``, ``tire-load`` or ``weighted:NAME=W,...``.
+    objective : str, optional
+        ``wrms`` (default), ``vdv``, ``rms``, ``tire-load`` or ``weighted:NAME=W,...``.
     design : sequence or str, optional
         Tuned parameters (default: every tunable parameter of the model).
     bounds : mapping, optional
         ``name -> (lo, hi)`` in SI units (default 0.5x-2x nominal).
     limits : mapping, optional
         ``constraint -> absolute limit`` (default: the nominal design's own peaks).
-    method : {"collocation", "shooting"}
+    method : {"collocation", "shooting"}, optional
+        Default collocation (the stationary statistic: its Lyapunov NLP).
     grid : Grid or mapping, optional
         Collocation grid: ``{"intervals_per_s": 150, "degree": 3}`` by default.
-    statistic : {"record", "stationary"}
-        Measures on the scenario's record, or stationary (Lyapunov) on its
-        ISO 8608 road; a stationary problem is solved by the Lyapunov NLP.
-    sigma : float
-        K of ``K sigma <= limit`` for peak limits (stationary only).
-    validate : int
-        Unseen road seeds on which a record optimum is checked (0 = off).
+    statistic : {"record", "stationary"}, optional
+        Measures on the scenario's record (default), or stationary (Lyapunov) on
+        its ISO 8608 road; a stationary problem is solved by the Lyapunov NLP.
+    sigma : float, optional
+        K of ``K sigma <= limit`` for peak limits (stationary only; default 3).
+    validate : int, optional
+        Unseen road seeds on which a record optimum is checked, 0..1000
+        (default 10; 0 = off; the stationary statistic takes none).
     scenarios : list of dict, optional
         Load cases (``[[scenarios]]`` entries, see :mod:`optimizer.scenarios`).
-    aggregate : {"mean", "max"}
-        Weighted mean or worst case of the load cases' objectives.
+    aggregate : {"mean", "max"}, optional
+        Weighted mean (default) or worst case of the load cases' objectives.
 
     Returns
     -------
     OptimizationResult
-        ``status`` "optimal", "infeasible" or "failed".
+        ``status`` "optimal", "infeasible" or "failed"; its ``warnings`` are also
+        raised as :class:`ValidityWarning`.
 
     Raises
     ------
     optimizer.errors.UsageError
-        On bad options (the messages of the command line).
+        On bad options (the messages of the command line), before any solve.
     """
-    spec = _spec(model, parameters, scenario, scenario_fields, objective=objective, design=design,
-                 bounds=dict(bounds or {}), limits=dict(limits or {}), method=method,
-                 grid=_grid_keys(grid), statistic=statistic, sigma=sigma,
-                 scenarios=None if scenarios is None else list(scenarios), aggregate=aggregate)
+    record_methods(statistic, ((method, "--method"), (grid, "[grid]")))
+    if statistic == "stationary":
+        method = "lyapunov"  # as the command line: the stationary statistic's own NLP
+    spec, rattle = _spec(model, parameters, scenario, scenario_fields, objective=objective, design=design,
+                         bounds=bounds, limits=limits, method=method, grid=_grid_keys(grid),
+                         statistic=statistic, sigma=sigma, scenarios=scenarios, aggregate=aggregate)
+    if validate is not None:
+        check_count(validate)
+    record_only(spec.statistic, validate)
     prob = resolve(spec)
     res = run_driver(prob, method=spec.method, grid=grid_of(spec.grid),
-                     validate=validate if prob.statistic == "record" else 0)
-    return OptimizationResult(optimum_document(res, versions()), res)
+                     validate=0 if prob.statistic == "stationary" else
+                     (DEFAULT_SEEDS if validate is None else validate))
+    doc = optimum_document(res, versions())
+    found = optimize_findings(res.problem, doc, rattle)
+    doc["warnings"] = validity.records(found)
+    _warn(found)
+    return OptimizationResult(doc, res)
 
 
 # --------------------------------------------------------------------------- pareto
@@ -280,14 +418,20 @@ class Front:
         Every point (:class:`optimizer.pareto.front.Point`), by increasing limit.
     front : list
         The verified, non-dominated points.
+    warnings : list of dict
+        The validity records of ``pareto.json``.
     raw : optimizer.pareto.front.Front
         The sweep's own result.
     """
 
     def __init__(self, raw) -> None:
+        from .pareto.writers import findings
+
         self.raw = raw
         self.points = raw.points
         self.front = raw.front
+        self.findings = findings(raw)
+        self.warnings = validity.records(self.findings)
 
     @property
     def status(self) -> str:
@@ -310,21 +454,27 @@ class Front:
 
         return document(self.raw, versions())
 
-    def save(self, out_dir: str | Path) -> Path:
-        """Write ``pareto.csv``, ``pareto.json`` and ``pareto.png`` into ``out_dir``."""
+    def save(self, out_dir: str | Path, overwrite: bool = False) -> Path:
+        """Write the files ``qcar pareto`` writes (``pareto.csv``, ``pareto.json``,
+        ``pareto.png``, the report) into ``out_dir``; returns the folder."""
+        from .output import OutputDir
         from .pareto.writers import write
 
-        return write(self.raw, out_dir, versions())
+        _check_out(out_dir, overwrite)
+        with OutputDir(out_dir, overwrite) as out:
+            return write(self.raw, out, versions())
 
     def __repr__(self) -> str:
-        return (f"Front({self.raw.tradeoff}: {len(self.front)} of {len(self.points)} points on the "
-                f"front, status {self.status!r})")
+        lo, hi = self.raw.range
+        return (f"Front({self.raw.tradeoff} {_num(lo)}..{_num(hi)}: {len(self.front)} of {len(self.points)} "
+                f"points on the front, status {self.status!r}"
+                + (f", {len(self.warnings)} warning(s)" if self.warnings else "") + ")")
 
 
 def pareto(tradeoff: str, points: int = 15, range: tuple[float, float] | None = None,  # noqa: A002
            jobs: int | None = None, model: str = DEFAULT_MODEL,
            parameters: Mapping[str, Any] | None = None,
-           scenario: Scenario | Mapping[str, Any] | None = None, objective: str = "wrms",
+           scenario: Scenario | Mapping[str, Any] | None = None, objective: str | None = None,
            design: tuple[str, ...] | list[str] | str | None = None,
            bounds: Mapping[str, Any] | None = None, limits: Mapping[str, Any] | None = None,
            grid: Grid | Mapping[str, Any] | None = None, method: str | None = None,
@@ -332,29 +482,46 @@ def pareto(tradeoff: str, points: int = 15, range: tuple[float, float] | None = 
     """The trade-off front of the objective against constraint ``tradeoff``, as ``qcar pareto``.
 
     ``points``, ``range`` (``(lo, hi)`` in the trade-off's unit; default found
-    automatically), ``jobs`` and ``method`` (``"shooting"``, the default for one
-    record, ``"collocation"`` or ``"nsga2"``; a ``grid`` means collocation) as the command's
-    options; the other arguments as :func:`optimize`.
+    automatically), ``jobs`` (None: 2, or 1 on one CPU; else >= 1) and ``method``
+    (``"shooting"``, the default for one record, ``"collocation"`` or ``"nsga2"``;
+    a ``grid`` means collocation) as the command's options; the other arguments
+    as :func:`optimize`. Every argument is checked before any work; the front's
+    ``warnings`` are also raised as :class:`ValidityWarning`.
     """
-    from .pareto.methods import compute_front
+    from .pareto.methods import compute_front, front_method
     from .pareto.settings import check_settings
 
-    tradeoff, points, rng = check_settings(tradeoff, points, range, model, limits)
-    spec = _spec(model, parameters, scenario, scenario_fields, objective=objective, design=design,
-                 bounds=dict(bounds or {}), limits=dict(limits or {}), grid=_grid_keys(grid))
-    return Front(compute_front(resolve(spec), tradeoff, points, rng, method, grid_of(spec.grid), jobs=jobs,
-                               grid_given=grid is not None))
+    jobs = check_jobs(jobs)
+    spec, _ = _spec(model, parameters, scenario, scenario_fields, objective=objective, design=design,
+                    bounds=bounds, limits=limits, grid=_grid_keys(grid))
+    tradeoff, points, rng = check_settings(tradeoff, points, range, spec.model, dict(spec.limits))
+    prob = resolve(spec)
+    chosen = front_method(method, prob, grid is not None)  # an unknown method before the sweep
+    front = Front(compute_front(prob, tradeoff, points, rng, chosen, grid_of(spec.grid), jobs=jobs,
+                                grid_given=grid is not None))
+    _warn(front.findings)
+    return front
 
 
 # --------------------------------------------------------------------------- study
 class StudyResult:
-    """A finished study (``qcar study``): its record and its folder."""
+    """A finished study (``qcar study``): its record and its folder.
+
+    ``warnings`` is ``study.json``'s count of cases by validity warning code
+    (the codes of each case are in the ``warnings`` column of ``cases.csv``).
+    """
 
     def __init__(self, doc: dict[str, Any]) -> None:
         self.doc = doc
         self.out = Path(doc["out"])
         self.status = doc["status"]
         self.counts = doc["counts"]
+        self.warnings = dict(doc.get("warnings") or {})
+
+    def messages(self) -> list[str]:
+        """One sentence per warning code, as ``qcar study`` prints them."""
+        return [f"{n} of {self.counts['rows']} cases: {code.replace('_', ' ')} (see the warnings "
+                "column of cases.csv)" for code, n in self.warnings.items()]
 
     def to_frame(self):
         """``cases.csv`` (or, for a pareto study, ``pareto.csv``) as a pandas DataFrame."""
@@ -376,18 +543,32 @@ def run_study(path: str | Path, out: str | Path | None = None, jobs: int | None 
               scheduler: str | None = None, resume: bool = False, quiet: bool = True) -> StudyResult:
     """Load, validate and run a study file (``qcar study``); returns its result.
 
-    ``out`` defaults to ``results/<name>/``; ``jobs``, ``scheduler`` (a Dask
-    address), ``resume`` and ``quiet`` as the command's options.
+    ``out`` defaults to ``results/<name>/``; ``jobs`` (None: every core; else
+    >= 1), ``scheduler`` (a Dask address), ``resume`` and ``quiet`` as the
+    command's options. Every argument is checked before any work.
     """
     from .study import load_study
     from .study import run_study as run
 
-    return StudyResult(run(load_study(path), out=out, jobs=jobs, scheduler=scheduler, resume=resume,
-                           quiet=quiet))
+    if not isinstance(path, (str, os.PathLike)):
+        raise UsageError(f"the study file must be a path, got {path!r}")
+    if out is not None and not isinstance(out, (str, os.PathLike)):
+        raise UsageError(f"out must be a folder path, got {out!r}")
+    if scheduler is not None and not isinstance(scheduler, str):
+        raise UsageError(f"scheduler must be a Dask address such as 'tcp://host:8786', got {scheduler!r}")
+    for name, flag in (("resume", resume), ("quiet", quiet)):
+        if not isinstance(flag, bool):
+            raise UsageError(f"{name} must be true or false, got {flag!r}")
+    jobs = check_jobs(jobs)
+    result = StudyResult(run(load_study(path), out=out, jobs=jobs, scheduler=scheduler, resume=resume,
+                             quiet=quiet))
+    for line in result.messages():
+        _warnings.warn(line, validity.ValidityWarning, stacklevel=2)
+    return result
 
 
 def problem(model: str = DEFAULT_MODEL, **keys: Any) -> DesignProblem:
     """The resolved :class:`optimizer.problem.DesignProblem` of the same arguments as
     :func:`optimize` (for the methods of :mod:`optimizer.methods`)."""
     fields = {k: keys.pop(k) for k in list(keys) if k in SCENARIO_FIELDS}
-    return resolve(_spec(model, keys.pop("parameters", None), keys.pop("scenario", None), fields, **keys))
+    return resolve(_spec(model, keys.pop("parameters", None), keys.pop("scenario", None), fields, **keys)[0])

@@ -4,11 +4,11 @@ from __future__ import annotations
 import difflib
 from collections.abc import Iterable
 
-from qcar.models.errors import ParameterError, RoadError, ScenarioError
+# UsageError is defined with the models' input errors (its subclasses), which models/ can import
+from qcar.models.errors import ParameterError, RoadError, ScenarioError, UsageError
 
-
-class UsageError(ValueError):
-    """Bad input from the user: an option, a file or a value."""
+__all__ = ["INPUT_ERRORS", "NonFiniteResult", "ParameterError", "RoadError", "ScenarioError",
+           "SolverFailure", "UsageError", "suggest"]
 
 
 class SolverFailure(RuntimeError):
@@ -19,8 +19,8 @@ class NonFiniteResult(SolverFailure):
     """A result that must be finite is not (an overflow): exit status 1, nothing written."""
 
 
-#: Exceptions that are the user's input, reported with exit status 2.
-INPUT_ERRORS = (UsageError, ParameterError, RoadError, ScenarioError)
+#: Exceptions that are the user's input, reported with exit status 2 (every one a UsageError).
+INPUT_ERRORS = (UsageError,)
 
 
 def suggest(key: object, valid: Iterable[object]) -> str:

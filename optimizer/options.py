@@ -10,8 +10,8 @@ from qcar.models.vehicle import DEFAULT_MODEL, MODELS, VehicleModel, get_model, 
 from .errors import UsageError
 from .spec import ProblemSpec, to_float
 
-__all__ = ["add_model", "add_scenario", "model_and_params", "parse_assignments", "scenario_from",
-           "to_float"]
+__all__ = ["add_model", "add_scenario", "check_jobs", "model_and_params", "parse_assignments",
+           "scenario_from", "to_float"]
 
 if TYPE_CHECKING:
     from qcar.models.scenario import Scenario
@@ -52,6 +52,17 @@ def scenario_fields(args: argparse.Namespace) -> dict[str, Any]:
 def scenario_from(args: argparse.Namespace, base: dict[str, Any] | None = None) -> Scenario:
     """A validated :class:`Scenario` (its road parsed) from CLI options over ``base`` fields."""
     return ProblemSpec(scenario={**(base or {}), **scenario_fields(args)}).make_scenario()
+
+
+def check_jobs(value: Any) -> int | None:
+    """``--jobs N``: None (the default) or a whole number >= 1, else a one-line :class:`UsageError`."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise UsageError(f"--jobs must be a whole number >= 1, got {value!r}")
+    if value < 1:
+        raise UsageError(f"--jobs must be >= 1, got {value}")
+    return int(value)
 
 
 def add_out(parser: argparse.ArgumentParser, default: str = "a new folder under results/") -> None:
@@ -102,10 +113,15 @@ def split_sets(args: argparse.Namespace, base: Mapping[str, Any] | None = None,
                ) -> tuple[dict[str, float], dict[str, float]]:
     """``--set`` over ``base`` (a config's ``[parameters]``) as (vehicle parameter
     overrides, travel limits in m)."""
+    return split_parameters({**(base or {}), **parse_assignments(getattr(args, "set", []) or [], "--set")})
+
+
+def split_parameters(values: Mapping[str, Any]) -> tuple[dict[str, float], dict[str, float]]:
+    """Parameter values (``--set``, ``[parameters]``, the API's ``parameters``) as numbers,
+    split into (vehicle parameter overrides, travel limits in m)."""
     from qcar.models.validity import split_rattle
 
-    sets = {**(base or {}), **parse_assignments(getattr(args, "set", []) or [], "--set")}
-    over = {k: to_float(v, f"parameter {k}") for k, v in sets.items()}
+    over = {k: to_float(v, f"parameter {k}") for k, v in values.items()}
     try:
         return split_rattle(over)
     except ValueError as exc:

@@ -246,7 +246,7 @@ def build_problem(model: str | VehicleModel = DEFAULT_MODEL, parameters: Mapping
                   bounds: Mapping[str, Any] | None = None,
                   limits: Mapping[str, Any] | None = None,
                   default_constraints: tuple[str, ...] = DEFAULT_CONSTRAINTS,
-                  statistic: str = "record", sigma: Any = DEFAULT_SIGMA,
+                  statistic: str = "record", sigma: Any = None,
                   scenarios: list[Mapping[str, Any]] | None = None,
                   aggregate: str = "mean") -> DesignProblem:
     """Validate the options and resolve every default (keyword form of :func:`resolve`).
@@ -272,7 +272,7 @@ def build_problem(model: str | VehicleModel = DEFAULT_MODEL, parameters: Mapping
     statistic : {"record", "stationary"}
         Measures on the finite record (default) or stationary (Lyapunov).
     sigma : float
-        K of ``K sigma <= limit`` for peak names (stationary only; default 3).
+        K of ``K sigma <= limit`` for peak names (stationary only; None: the default 3).
     scenarios : list of dict, optional
         ``[[scenarios]]`` load cases (see :mod:`optimizer.scenarios`): fields
         over ``scenario``, ``parameters`` over ``parameters``, ``limits`` over

@@ -109,7 +109,8 @@ class ProblemSpec:
     method: str = key("collocation", "collocation | shooting (record); lyapunov (stationary)")
     statistic: str = key("record", "record (the scenario's finite record) | stationary (Lyapunov, "
                                    "ISO 8608 roads)")
-    sigma: float = key(DEFAULT_SIGMA, "K of the stationary K sigma <= limit of peak names")
+    sigma: float | None = key(None, f"K of the stationary K sigma <= limit of peak names (stationary "
+                                    f"only; default {DEFAULT_SIGMA:g})")
     scenarios: list | None = key(None, "[[scenarios]] load cases (optimizer.scenarios)")
     aggregate: str = key("mean", "mean | max of the load cases' objectives")
     grid: dict[str, Any] = key(dict, "collocation grid: intervals_per_s (1/s), degree",
@@ -207,7 +208,11 @@ class ProblemSpec:
         statistic = check_statistic(self.statistic)
         if statistic == "record" and self.method == "lyapunov":
             raise UsageError("--method lyapunov solves --statistic stationary only")
-        sigma = check_sigma(self.sigma)
+        # None: the default K under the stationary statistic; a K given with the record one is an error
+        if self.sigma is not None and statistic != "stationary":
+            raise UsageError("--sigma applies to --statistic stationary only")
+        sigma = None if statistic != "stationary" else check_sigma(
+            DEFAULT_SIGMA if self.sigma is None else self.sigma)
         scenarios = None
         if self.scenarios is not None:
             scenarios = check_entries(self.scenarios)

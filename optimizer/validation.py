@@ -23,6 +23,15 @@ WARN_FRACTION = 0.5
 MAX_SEEDS = 1000
 
 
+def check_count(value: Any) -> int:
+    """``--validate K``: a whole number ``0..MAX_SEEDS``, else a one-line :class:`UsageError`."""
+    from .errors import UsageError
+
+    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= MAX_SEEDS:
+        raise UsageError(f"--validate must be a whole number 0..{MAX_SEEDS}, got {value!r}")
+    return int(value)
+
+
 def unseen_seeds(training: Iterable[int], count: int) -> list[int]:
     """``count`` seeds above every training seed (disjoint from them)."""
     top = max(training)

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
 from ..options import add_model, add_out, add_scenario
 
@@ -87,6 +88,29 @@ def global_options(args: argparse.Namespace) -> dict:
     return {"starts": starts, "global_phase": args.global_phase == "on"}
 
 
+def record_methods(statistic: Any, given) -> None:
+    """:class:`UsageError` for a method or grid option among ``given`` ((value or None,
+    option name) pairs) with the stationary statistic, which its Lyapunov NLP solves."""
+    from ..errors import UsageError
+
+    if statistic == "stationary":
+        for value, what in given:
+            if value is not None:
+                raise UsageError(f"{what} applies to --statistic record only; the stationary "
+                                 "statistic is solved by its Lyapunov NLP")
+
+
+def record_only(statistic: str, validate: int | None = None, starts: int | None = None,
+                global_phase: bool = True) -> None:
+    """:class:`UsageError` for ``--validate K`` (K > 0), ``--starts`` or ``--global off`` with
+    the stationary statistic, which has no global phase and no unseen records."""
+    from ..errors import UsageError
+
+    if statistic == "stationary" and (validate or starts is not None or not global_phase):
+        raise UsageError("--validate, --starts and --global apply to --statistic record only (the "
+                         "stationary optimum is verified by a simulation over a full road period)")
+
+
 def load_config(args: argparse.Namespace, allow_pareto: bool = False) -> dict:
     """The ``--config`` file's content ({} without one)."""
     from ..config import load
@@ -108,7 +132,6 @@ def spec_from_args(args: argparse.Namespace, cfg: dict | None = None):
     from dataclasses import replace
 
     from ..config import spec_of
-    from ..errors import UsageError
     from ..options import parse_assignments, scenario_fields
 
     cfg = cfg or {}
@@ -116,15 +139,8 @@ def spec_from_args(args: argparse.Namespace, cfg: dict | None = None):
     grid = {k: v for k, v in (("intervals_per_s", args.grid_rate), ("degree", args.degree)) if v is not None}
     statistic = args.statistic or cfg.get("statistic", "record")
     explicit_method = getattr(args, "method", None) or cfg.get("method")
-    sigma = args.sigma if args.sigma is not None else cfg.get("sigma")
-    if statistic == "stationary":
-        for given, what in ((explicit_method, "--method"), (args.grid_rate, "--grid-rate"),
-                            (args.degree, "--degree"), (cfg.get("grid"), "[grid]")):
-            if given is not None:
-                raise UsageError(f"{what} applies to --statistic record only; the stationary "
-                                 "statistic is solved by its Lyapunov NLP")
-    elif sigma is not None and statistic == "record":
-        raise UsageError("--sigma applies to --statistic stationary only")
+    record_methods(statistic, ((explicit_method, "--method"), (args.grid_rate, "--grid-rate"),
+                               (args.degree, "--degree"), (cfg.get("grid"), "[grid]")))
     spec = spec.merged(
         model=args.model, scenario=scenario_fields(args) or None, objective=args.objective,
         design=args.design, bounds=parse_assignments(args.bounds, "--bounds") or None,
@@ -202,19 +218,15 @@ def run(args: argparse.Namespace) -> int:
 
     from .. import designfile, validation
     from ..driver import optimize
-    from ..errors import UsageError
     from ..output import OutputDir, default_out, versions
-    from ..validation import DEFAULT_SEEDS, MAX_SEEDS
+    from ..validation import DEFAULT_SEEDS
     from ..writers import improvement_table, optimum_document, write_optimize_files
 
     prob, method, grid, cfg = resolve(args)
     gopts = global_options(args)
-    if args.validate is not None and not 0 <= args.validate <= MAX_SEEDS:
-        raise UsageError(f"--validate must be a whole number 0..{MAX_SEEDS}, got {args.validate}")
-    if prob.statistic == "stationary" and (args.validate or args.starts is not None
-                                           or args.global_phase == "off"):
-        raise UsageError("--validate, --starts and --global apply to --statistic record only (the "
-                         "stationary optimum is verified by a simulation over a full road period)")
+    if args.validate is not None:
+        validation.check_count(args.validate)
+    record_only(prob.statistic, args.validate, args.starts, args.global_phase == "on")
     rattle = rattle_split(args, cfg)[1]
     start = start_values(args, prob)
     out_dir = args.out if args.out is not None else default_out("optimize")

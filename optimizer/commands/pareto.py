@@ -68,13 +68,13 @@ def run(args: argparse.Namespace) -> int:
 
     from .. import pareto
     from ..errors import UsageError
+    from ..options import check_jobs
     from ..output import OutputDir, default_out, versions
     from .optimize import resolve
 
     cfg = load_config(args, allow_pareto=True)
     tradeoff, points, rng = settings(args, cfg)
-    if args.jobs is not None and args.jobs < 1:
-        raise UsageError(f"--jobs must be >= 1, got {args.jobs}")
+    check_jobs(args.jobs)
     prob, _, grid, _ = resolve(args, allow_pareto=True, cfg=cfg)
     gopts = global_options(args)
     grid_given = args.grid_rate is not None or args.degree is not None or bool(cfg.get("grid"))

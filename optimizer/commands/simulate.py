@@ -7,8 +7,8 @@ from ..options import add_model, add_out, add_scenario
 from ..writers import TIMESERIES_COLUMNS as COLUMNS
 from ..writers import timeseries_columns
 
-__all__ = ["COLUMNS", "DESCRIPTION", "add_arguments", "design_params", "number", "require_finite", "run",
-           "summary_table", "timeseries_columns", "write_plots"]
+__all__ = ["COLUMNS", "DESCRIPTION", "add_arguments", "design_params", "document", "number", "require_finite",
+           "run", "summary_table", "timeseries_columns", "write_files", "write_plots"]
 
 DESCRIPTION = (
     "Simulate the quarter car over a road with the exact LTI time stepper. Writes "
@@ -110,17 +110,65 @@ def design_params(args: argparse.Namespace) -> tuple[dict[str, float], str | Non
     return params, name
 
 
+def document(sim, params, rattle=None, index: int = 0) -> tuple[dict, list]:
+    """``metrics.json`` of a one-design simulation and its validity findings.
+
+    Parameters
+    ----------
+    sim : models.simulate.Simulation
+        The simulation.
+    params : mapping
+        Its vehicle parameters (SI), as recorded.
+    rattle : mapping, optional
+        Travel limits ``rattle_space`` / ``seat_rattle_space`` (m) to check.
+    index : int
+        The design of ``sim`` (0 for a one-design simulation).
+
+    Returns
+    -------
+    (dict, list of models.validity.Finding)
+        The document (its ``warnings`` the findings' records) and the findings.
+
+    Raises
+    ------
+    NonFiniteResult
+        A metric that must be finite is not.
+    """
+    from qcar.models import validity
+    from qcar.models.metrics import flatten, metrics_document
+
+    from ..writers import record
+
+    doc = metrics_document(sim, index)
+    require_finite(doc)
+    findings = validity.sampling(sim.scenario) + validity.physical(flatten(doc), rattle)
+    doc.update(record(sim.model, params, sim.scenario))
+    if rattle:
+        doc["rattle_space"] = dict(rattle)
+    doc["warnings"] = validity.records(findings)
+    return doc, findings
+
+
+def write_files(out, sim, doc: dict) -> None:
+    """``timeseries.csv``, ``metrics.json`` (``doc``) and the plots of a simulation into
+    ``out``, an open :class:`optimizer.output.OutputDir` (the caller commits it)."""
+    from ..output import write_json
+    from ..writers import timeseries_columns, write_csv
+
+    write_csv(timeseries_columns(sim), out.path("timeseries.csv"))
+    write_json(out.path("metrics.json"), doc)
+    write_plots(out, sim)
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``qcar simulate``."""
     import sys
 
     from qcar.models import validity
-    from qcar.models.metrics import flatten, metrics_document
     from qcar.models.simulate import simulate
 
     from ..options import model_and_params, rattle_from, scenario_from
-    from ..output import OutputDir, default_out, write_json
-    from ..writers import record, timeseries_columns, write_csv
+    from ..output import OutputDir, default_out
 
     scenario = scenario_from(args)
     model, params = model_and_params(args, *design_params(args))
@@ -128,16 +176,8 @@ def run(args: argparse.Namespace) -> int:
     out_dir = args.out if args.out is not None else default_out("simulate")
     with OutputDir(out_dir, args.overwrite) as out:
         sim = simulate(model, params, scenario)
-        doc = metrics_document(sim)
-        require_finite(doc)
-        findings = validity.sampling(scenario) + validity.physical(flatten(doc), rattle)
-        doc.update(record(model, params, scenario))
-        if rattle:
-            doc["rattle_space"] = rattle
-        doc["warnings"] = validity.records(findings)
-        write_csv(timeseries_columns(sim), out.path("timeseries.csv"))
-        write_json(out.path("metrics.json"), doc)
-        write_plots(out, sim)
+        doc, findings = document(sim, params, rattle)
+        write_files(out, sim, doc)
         target = out.commit()
     print(f"{model.title}, {scenario.road} at {scenario.speed_kmh:g} km/h for {scenario.duration_s:g} s")
     print(summary_table(doc))

@@ -34,11 +34,10 @@ def run(args: argparse.Namespace) -> int:
     """Run ``qcar study``."""
     import sys
 
-    from ..errors import UsageError
+    from ..options import check_jobs
     from ..study import load_study, run_study
 
-    if args.jobs is not None and args.jobs < 1:
-        raise UsageError(f"--jobs must be >= 1, got {args.jobs}")
+    check_jobs(args.jobs)
     study = load_study(args.file)
     doc = run_study(study, out=args.out, jobs=args.jobs, scheduler=args.scheduler,
                     resume=args.resume, quiet=args.quiet, overwrite=args.overwrite)

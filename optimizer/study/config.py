@@ -372,8 +372,6 @@ def _optimize(ctx: _Ctx, raw: Any, model, scenario: dict, overrides: dict) -> di
     except INPUT_ERRORS as exc:
         raise ctx.fail(f"[optimize]: {exc}") from None
     statistic = spec.statistic
-    if "sigma" in raw and statistic != "stationary":
-        raise ctx.fail("optimize.sigma applies to statistic = \"stationary\" only")
     if statistic == "stationary" and "method" in raw:
         raise ctx.fail("optimize.method applies to statistic = \"record\" only; the stationary "
                        "statistic is solved by its Lyapunov NLP")

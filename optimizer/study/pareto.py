@@ -28,7 +28,7 @@ def run_study(study, out, quiet: bool = False, jobs: int | None = None,
                                scenario=dict(study.scenario), objective=opt["objective"],
                                design=tuple(opt["design"]), bounds=dict(opt["bounds"]),
                                limits=dict(opt["limits"]), statistic=opt.get("statistic", "record"),
-                               sigma=opt.get("sigma", 3.0)))
+                               sigma=opt.get("sigma")))
     grid = Grid(intervals_per_s=float(par.get("intervals_per_s", Grid.intervals_per_s)),
                 degree=int(par.get("degree", Grid.degree)))
     rng = tuple(par["range"]) if par.get("range") else None

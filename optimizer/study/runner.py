@@ -153,7 +153,7 @@ def _optimize_case(model, params: dict, scenario, opt: dict) -> dict[str, Any]:
         spec = ProblemSpec(model=model.name, parameters=dict(params), scenario=scenario,
                            objective=opt["objective"], design=tuple(opt["design"]),
                            bounds=dict(opt["bounds"]), limits=dict(opt["limits"]), method=opt["method"],
-                           statistic=opt.get("statistic", "record"), sigma=opt.get("sigma", 3.0),
+                           statistic=opt.get("statistic", "record"), sigma=opt.get("sigma"),
                            scenarios=opt.get("scenarios"), aggregate=opt.get("aggregate", "mean"))
         prob = resolve(spec)
         res = optimize(prob, method="lyapunov" if prob.statistic == "stationary" else opt["method"],
