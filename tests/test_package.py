@@ -1,9 +1,13 @@
 """The distribution installs one import package, ``qcar``, and never imports a
 top-level ``models`` or ``optimizer`` that happens to be on the path."""
+import math
+import re
 import subprocess
 import sys
 import zipfile
 from pathlib import Path
+
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -39,3 +43,56 @@ def test_cli_ignores_a_foreign_models_package(tmp_path):
     assert r.returncode == 0, r.stderr
     assert (out / "metrics.json").is_file()
     assert "foreign" not in r.stderr
+
+
+def test_every_input_error_is_an_exported_usage_error():
+    """One class for bad input: the models' own errors are qcar.UsageError subclasses, exported
+    from qcar, and the optimizer's UsageError is the same class (every ``except`` still works)."""
+    from qcar.models import errors as model_errors
+    from qcar.optimizer import errors as optimizer_errors
+
+    import qcar
+
+    assert qcar.UsageError is optimizer_errors.UsageError is model_errors.UsageError
+    for name in ("ParameterError", "RoadError", "ScenarioError"):
+        cls = getattr(qcar, name)
+        assert name in qcar.__all__ and cls is getattr(model_errors, name)
+        assert issubclass(cls, qcar.UsageError) and issubclass(cls, ValueError)
+    assert set(optimizer_errors.INPUT_ERRORS) == {qcar.UsageError}
+    assert issubclass(qcar.ValidityWarning, UserWarning) and "ValidityWarning" in qcar.__all__
+
+
+#: Bad values the models reject themselves (parameters, scenario fields, roads): each is a
+#: qcar.UsageError with the command line's message.
+MODEL_BAD = [
+    ({"parameters": {"k2": -1.0}}, "parameter k2 must be >= 0"),
+    ({"parameters": {"ms": 0.0}}, "parameter ms must be > 0"),
+    ({"parameters": {"mu": -5.0}}, "parameter mu"),
+    ({"parameters": {"kt": math.inf}}, "parameter kt must be finite"),
+    ({"parameters": {"b2": math.nan}}, "parameter b2 must be finite"),
+    ({"parameters": {"k22": 1.0}}, "k22"),
+    ({"speed_kmh": -1.0}, "speed_kmh"),
+    ({"speed_kmh": 0.0}, "speed_kmh"),
+    ({"duration_s": 0.0}, "duration_s"),
+    ({"duration_s": -2.0}, "duration_s"),
+    ({"dt": 0.0}, "dt"),
+    ({"dt": 0.5}, "too coarse"),
+    ({"lead_in_s": -1.0}, "lead_in_s"),
+    ({"seed": -1}, "seed"),
+    ({"seed": 1.5}, "seed"),
+    ({"duration_s": 1e9}, "samples"),
+    ({"road": "bogus"}, "unknown road kind 'bogus'"),
+    ({"road": "iso8608:Q"}, "Q"),
+    ({"road": "iso8608"}, "ISO 8608 class"),
+    ({"road": "bump:h=x"}, "bump"),
+    ({"road": "sine:wl=-1"}, "wl must be > 0"),
+    ({"road": "csv:/nonexistent/road.csv"}, "road.csv"),
+]
+
+
+@pytest.mark.parametrize("kwargs,needle", MODEL_BAD, ids=[repr(k) for k, _ in MODEL_BAD])
+def test_model_input_errors_are_usage_errors(kwargs, needle):
+    import qcar
+
+    with pytest.raises(qcar.UsageError, match=re.escape(needle)):
+        qcar.simulate(**kwargs)

@@ -3,6 +3,7 @@ the Python API; a frozen DesignProblem whose road is parsed once; nothing change
 caller's problem."""
 import copy
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -39,6 +40,8 @@ BAD = [
     ("design", ["b1", "m2"], ["m2"]),
     ("limits", {"susp_defl": -1.0}, ["susp_defl", "> 0"]),
     ("bounds", {"b2": [2000.0, 1000.0]}, ["b2", "LO must be < HI"]),
+    # a cross-field rule: a K sigma limit is the stationary statistic's only
+    ("sigma", 2.0, ["--sigma applies to --statistic stationary only"]),
 ]
 
 
@@ -63,7 +66,7 @@ def _cli_args(key, value):
         return [a for k, v in value.items() for a in ("--bounds", f"{k}={v[0]}:{v[1]}")]
     if key == "design":
         return ["--design", ",".join(value)]
-    return [f"--{key}", value]
+    return [f"--{key}", str(value)]
 
 
 @pytest.mark.parametrize("key,value,needles", BAD)
@@ -226,3 +229,20 @@ def test_cached_road_is_the_same_road():
     x = np.linspace(-5, 20, 301)
     np.testing.assert_array_equal(r1.height(x), fresh.height(x))
     assert sc == Scenario(**SHORT_SC) and "_road" not in sc.to_dict()
+
+
+def test_sigma_is_checked_by_validate_with_the_statistic():
+    """The one rule, in ProblemSpec.validate: a K with the record statistic is an error (also
+    K = 3, the stationary default); the stationary statistic takes K = 3 unless given."""
+    from qcar.optimizer.spec import ProblemSpec
+
+    for k in (2.0, 3.0):
+        with pytest.raises(UsageError, match="--sigma applies to --statistic stationary only"):
+            ProblemSpec(sigma=k).validate()
+    assert ProblemSpec(statistic="stationary").validate().sigma == 3.0
+    assert ProblemSpec(statistic="stationary", sigma=2).validate().sigma == 2.0
+    with pytest.raises(UsageError, match="--sigma"):
+        ProblemSpec(statistic="stationary", sigma=0).validate()
+    # a validated record spec, changed and validated again (load cases do so), stays valid
+    spec = ProblemSpec(scenario=dict(SHORT_SC)).validate()
+    assert replace(spec, aggregate="mean").validate().sigma is None

@@ -13,6 +13,10 @@ The Python API (:mod:`qcar.optimizer.api`)::
     front = qcar.pareto("susp_defl", points=5)   # -> Front: .to_frame()
     study = qcar.run_study("studies/paper_variation.toml")   # -> StudyResult
 
+Bad input raises a :class:`qcar.UsageError` (``ParameterError``, ``RoadError`` and
+``ScenarioError`` are its subclasses); each validity finding of a result (its
+``.warnings``) is also a :class:`qcar.ValidityWarning`.
+
 ``import qcar`` stays cheap: these names load their modules (and NumPy, SciPy,
 CasADi) on first use.
 """
@@ -29,8 +33,11 @@ _API = {
     "run_study": "qcar.optimizer.api", "Simulation": "qcar.optimizer.api",
     "OptimizationResult": "qcar.optimizer.api", "Front": "qcar.optimizer.api",
     "StudyResult": "qcar.optimizer.api", "ProblemSpec": "qcar.optimizer.spec",
-    "UsageError": "qcar.optimizer.errors", "Scenario": "qcar.models.scenario",
-    "MODELS": "qcar.models.vehicle",
+    "Scenario": "qcar.models.scenario", "MODELS": "qcar.models.vehicle",
+    # every input error is a UsageError (the CLI's exit status 2); the models' own are its subclasses
+    "UsageError": "qcar.models.errors", "ParameterError": "qcar.models.errors",
+    "RoadError": "qcar.models.errors", "ScenarioError": "qcar.models.errors",
+    "ValidityWarning": "qcar.models.validity",
 }
 
 __all__ = ["__version__", *_API]
