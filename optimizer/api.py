@@ -29,6 +29,7 @@ from __future__ import annotations
 import os
 import warnings as _warnings
 from collections.abc import Mapping
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -92,8 +93,7 @@ def _spec(model: Any, parameters: Any, scenario: Any, scenario_fields: Mapping[s
         data["scenarios"] = list(data["scenarios"])
     spec = ProblemSpec.from_mapping(data)
     vehicle, rattle = split_parameters(spec.parameters)
-    return ProblemSpec(**{**{k: getattr(spec, k) for k in ProblemSpec.keys()},
-                          "parameters": vehicle}).validate(), rattle
+    return replace(spec, parameters=vehicle).validate(), rattle
 
 
 def _grid_keys(grid: Any) -> Any:

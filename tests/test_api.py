@@ -284,3 +284,14 @@ def test_plot_rejects_unknown_signals(short_sim, signals, needle):
 
     with pytest.raises(qcar.UsageError, match=re.escape(needle)):
         short_sim.plot(signals)
+
+
+def test_front_save_writes_the_cli_files(ran, tmp_path, capsys):
+    api_dir = Path(ran["front"].save(tmp_path / "api"))
+    assert run_cli(["pareto", "--tradeoff", "susp_defl_rms", "--points", "3", "--duration", "0.5",
+                    "--lead-in", "0.2", "--jobs", "1", "--quiet", "--out", tmp_path / "cli"]) == 0
+    cli_dir = tmp_path / "cli"
+    assert sorted(p.name for p in api_dir.iterdir()) == sorted(p.name for p in cli_dir.iterdir())
+    for name in ("pareto.json", "pareto.csv"):
+        assert (api_dir / name).read_bytes() == (cli_dir / name).read_bytes(), name
+    assert ran["front"].warnings == json.loads((cli_dir / "pareto.json").read_text())["warnings"]
