@@ -87,8 +87,8 @@ def _spec(model: Any, parameters: Any, scenario: Any, scenario_fields: Mapping[s
     sc = scenario.to_dict() if isinstance(scenario, Scenario) else ({} if scenario is None else scenario)
     if scenario_fields and isinstance(sc, Mapping):
         sc = {**sc, **scenario_fields}
-    data = {"model": model, "parameters": {} if parameters is None else parameters, "scenario": sc,
-            **{k: v for k, v in keys.items() if v is not None}}
+    data = {"parameters": {} if parameters is None else parameters, "scenario": sc,
+            **{k: v for k, v in {"model": model, **keys}.items() if v is not None}}
     if isinstance(data.get("scenarios"), tuple):
         data["scenarios"] = list(data["scenarios"])
     spec = ProblemSpec.from_mapping(data)

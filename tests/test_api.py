@@ -144,18 +144,27 @@ def test_the_readme_examples_warn_only_for_the_stiff_spring(ran):
     assert ran["res"].warnings == [] and ran["front"].warnings == [] and ran["study"].warnings == {}
 
 
-def test_simulation_save_writes_the_cli_files(tmp_path, capsys):
+SAVE_CASES = [
+    (LIFT_OFF, ["--set", "k2=30000", "--road", "bump:h=0.05,l=0.5", "--duration", "1"], "tyre_lift_off"),
+    ({"parameters": {"rattle_space": 0.001}, "duration_s": 0.5, "lead_in_s": 0.2},
+     ["--set", "rattle_space=0.001", "--duration", "0.5", "--lead-in", "0.2"], "rattle_space"),
+]
+
+
+@pytest.mark.parametrize("kwargs,args,code", SAVE_CASES, ids=[c for *_, c in SAVE_CASES])
+def test_simulation_save_writes_the_cli_files(tmp_path, capsys, kwargs, args, code):
     import qcar
 
     with pytest.warns(qcar.ValidityWarning):
-        api = qcar.simulate(**LIFT_OFF).save(tmp_path / "api")
-    assert run_cli(["simulate", "--set", "k2=30000", "--road", "bump:h=0.05,l=0.5", "--duration", "1",
-                    "--out", tmp_path / "cli"]) == 0
+        sim = qcar.simulate(**kwargs)
+    api = sim.save(tmp_path / "api")
+    assert run_cli(["simulate", *args, "--out", tmp_path / "cli"]) == 0
     cli = tmp_path / "cli"
     assert sorted(p.name for p in Path(api).iterdir()) == sorted(p.name for p in cli.iterdir())
     for name in ("metrics.json", "timeseries.csv"):
         assert (Path(api) / name).read_bytes() == (cli / name).read_bytes(), name
-    assert json.loads((cli / "metrics.json").read_text())["warnings"][0]["code"] == "tyre_lift_off"
+    assert code in [w["code"] for w in json.loads((cli / "metrics.json").read_text())["warnings"]]
+    assert sim.warnings == json.loads((cli / "metrics.json").read_text())["warnings"]
 
 
 #: optimum.json holds no wall time (timings.json does): the fields to drop are none, and the
