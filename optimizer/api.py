@@ -118,6 +118,8 @@ class Simulation:
     warnings : list of dict
         The validity records of ``metrics.json`` (tyre lift-off, travel,
         aliasing), empty when the run is valid.
+    findings : list of models.validity.Finding
+        The same, as the records' objects.
     raw : models.simulate.Simulation
         The simulator's own result (arrays with a leading design axis).
     """
@@ -420,6 +422,8 @@ class Front:
         The verified, non-dominated points.
     warnings : list of dict
         The validity records of ``pareto.json``.
+    findings : list of models.validity.Finding
+        The same, as the records' objects.
     raw : optimizer.pareto.front.Front
         The sweep's own result.
     """
@@ -471,7 +475,7 @@ class Front:
                 + (f", {len(self.warnings)} warning(s)" if self.warnings else "") + ")")
 
 
-def pareto(tradeoff: str, points: int = 15, range: tuple[float, float] | None = None,  # noqa: A002
+def pareto(tradeoff: str, points: int | None = None, range: tuple[float, float] | None = None,  # noqa: A002
            jobs: int | None = None, model: str = DEFAULT_MODEL,
            parameters: Mapping[str, Any] | None = None,
            scenario: Scenario | Mapping[str, Any] | None = None, objective: str | None = None,
@@ -481,7 +485,7 @@ def pareto(tradeoff: str, points: int = 15, range: tuple[float, float] | None = 
            **scenario_fields: Any) -> Front:
     """The trade-off front of the objective against constraint ``tradeoff``, as ``qcar pareto``.
 
-    ``points``, ``range`` (``(lo, hi)`` in the trade-off's unit; default found
+    ``points`` (default 15), ``range`` (``(lo, hi)`` in the trade-off's unit; default found
     automatically), ``jobs`` (None: 2, or 1 on one CPU; else >= 1) and ``method``
     (``"shooting"``, the default for one record, ``"collocation"`` or ``"nsga2"``;
     a ``grid`` means collocation) as the command's options; the other arguments
@@ -489,12 +493,13 @@ def pareto(tradeoff: str, points: int = 15, range: tuple[float, float] | None = 
     ``warnings`` are also raised as :class:`ValidityWarning`.
     """
     from .pareto.methods import compute_front, front_method
-    from .pareto.settings import check_settings
+    from .pareto.settings import DEFAULT_POINTS, check_settings
 
     jobs = check_jobs(jobs)
     spec, _ = _spec(model, parameters, scenario, scenario_fields, objective=objective, design=design,
                     bounds=bounds, limits=limits, grid=_grid_keys(grid))
-    tradeoff, points, rng = check_settings(tradeoff, points, range, spec.model, dict(spec.limits))
+    tradeoff, points, rng = check_settings(tradeoff, DEFAULT_POINTS if points is None else points, range,
+                                           spec.model, dict(spec.limits))
     prob = resolve(spec)
     chosen = front_method(method, prob, grid is not None)  # an unknown method before the sweep
     front = Front(compute_front(prob, tradeoff, points, rng, chosen, grid_of(spec.grid), jobs=jobs,
