@@ -1,7 +1,10 @@
 """Response metrics of a simulation, in the layout of ``metrics.json``.
 
 Every value is SI; "max" is the maximum absolute value over 0 <= t <= T and
-"rms" is ``sqrt(1/T int y^2 dt)``.
+"rms" is ``sqrt(1/T int y^2 dt)``. One value is one-sided: the tyre's
+``lift_off_ratio``, ``max f / W`` of the dynamic tyre force ``f = kt (x3 - xr)
++ bt (x3' - xr')``, which acts -f on the wheel, so the road pushes with
+``W - f`` and the tyre leaves the road at a ratio of 1.
 """
 from __future__ import annotations
 
@@ -32,6 +35,7 @@ METRIC_UNITS = {
     "suspension_defl_max": "m", "suspension_defl_rms": "m",
     "tire_defl_max": "m", "tire_defl_rms": "m", "tire_load_max": "N",
     "tire_load_rms": "N", "tire_load_ratio_max": "-",
+    "tire_lift_off_ratio": "-",
     "stationary_seat_wrms": "m/s^2", "stationary_seat_acc_rms": "m/s^2",
     "stationary_seat_defl_rms": "m", "stationary_susp_defl_rms": "m",
     "stationary_tire_load_rms": "N",
@@ -46,7 +50,7 @@ METRIC_COLUMNS = (
     "seat_suspension_defl_max", "seat_suspension_defl_rms",
     "suspension_defl_max", "suspension_defl_rms",
     "tire_defl_max", "tire_defl_rms", "tire_load_max", "tire_load_rms", "tire_load_ratio_max",
-    "tire_static_load",
+    "tire_lift_off_ratio", "tire_static_load",
 )
 STATIONARY_COLUMNS = ("stationary_seat_wrms", "stationary_seat_acc_rms", "stationary_seat_defl_rms",
                       "stationary_susp_defl_rms", "stationary_tire_load_rms")
@@ -90,6 +94,8 @@ def batch_metrics(sim: Simulation) -> dict[str, np.ndarray]:
         "tire_load_max": _mx(s["tire_force"]), "tire_load_rms": comfort.rms(s["tire_force"], dt),
     }
     out["tire_load_ratio_max"] = out["tire_load_max"] / sim.static_load
+    # one-sided: the unloading side only (+W lifts the tyre off; -W is twice the static load)
+    out["tire_lift_off_ratio"] = s["tire_force"].max(axis=-1) / sim.static_load
     return out
 
 
@@ -174,7 +180,7 @@ def metrics_document(sim: Simulation, index: int = 0) -> dict:
         "seat_suspension": {k: _f(flat[f"seat_suspension_{k}"]) for k in ("defl_max", "defl_rms")},
         "suspension": {k: _f(flat[f"suspension_{k}"]) for k in ("defl_max", "defl_rms")},
         "tire": {k: _f(flat[f"tire_{k}"]) for k in
-                 ("defl_max", "defl_rms", "load_max", "load_rms", "load_ratio_max")},
+                 ("defl_max", "defl_rms", "load_max", "load_rms", "load_ratio_max", "lift_off_ratio")},
     }
     doc["tire"]["static_load"] = float(sim.static_load[index])
     params = {k: float(np.broadcast_to(v, (sim.n_designs,))[index]) for k, v in sim.params.items()}

@@ -7,8 +7,13 @@ command reports the same plain records (:class:`Finding`): one stderr line
 each (:func:`lines`) and a ``warnings`` list in its JSON files
 (:func:`records`), or a column in ``cases.csv`` (:func:`column`).
 
-Tyre lift-off is also a hard limit of the optimizer: a design whose peak
-tyre-load ratio reaches :data:`LIFT_OFF` is never ``optimal``.
+Tyre lift-off is one-sided. The dynamic tyre force ``f = kt (x3 - xr) + bt
+(x3' - xr')`` acts -f on the wheel, so the road pushes with ``W - f`` and the
+tyre leaves the road when ``f`` reaches +W (the unloading side); a force of -W
+only doubles the load. The measure is the unloading ratio ``max f / W``
+(``tire_lift_off_ratio``), not the road-holding ``max |f| / W``. Lift-off is
+also a hard limit of the optimizer: a design whose unloading ratio reaches
+:data:`LIFT_OFF` is never ``optimal``.
 """
 from __future__ import annotations
 
@@ -21,7 +26,8 @@ from . import weighting
 from .road import BumpRoad, ISO8608Road, ProfileRoad, SineRoad
 from .scenario import Scenario
 
-#: Peak dynamic tyre force over the static wheel load at which the tyre leaves the road (-).
+#: Peak unloading dynamic tyre force (max f, one-sided) over the static wheel load at which
+#: the tyre leaves the road (-).
 LIFT_OFF = 1.0
 
 #: Optional travel limits, given like vehicle parameters (``--set``, ``[parameters]``), in m:
@@ -81,7 +87,7 @@ def physical(flat: Mapping[str, Any], rattle: Mapping[str, float] | None = None,
     Parameters
     ----------
     flat : mapping
-        ``tire_load_ratio_max`` (-) and, for rattle checks,
+        ``tire_lift_off_ratio`` (-, the one-sided unloading ratio) and, for rattle checks,
         ``suspension_defl_max`` / ``seat_suspension_defl_max`` (m).
     rattle : mapping, optional
         :data:`RATTLE_PARAMETERS` limits (m).
@@ -89,13 +95,13 @@ def physical(flat: Mapping[str, Any], rattle: Mapping[str, float] | None = None,
         Prefix naming the design (``"optimal design: "``).
     """
     out = []
-    ratio = flat.get("tire_load_ratio_max")
+    ratio = flat.get("tire_lift_off_ratio")
     if ratio is not None and math.isfinite(float(ratio)) and float(ratio) >= LIFT_OFF:
         out.append(Finding(
             "tyre_lift_off",
-            f"{who}peak dynamic tyre load is {float(ratio):.3g} x the static wheel load: the tyre "
-            "lifts off the road, where the linear model (a tyre that pulls on the road) is not valid",
-            float(ratio), LIFT_OFF))
+            f"{who}peak unloading dynamic tyre force is {float(ratio):.3g} x the static wheel load: "
+            "the tyre lifts off the road, where the linear model (a tyre that pulls on the road) "
+            "is not valid", float(ratio), LIFT_OFF))
     for name, key in RATTLE_PARAMETERS.items():
         lim = (rattle or {}).get(name)
         val = flat.get(key)
@@ -109,13 +115,13 @@ def physical(flat: Mapping[str, Any], rattle: Mapping[str, float] | None = None,
 
 
 #: The optimizer's measure names (``optimum.json`` ``measures``) as flat metric keys.
-MEASURE_KEYS = {"tire_load": "tire_load_ratio_max", "susp_defl": "suspension_defl_max",
+MEASURE_KEYS = {"lift_off": "tire_lift_off_ratio", "susp_defl": "suspension_defl_max",
                 "seat_defl": "seat_suspension_defl_max"}
 
 
 def from_measures(measures: Mapping[str, Any], rattle: Mapping[str, float] | None = None,
                   who: str = "") -> list[Finding]:
-    """:func:`physical` on the optimizer's measures (``tire_load``, ``susp_defl``, ``seat_defl``)."""
+    """:func:`physical` on the optimizer's measures (``lift_off``, ``susp_defl``, ``seat_defl``)."""
     return physical({MEASURE_KEYS[k]: v for k, v in measures.items() if k in MEASURE_KEYS}, rattle, who)
 
 

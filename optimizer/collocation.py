@@ -14,7 +14,8 @@ defects, quadratures and path-constraint values form an SX Function that is
 * The Wk filter states are in the transcription, so the objective is the
   ISO weighted r.m.s. itself, ``sqrt(1/T int a_w^2 dt)`` by Radau quadrature.
 * Peak constraints hold at every collocation point of 0 <= t <= T, as
-  ``value / limit`` in [-1, 1]; the limits are NLP *parameters*, so a
+  ``value / limit`` in [-1, 1] (a one-sided peak, ``lift_off``, below 1
+  only); the limits are NLP *parameters*, so a
   Pareto sweep changes them without rebuilding anything.
 * Design variables are scaled by their nominal values, states by the
   nominal trajectory's peaks, defects by the same state scales, and the
@@ -374,9 +375,10 @@ class Transcription:
         n_eq = self.nx * d * k + np_ * (k - 1) + nq * k
         lbg, ubg = [np.zeros(n_eq)], [np.zeros(n_eq)]
         npts = self.k_eval * d
-        for i, _c in enumerate(self.peak_names):
+        for i, c in enumerate(self.peak_names):
             g_parts.append(ca.vec(path[i, :]) / par[i])
-            lbg.append(-np.ones(npts))
+            # a one-sided peak (lift_off: +f / W) has no lower bound
+            lbg.append(np.full(npts, -np.inf) if CONSTRAINTS[c].one_sided else -np.ones(npts))
             ubg.append(np.ones(npts))
         final = acc[:, k - 1] * ca.DM(self.aux_scale)
         vals = {}
@@ -412,7 +414,8 @@ class Transcription:
         # parameter input is there because the grid map's outputs share its inputs
         self._measures = ca.Function("measures", [w, ca.vertcat(par, pstart)], [
             ca.vertcat(*[vals[n] for n in quad_names]) if quad_names else ca.MX(0, 1),
-            ca.vertcat(*[ca.mmax(ca.fabs(path[i, :])) for i in range(len(self.peak_names))])
+            ca.vertcat(*[ca.mmax(path[i, :] if CONSTRAINTS[c].one_sided else ca.fabs(path[i, :]))
+                         for i, c in enumerate(self.peak_names)])
             if self.peak_names else ca.MX(0, 1)])
         self._quad_names = quad_names
         lb = np.concatenate([self.lbp, np.full(nq + nxc, -np.inf)])

@@ -11,10 +11,13 @@ Status rules (never optimistic):
 """
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field, replace
+from functools import partial
 from typing import Any
 
+import numpy as np
 from qcar.models.simulate import Simulation
 from qcar.models.validity import LIFT_OFF
 
@@ -23,7 +26,7 @@ from .backoff import over, solve_with_backoff
 from .collocation import Grid
 from .errors import UsageError
 from .methods import make_method
-from .objectives import measure_simulation
+from .objectives import CONSTRAINTS, applies, measure_simulation
 from .problem import MEASURES, DesignProblem
 from .solution import Solution
 
@@ -111,18 +114,31 @@ class OptimizationResult(VerifiedResult):
     extra: dict[str, Any] = field(default_factory=dict)
 
 
-def cap_lift_off(problem: DesignProblem, tolerance: float = TOLERANCE) -> DesignProblem:
-    """The problem with its tyre-load limit held below lift-off, whatever the user or the
-    nominal design set (the same problem when it already is).
+#: ``limit_source`` of the lift-off hard limit in ``optimum.json``.
+LIFT_OFF_SOURCE = "lift-off (hard limit)"
 
-    A linear tyre that pulls on the road is not valid beyond a ratio of 1, so
-    the limit is at most ``LIFT_OFF / (1 + tolerance)``: within the
-    re-simulation tolerance the optimum stays below 1, and :func:`classify`
-    rejects any design at or above it.
+
+def hold_lift_off(problem: DesignProblem, tolerance: float = TOLERANCE) -> DesignProblem:
+    """The problem with the one-sided lift-off hard limit ``lift_off`` (``max f / W``)
+    at most ``LIFT_OFF / (1 + tolerance)`` (the same problem when it already is, or
+    when the model has no tyre force).
+
+    The tyre leaves the road when the dynamic tyre force reaches +W on its
+    unloading side (:mod:`models.validity`), where a linear tyre that pulls on
+    the road is not valid; so within the re-simulation tolerance the optimum
+    stays below 1, and :func:`classify` rejects any design at or above it. The
+    symmetric ``tire_load`` limit (``max |f| / W``, road holding) is separate and
+    not capped: a compression peak above W is a heavy load, not a lift-off.
+    Under the stationary statistic the hard limit is ``K sigma`` of the tyre
+    force, and is left out where that is unbounded (tyre damping).
     """
+    if not applies("lift_off", problem.model):
+        return problem
+    if problem.statistic == "stationary" and float(problem.base.get("bt", 0.0)) > 0:
+        return problem
     cap = LIFT_OFF / (1.0 + tolerance)
-    if problem.limits.get("tire_load", 0.0) > cap:
-        return problem.with_limits({"tire_load": cap}, {"tire_load": "lift-off (hard limit)"})
+    if problem.limits.get("lift_off", math.inf) > cap:
+        return problem.with_limits({"lift_off": cap}, {"lift_off": LIFT_OFF_SOURCE})
     return problem
 
 
@@ -133,16 +149,17 @@ def classify(converged: bool, solver_status: str, resim: dict[str, float],
     ``optimal`` only when the solver converged and every limit holds on exact
     re-simulation within ``tolerance`` (relative); ``infeasible`` when the
     solver reports infeasibility or stopped with a limit violated; ``failed``
-    otherwise. Never optimistic. A design whose tyre lifts off (peak tyre-load
-    ratio >= 1) is never ``optimal``, whatever the limits.
+    otherwise. Never optimistic. A design whose tyre lifts off (one-sided
+    unloading ratio ``lift_off`` = max f / W >= 1) is never ``optimal``, whatever
+    the limits.
     """
     excess = {c: resim[c] / lim - 1.0 for c, lim in limits.items()}
     violated = [c for c, e in excess.items() if e > tolerance]
-    lift = resim.get("tire_load")
+    lift = resim.get("lift_off")
     if converged and not violated and lift is not None and lift >= LIFT_OFF:
-        return "failed", (f"the tyre lifts off the road (peak tyre-load ratio {lift:.3g} >= 1) on "
+        return "failed", (f"the tyre lifts off the road (unloading ratio max f/W {lift:.3g} >= 1) on "
                           "exact re-simulation: the linear model is not valid there, and lift-off is "
-                          "a hard limit; tighten --limit tire_load or choose a smoother road")
+                          "a hard limit; choose a smoother road or a lower speed")
     if converged and not violated:
         return "optimal", "converged; the re-simulated design meets every limit"
     if converged:
@@ -222,6 +239,97 @@ def calibrated_limits(limits: dict[str, float], solver: dict[str, float],
     return out
 
 
+#: Starts of the infeasibility search per violated limit: the nominal design and the
+#: screened designs of smallest measure under the other limits.
+INFEASIBILITY_STARTS = 2
+
+
+def _amount(value: float, unit: str) -> str:
+    return f"{value:.5g}" + ("" if unit == "-" else f" {unit}")
+
+
+def infeasibility_search(problem: DesignProblem, cloud: globalsearch.Cloud,
+                         tolerance: float = TOLERANCE
+                         ) -> tuple[dict[str, Any], globalsearch.Candidate] | None:
+    """The tightest reachable value of each violated limit, when the screen found no design.
+
+    For each limit that neither the nominal design nor any screened design meets
+    (or, if each is met by some design, those the least violating design
+    breaks), the exact epigraph search of the front's tight end
+    (:func:`optimizer.frontseed.tightest_exact`: minimise the measure with every
+    sample constrained and the other limits held, SLSQP on the exact simulator)
+    runs from :data:`INFEASIBILITY_STARTS` starts side by side: the nominal design
+    and the screened designs of smallest measure under the other limits.
+
+    Returns
+    -------
+    (record, candidate) or None
+        ``None`` when the search does not show the limits out of reach: some
+        start reached a violated limit within ``tolerance`` with the others
+        held (a design within every limit exists), or no start held the other
+        limits (nothing to claim); the local solves then run as usual. Else the
+        ``optimum.json`` ``infeasibility`` record {limit, unit, value,
+        tightest_found, starts, design} of the limit farthest out of reach
+        (with ``searched``, every limit's, when there are several), and the
+        design it came from as a candidate, measured exactly.
+    """
+    from . import frontseed, lockstep
+
+    limits = problem.limits
+    names = problem.design
+    nominal = {n: float(min(max(problem.base[n], problem.bounds[n][0]), problem.bounds[n][1]))
+               for n in names}
+    gap = {c: float(np.min(cloud.measures[c]) / lim - 1.0) for c, lim in limits.items()}
+    violated = [c for c, lim in limits.items()
+                if gap[c] > globalsearch.FEASIBLE_EXCESS
+                and problem.nominal[c] / lim - 1.0 > globalsearch.FEASIBLE_EXCESS]
+    if not violated:  # each limit alone is met somewhere, all at once nowhere
+        i = int(np.argmin(cloud.excess(limits)))
+        violated = [c for c, lim in limits.items()
+                    if cloud.measures[c][i] / lim - 1.0 > globalsearch.FEASIBLE_EXCESS]
+    found = []
+    stats = lockstep.Stats()  # the searches' simulations, for solver.simulations
+    for c in violated:
+        others = {k: v for k, v in limits.items() if k != c}
+        by_measure = replace(problem, objective=((c, 1.0),))
+        starts = [d for d, _ in frontseed.starts_for(cloud, by_measure, others, INFEASIBILITY_STARTS - 1,
+                                                     [nominal])]
+        # side by side, one batched simulation a round (optimizer.lockstep)
+        runs = lockstep.run([partial(frontseed.tightest_exact, problem, others, c, d) for d in starts],
+                            stats)
+        held = [(value, design) for value, design, ok in runs if ok]
+        if not held:
+            return None  # no start held the other limits: no claim
+        value, design = min(held, key=lambda vd: vd[0])
+        if value <= limits[c] * (1.0 + tolerance):
+            return None  # within this limit and the others: the problem is feasible
+        found.append({"limit": c, "unit": CONSTRAINTS[c].unit, "value": limits[c],
+                      "tightest_found": value, "starts": len(starts), "design": design})
+    if not found:
+        return None
+    record = dict(max(found, key=lambda r: r["tightest_found"] / r["value"]))
+    if len(found) > 1:
+        record["searched"] = found
+    # the design it came from, measured exactly: what the run reports as its last point
+    design = record["design"]
+    meas = problem.evaluate(design)
+    sol = Solution(success=False, status="infeasible (epigraph search on the exact simulator)",
+                   values=dict(design), measures=meas, objective=problem.objective_value(meas),
+                   iterations=0, wall_s=0.0, evaluations=stats.designs + 1)
+    exc = max((meas[k] / v - 1.0 for k, v in limits.items()), default=0.0)
+    return record, globalsearch.Candidate(sol, dict(nominal), "infeasibility search",
+                                          sol.objective, exc)
+
+
+def infeasibility_message(record: dict[str, Any]) -> str:
+    """``no design found with susp_defl <= 0.012 m; the tightest found is 0.014615 m with
+    the other limits held`` (one clause per searched limit), and what to do."""
+    parts = [f"no design found with {r['limit']} <= {_amount(r['value'], r['unit'])}; the tightest "
+             f"found is {_amount(r['tightest_found'], r['unit'])} with the other limits held"
+             for r in record.get("searched", [record])]
+    return "; ".join(parts) + " (loosen that limit or widen --bounds)"
+
+
 def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | None = None,
              tolerance: float = TOLERANCE, starts: int = globalsearch.DEFAULT_STARTS,
              global_phase: bool = True, validate: int = 0,
@@ -270,13 +378,18 @@ def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | N
         raise UsageError(f"unknown method '{method}' (collocation, shooting)")
     t0 = time.perf_counter()
     extra: dict[str, Any] = {}
-    problem = cap_lift_off(problem, tolerance)
+    problem = hold_lift_off(problem, tolerance)
     # a user's start (qcar optimize --start) replaces the global phase
-    gs = (globalsearch.search(problem, starts) if global_phase and method != "lyapunov" and not start
-          else None)
+    gs = (globalsearch.search(problem, starts, infeasible=partial(infeasibility_search, problem,
+                                                                  tolerance=tolerance))
+          if global_phase and method != "lyapunov" and not start else None)
     if gs is not None:
         extra["global"] = {k: v for k, v in gs.describe().items() if k != "wall_s"}  # timings.json
         extra["global_s"] = gs.wall_s
+    if gs is not None and gs.infeasibility is not None:
+        # the screen and the epigraph search found the limits out of reach: said in seconds,
+        # before any long local solve (nothing is built)
+        return _infeasible(problem, gs, method, tolerance, extra, t0)
     # every exact simulation of a design, every output signal: the back-off's checks and
     # the verification share them, and the files are written from them
     sims: dict[tuple, Any] = {}
@@ -374,6 +487,20 @@ def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | N
     fields_.update(status=status, message=msg)
     return OptimizationResult(**fields_, method=method, wall_s=time.perf_counter() - t0,
                               build_s=m.build_s, nlp_variables=m.nlp_variables, extra=extra)
+
+
+def _infeasible(problem: DesignProblem, gs: globalsearch.GlobalSearch, method: str, tolerance: float,
+                extra: dict[str, Any], t0: float) -> OptimizationResult:
+    """The ``infeasible`` result of a global phase whose infeasibility search found the
+    limits out of reach: the design of the tightest value found, verified exactly."""
+    sol = gs.best.solution
+    extra.update(infeasibility=gs.infeasibility, solution=sol, backoff_rounds=0,
+                 result_from="global phase (infeasibility search)", simulations=gs.simulations)
+    res = verify(problem, sol, tolerance)
+    fields_ = {k: getattr(res, k) for k in VerifiedResult.__dataclass_fields__}
+    fields_.update(status="infeasible", message=infeasibility_message(gs.infeasibility))
+    return OptimizationResult(**fields_, method=method, wall_s=time.perf_counter() - t0,
+                              build_s=0.0, nlp_variables=0, extra=extra)
 
 
 def _design_key(values) -> tuple:

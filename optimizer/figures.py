@@ -68,8 +68,13 @@ def road_profile(path: Path, scenario) -> None:
 
 def with_limits(path: Path, t: np.ndarray, series: Sequence[tuple[str, np.ndarray]], ylabel: str,
                 title: str, limit: float | None = None, limit_label: str = "limit",
-                lift_off: float | None = None) -> None:
-    """Time series with the ±limit lines and, for tyre forces, the lift-off line at ``lift_off``."""
+                lift_off: float | None = None,
+                lift_label: str = "lift-off (dynamic force = +static load)") -> None:
+    """Time series with the ±limit lines and, for the tyre, the lift-off line at ``lift_off``.
+
+    The lift-off line is on the unloading side: the dynamic tyre force acts -f on
+    the wheel, so the tyre leaves the road at f = +W (a tyre deflection of +W/kt).
+    """
     fig, ax = plots.subplots(figsize=(7, 3.4))
     for label, y in series:
         plots.line(ax, t, y, label=label, lw=0.9)
@@ -77,7 +82,7 @@ def with_limits(path: Path, t: np.ndarray, series: Sequence[tuple[str, np.ndarra
         ax.axhline(limit, label=f"±{limit_label}", **LIMIT_STYLE)
         ax.axhline(-limit, **LIMIT_STYLE)
     if lift_off is not None:
-        ax.axhline(lift_off, label="lift-off (dynamic force = −static load)", **LIFT_STYLE)
+        ax.axhline(lift_off, label=lift_label, **LIFT_STYLE)
     ax.set_xlabel("time t (s)")
     ax.set_ylabel(ylabel)
     ax.set_title(title)

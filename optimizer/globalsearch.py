@@ -27,6 +27,7 @@ shooting, not a genetic algorithm.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import partial
 from typing import Any
@@ -112,6 +113,9 @@ class GlobalSearch:
     seed: int = SEED
     screen_best: dict[str, Any] = field(default_factory=dict)
     cloud: Cloud | None = None
+    #: What the ``infeasible`` hook of :func:`search` returned when no design of the
+    #: screen met the limits and it found none either (then no local solve ran).
+    infeasibility: Any = None
 
     @property
     def best(self) -> Candidate:
@@ -212,7 +216,8 @@ def best_first(cands: list[Candidate]) -> list[Candidate]:
 
 
 def search(problem: DesignProblem, starts: int = DEFAULT_STARTS, screen: int | None = None,
-           seed: int = SEED) -> GlobalSearch:
+           seed: int = SEED, infeasible: Callable[[Cloud], tuple[Any, Candidate] | None] | None = None
+           ) -> GlobalSearch:
     """Global phase of ``problem``: Sobol screen, then multi-start SLSQP.
 
     Parameters
@@ -226,6 +231,13 @@ def search(problem: DesignProblem, starts: int = DEFAULT_STARTS, screen: int | N
         up to a power of two (0 with a single start: nominal only).
     seed : int
         Seed of the scrambled Sobol sample.
+    infeasible : callable, optional
+        ``infeasible(cloud) -> (record, candidate) or None``, called when neither
+        the nominal design nor any screened one meets every limit: a cheap
+        search for the tightest values reachable (the driver's). When it
+        returns a record, the search ends there, before any local solve, with
+        that ``candidate`` (the design it came from) and the record as
+        :attr:`GlobalSearch.infeasibility`.
 
     Returns
     -------
@@ -249,6 +261,18 @@ def search(problem: DesignProblem, starts: int = DEFAULT_STARTS, screen: int | N
         best_screen = {"parameters": cloud.design(i0),
                        "objective": float(cloud.objective(problem.objective)[i0]),
                        "max_excess": float(cloud.excess(problem.limits)[i0])}
+        nominal_holds = all(problem.nominal[c] / lim - 1.0 <= FEASIBLE_EXCESS
+                            for c, lim in problem.limits.items())
+        if infeasible is not None and not nominal_holds and best_screen["max_excess"] > FEASIBLE_EXCESS:
+            # nothing screened meets the limits: ask for the tightest reachable values
+            # before the (long) local solves
+            found = infeasible(cloud)
+            if found is not None:
+                record, cand = found
+                return GlobalSearch(candidates=[cand], screened=len(cloud.designs), starts=0,
+                                    simulations=sh.evaluations + cand.solution.evaluations,
+                                    wall_s=time.perf_counter() - t0, seed=seed, screen_best=best_screen,
+                                    cloud=cloud, infeasibility=record)
         for i in cloud.ranked(problem.objective, problem.limits, starts - 1, problem.bounds, [nominal]):
             chosen.append((cloud.designs[i], "sobol"))
     # the local solves side by side, one batched simulation a round (the same

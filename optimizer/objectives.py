@@ -5,7 +5,9 @@ Each is a reduction of one signal over the evaluated window 0 <= t <= T:
 * objectives: ``(c int s^p dt)^(1/p)`` with ``c = 1/T`` (r.m.s., p = 2) or
   ``c = 1`` (VDV, p = 4);
 * constraints: the peak ``max |s|`` or the r.m.s. of a signal, divided by a
-  normaliser (the static wheel load for tyre load).
+  normaliser (the static wheel load for tyre load), or the one-sided peak
+  ``max s`` (``lift_off``: the tyre force on its unloading side, +W of static
+  load lifts the tyre off the road).
 
 The same table serves the collocation transcription (symbolic signals at
 collocation points) and the exact re-simulation (sampled signals).
@@ -32,6 +34,11 @@ class Measure:
     metric: str        # the flattened metrics.json column it equals
     per_static_load: bool = False
     help: str = ""
+    one_sided: bool = False  # a peak of +s only (max s), not of |s|
+
+    def peak(self, y):
+        """The peak of a sampled signal: ``max s`` when one-sided, else ``max |s|``."""
+        return np.max(y, axis=-1) if self.one_sided else np.max(np.abs(y), axis=-1)
 
     def from_samples(self, y: np.ndarray, dt: float, static_load: float = 1.0) -> float:
         """Value of the measure on a sampled signal (trapezoidal integral)."""
@@ -39,7 +46,7 @@ class Measure:
         if self.per_static_load:
             y = y / static_load
         if self.power == 0:
-            return float(np.max(np.abs(y)))
+            return float(self.peak(y))
         yp = y ** self.power
         integral = dt * (yp.sum() - 0.5 * (yp[0] + yp[-1]))
         if self.per_time:
@@ -64,7 +71,12 @@ CONSTRAINTS: dict[str, Measure] = {m.name: m for m in (
     Measure("seat_defl", "seat_defl", 0, False, "m", "seat_suspension_defl_max",
             help="peak |x1 - x2|"),
     Measure("tire_load", "tire_force", 0, False, "-", "tire_load_ratio_max", True,
-            help="peak |dynamic tyre force| / static wheel load (1 = tyre lifts off)"),
+            help="peak |dynamic tyre force| / static wheel load (road holding)"),
+    # the model's tyre force kt (x3 - xr) + bt (x3' - xr') acts -f on the wheel: the road
+    # pushes with W - f, so the tyre leaves the road where f reaches +W (not -W)
+    Measure("lift_off", "tire_force", 0, False, "-", "tire_lift_off_ratio", True,
+            help="peak unloading dynamic tyre force max(f) / static wheel load (1 = the tyre "
+                 "leaves the road)", one_sided=True),
     Measure("susp_defl_rms", "susp_defl", 2, True, "m", "suspension_defl_rms",
             help="r.m.s. x2 - x3"),
     Measure("seat_defl_rms", "seat_defl", 2, True, "m", "seat_suspension_defl_rms",

@@ -60,7 +60,8 @@ class Shooting:
 
     def _f_and_c(self, thetas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Objective and constraints ``>= 0`` of each design: a peak limit is one
-        constraint per sample (``1 - |s_k| / limit``), which keeps them smooth."""
+        constraint per sample (``1 - |s_k| / limit``, or ``1 - s_k / limit`` for a
+        one-sided peak), which keeps them smooth."""
         sim = self._simulate(thetas)
         dt = sim.scenario.dt
         table = {**OBJECTIVES, **CONSTRAINTS}
@@ -73,7 +74,8 @@ class Shooting:
             m = CONSTRAINTS[c]
             sig = sim.signals[m.signal] / (sim.static_load[:, None] if m.per_static_load else 1.0)
             if m.power == 0:
-                parts.append(1.0 - np.abs(sig) / lim)
+                # a one-sided peak (lift_off: max f / W) constrains +s only
+                parts.append(1.0 - (sig if m.one_sided else np.abs(sig)) / lim)
             else:
                 ms = np.array([m.from_samples(sig[i], dt) for i in range(thetas.shape[0])])
                 parts.append((1.0 - (ms / lim) ** 2)[:, None])

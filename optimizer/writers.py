@@ -141,6 +141,9 @@ def optimum_document(res: OptimizationResult, versions: dict[str, str] | None = 
     }
     if prob.statistic == "record":
         doc["validation"] = res.extra.get("validation")
+    if "infeasibility" in res.extra:
+        # what the infeasibility search found: the tightest value of a limit out of reach
+        doc["infeasibility"] = res.extra["infeasibility"]
     if "cases" in res.extra:
         from .multicase import add_cases
 
@@ -235,7 +238,7 @@ def write_comparison_plots(out, nominal, optimal, problem) -> None:
                         [(ln, nominal.signals["tire_force"][0]), (lo, optimal.signals["tire_force"][0])],
                         "dynamic tyre force (N)", "Dynamic tyre force",
                         None if lim is None else lim * static, "limit tire_load x static load",
-                        lift_off=-static)
+                        lift_off=static)  # unloading side: the road pushes with W - f
     figures.transmissibility(out.path("weighted_transmissibility.png"), problem.model,
                              [("nominal", nominal.params), ("optimal", optimal.params)])
     figures.acceleration_psd(out.path("seat_acceleration_psd.png"), problem.model,

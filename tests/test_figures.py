@@ -48,7 +48,10 @@ def test_optimize_plots_carry_limits_lift_off_and_aw(tmp_path, cli, drawn):
     lim = {c["name"]: c["limit"] for c in doc["constraints"]}
     static = (78 + 325 + 45) * G0
     tf = flat_levels(drawn["tire_force.png"])
-    assert tf == pytest.approx(sorted([-lim["tire_load"] * static, lim["tire_load"] * static, -static]))
+    # the lift-off line on the unloading side: the road pushes the wheel with W - f
+    assert tf == pytest.approx(sorted([-lim["tire_load"] * static, lim["tire_load"] * static, static]))
+    lift = [y[0] for label, _, y in drawn["tire_force.png"]["lines"] if label.startswith("lift-off")]
+    assert lift == pytest.approx([static])
     sd = flat_levels(drawn["suspension_deflection.png"])
     assert sd == pytest.approx([-lim["susp_defl"] * 1e3, lim["susp_defl"] * 1e3])
     legend = " ".join(drawn["seat_acceleration.png"]["legend"])
@@ -56,6 +59,18 @@ def test_optimize_plots_carry_limits_lift_off_and_aw(tmp_path, cli, drawn):
     assert f"a_w {doc['objective']['optimal']:.3f}" in legend
     for name in ("seat_acceleration_psd.png", "road_psd.png", "weighted_transmissibility.png"):
         assert name in drawn and (out / name).is_file()
+
+
+def test_tyre_deflection_lift_off_line_is_on_the_unloading_side(tmp_path, cli, drawn):
+    """On the 5 cm bump the tyre deflection x3 - xr reaches the lift-off line +W/kt (the
+    tyre force kt (x3 - xr) = +W); its compression side (-1.6 W/kt) carries no line."""
+    code, _, _ = cli("simulate", "--road", "bump:h=0.05,l=0.5", "--duration", "2", "--out", tmp_path / "b")
+    assert code == 0
+    fig = drawn["tire_deflection.png"]
+    (level,) = [y[0] for label, _, y in fig["lines"] if label.startswith("lift-off")]
+    assert level == pytest.approx((78 + 325 + 45) * G0 / 190000.0 * 1e3)  # mm
+    (defl,) = [y for label, _, y in fig["lines"] if label == "tyre"]
+    assert defl.max() > level > 0 > defl.min()
 
 
 def test_road_against_distance_shows_the_bump(tmp_path, cli, drawn):

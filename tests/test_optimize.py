@@ -60,7 +60,8 @@ def wrms_of(cols, duration):
 def peaks_of(cols, vehicle):
     static = (vehicle["mp"] + vehicle["ms"] + vehicle["mu"]) * G0
     return {"susp_defl": np.abs(cols["susp_defl"]).max(), "seat_defl": np.abs(cols["seat_defl"]).max(),
-            "tire_load": np.abs(cols["tire_force"]).max() / static}
+            "tire_load": np.abs(cols["tire_force"]).max() / static,
+            "lift_off": cols["tire_force"].max() / static}  # one-sided: the unloading side
 
 
 # --------------------------------------------------------------------------- the default problem
@@ -101,8 +102,14 @@ def test_default_optimum_improves_and_meets_every_limit_on_resimulation(default_
     # every default constraint, recomputed from the optimal time series, within its limit
     p_nom, p_opt = peaks_of(nom, doc["vehicle"]), peaks_of(opt, doc["vehicle"])
     cons = {c["name"]: c for c in doc["constraints"]}
-    assert set(cons) == {"susp_defl", "seat_defl", "tire_load"}
+    assert set(cons) == {"susp_defl", "seat_defl", "tire_load", "lift_off"}
+    assert cons["lift_off"]["limit"] == 1 / 1.001
+    assert cons["lift_off"]["limit_source"] == "lift-off (hard limit)"
+    assert p_nom["lift_off"] < p_nom["tire_load"]  # class C: the compression peak is the larger
     for name, c in cons.items():
+        if name == "lift_off":  # the hard limit, not the nominal's value
+            assert p_opt[name] <= c["limit"] and math.isclose(c["optimal"], p_opt[name], rel_tol=1e-5)
+            continue
         # default limit = the exact nominal design's own peak, never raised
         assert math.isclose(c["limit"], p_nom[name], rel_tol=1e-5), name
         # strictly feasible: within 0.1 % of every limit on exact re-simulation
@@ -292,7 +299,8 @@ def test_qc2_model(tmp_path, capsys):
     doc = json.loads((out / "optimum.json").read_text())
     assert doc["status"] == "optimal"
     assert set(doc["parameters"]) == {"b2", "k2"}
-    assert {c["name"] for c in doc["constraints"]} == {"susp_defl", "tire_load"}  # no seat
+    # no seat; lift-off is the one-sided hard limit
+    assert {c["name"] for c in doc["constraints"]} == {"susp_defl", "tire_load", "lift_off"}
     assert doc["objective"]["optimal"] < doc["objective"]["nominal"]
 
 

@@ -46,9 +46,11 @@ def write_plots(out, sim, label_suffix: str = "") -> None:
         (f"{word} displacement (mm)", [(word, sim.signals["seat_disp"][i] * 1e3)]),
     ], f"{title} response")
     kt = float(sim.params["kt"])
-    lift = -float(sim.static_load[i]) / kt * 1e3 if not sim.params.get("bt") else None
+    # the unloading side: kt (x3 - xr) = +W lifts the tyre off (the road pushes with W - f)
+    lift = float(sim.static_load[i]) / kt * 1e3 if not sim.params.get("bt") else None
     figures.with_limits(out.path("tire_deflection.png"), t, [("tyre", sim.signals["tire_defl"][i] * 1e3)],
-                        "tyre deflection x3 - xr (mm)", "Tyre deflection", lift_off=lift)
+                        "tyre deflection x3 - xr (mm)", "Tyre deflection", lift_off=lift,
+                        lift_label="lift-off (x3 - xr = +static load / kt)")
     figures.transmissibility(out.path("transmissibility.png"), sim.model,
                              [("design", {k: float(v) for k, v in sim.params.items()})])
     figures.road_psd(out.path("road_psd.png"), sim.scenario, sim.road)
