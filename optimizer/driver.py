@@ -4,8 +4,11 @@ Status rules (never optimistic):
 
 * ``optimal``: the solver converged and the exact re-simulation meets every
   limit within ``tolerance`` (default 0.1 %);
-* ``infeasible``: the solver proved or ended in local infeasibility; the
-  constraints still violated at its last point are named;
+* ``infeasible``: the global phase's screen found no design within the
+  limits and an exact epigraph search found each violated limit out of reach
+  (:func:`infeasibility_search`; the tightest value found is reported, before
+  any long local solve), or the solver proved or ended in local
+  infeasibility; the constraints still violated at its last point are named;
 * ``failed``: any other solver failure, or a converged design that violates
   a limit on re-simulation beyond the tolerance.
 """

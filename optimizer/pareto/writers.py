@@ -192,6 +192,7 @@ _AXIS = {
     "susp_defl": "peak suspension deflection |x2 − x3|",
     "seat_defl": "peak seat deflection |x1 − x2|",
     "tire_load": "peak dynamic tyre load / static wheel load",
+    "lift_off": "peak unloading tyre force / static wheel load",
     "susp_defl_rms": "r.m.s. suspension deflection x2 − x3",
     "seat_defl_rms": "r.m.s. seat deflection x1 − x2",
     "tire_load_rms": "r.m.s. dynamic tyre load / static wheel load",
