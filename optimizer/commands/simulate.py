@@ -89,6 +89,7 @@ def summary_table(doc: dict) -> str:
         ("suspension deflection max", doc["suspension"]["defl_max"], "m"),
         ("seat deflection max", doc["seat_suspension"]["defl_max"], "m"),
         ("tyre load ratio max", doc["tire"]["load_ratio_max"], "-"),
+        ("tyre lift-off ratio", doc["tire"]["lift_off_ratio"], "-"),  # max f / W, 1 = lift-off
     ]
     if "stationary" in doc:
         rows.append(("stationary seat a_w", doc["stationary"]["seat_wrms"], "m/s^2"))
