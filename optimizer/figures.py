@@ -20,11 +20,12 @@ LIFT_STYLE = {"color": "tab:red", "ls": "-.", "lw": 1.0}
 
 
 def aw_label(name: str, sim) -> str:
-    """``name (a_w 0.316 m/s²)`` from the simulation's seat Wk signal (r.m.s. over the record)."""
+    """``name (a_w 0.316 m/s², this record)`` from the simulation's seat Wk signal: the r.m.s.
+    over the record, and the legend says so (a stationary report's values are not the record's)."""
     from qcar.models import comfort
 
     aw = float(comfort.rms(sim.signals["seat_wacc"][0], sim.scenario.dt))
-    return f"{name} (a_w {aw:.3f} m/s²)"
+    return f"{name} (a_w {aw:.3f} m/s², this record)"
 
 
 def seat_word(model) -> str:

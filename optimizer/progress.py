@@ -14,6 +14,17 @@ import numpy as np
 Report = Callable[[int, float, float], None]
 
 
+def on_terminal(quiet: bool = False) -> bool:
+    """Whether progress is shown: not ``quiet`` and stderr is a terminal.
+
+    A log file or a pipe gets no carriage-return updates, and a scripted run
+    keeps a clean stderr. Every progress line and bar of qcar asks this.
+    """
+    import sys
+
+    return not quiet and bool(getattr(sys.stderr, "isatty", lambda: False)())
+
+
 def bar(desc: str, quiet: bool):
     """A tqdm line on stderr and its report function; returns ``(bar, report)``.
 
@@ -29,8 +40,7 @@ def bar(desc: str, quiet: bool):
 
     from tqdm import tqdm
 
-    shown = not quiet and bool(getattr(sys.stderr, "isatty", lambda: False)())
-    line = tqdm(desc=desc, unit="it", file=sys.stderr, disable=not shown, dynamic_ncols=True,
+    line = tqdm(desc=desc, unit="it", file=sys.stderr, disable=not on_terminal(quiet), dynamic_ncols=True,
                 bar_format="{desc}: iteration {n}{postfix} [{elapsed}]")
 
     def report(it: int, objective: float, infeasibility: float) -> None:

@@ -94,11 +94,26 @@ def validate(problem, values: Mapping[str, float], count: int,
 
 
 def summary_line(v: Mapping[str, Any]) -> str:
-    """The console line of a validation record."""
+    """The console line of a validation record: the gains (its findings are :func:`warning_lines`)."""
     n = len(v["seeds"])
     g = v["improvement_pct"]
     return (f"validation on {n} unseen seeds ({v['seeds'][0]}-{v['seeds'][-1]}): improvement mean "
             f"{g['mean']:.1f}% (min {g['min']:.1f}%, max {g['max']:.1f}%; training record "
             f"{v['training_improvement_pct']:.1f}%); the optimum exceeds a limit the nominal met on "
             f"{v['seeds_exceeding_limit_nominal_met']} of {n} seeds and raises a constraint above "
-            f"the nominal's own value on {v['seeds_raising_a_constraint']}")
+            f"the nominal's own value on {v['seeds_raising_a_constraint']} of {n}")
+
+
+def warning_lines(v: Mapping[str, Any]) -> list[str]:
+    """The findings of a validation record that a user must not miss, one sentence each: the
+    record's ``warning``, and the seeds on which the optimum breaks a limit the nominal met or
+    raises a constrained measure above the nominal's own value (none when there are none)."""
+    n = len(v["seeds"])
+    out = [v["warning"]] if v.get("warning") else []
+    if v.get("seeds_exceeding_limit_nominal_met"):
+        out.append(f"on {v['seeds_exceeding_limit_nominal_met']} of {n} unseen seeds the optimum exceeds a "
+                   "limit that the nominal design met (optimum.json: validation.per_seed.exceeded)")
+    if v.get("seeds_raising_a_constraint"):
+        out.append(f"on {v['seeds_raising_a_constraint']} of {n} unseen seeds the optimum raises a "
+                   "constrained measure above the nominal's own value (validation.per_seed.raised)")
+    return out

@@ -56,6 +56,19 @@ def check_figures(p, out):
 
 
 
+def cells(md, heading):
+    """The rows (lists of cells) of the first table under ``## heading`` in a Markdown report."""
+    part = md.split(f"## {heading}\n", 1)[1].split("\n## ", 1)[0]
+    lines = [ln for ln in part.splitlines() if ln.startswith("|")]
+    return [[c.strip() for c in ln.strip("|").split("|")] for ln in lines[2:]]
+
+
+def no_repr(text):
+    """No Python structure printed as such: no dict or list repr anywhere."""
+    for needle in ("{'", "['", "': ", "None,", "[{"):
+        assert needle not in text, needle
+
+
 def test_optimize_report(tmp_path, cli):
     out = tmp_path / "o"
     code, _, err = cli("optimize", "--method", "shooting", "--quiet", "--out", out)
@@ -65,16 +78,86 @@ def test_optimize_report(tmp_path, cli):
     check_figures(p, out)
     doc = json.loads((out / "optimum.json").read_text())
     text = " ".join(p.text)
+    md = (out / "report.md").read_text()
+    no_repr(text)
+    no_repr(md)
+    # 4 significant digits in the report (optimum.json keeps full precision)
     for needle in ("Scenario", "Nominal against optimal", "Limits and margins", "Parameters at a bound",
-                   "Warnings", "m/s^2", "N s/m", f"{doc['objective']['nominal']:.5g}",
-                   f"{doc['objective']['optimal']:.5g}"):
+                   "Validation on unseen roads", "Warnings", "m/s^2", "N s/m", "Statistic: record",
+                   f"{doc['objective']['nominal']:.4g}", f"{doc['objective']['optimal']:.4g}"):
         assert needle in text, needle
     change = 100 * (doc["objective"]["optimal"] / doc["objective"]["nominal"] - 1)
     assert f"{change:+.2f}%" in text
-    for c in doc["constraints"]:  # margins computed here from the JSON
-        assert f"{100 * (1 - c['optimal'] / c['limit']):+.2f}%" in text, c["name"]
-    md = (out / "report.md").read_text()
+    margins = {r[0]: r[5] for r in cells(md, "Limits and margins")}
+    for c in doc["constraints"]:  # margins computed here from the JSON, never shown as -0.00%
+        m = 100 * (1 - c["optimal"] / c["limit"])
+        shown = margins[c["name"]]
+        assert shown.endswith("%") and not shown.startswith(("-0%", "-0.0")), shown
+        assert float(shown[:-1]) == pytest.approx(m, abs=0.005), (c["name"], shown)
     assert "| objective wrms |" in md and f"{change:+.2f}%" in md
+    # every parameter at a bound is a table row with its bound and unit
+    at = cells(md, "Parameters at a bound")
+    for n, r in doc["parameters_at_bound"].items():
+        assert [n, r["bound"], f"{r['limit']:.4g}"] == at.pop(0)[:3]
+    # the validation: one table row per unseen seed, its findings as warnings
+    val = doc["validation"]
+    part = md.split("## Validation on unseen roads", 1)[1].split("\n## ", 1)[0]
+    rows = [ln for ln in part.splitlines() if ln.startswith("| ") and ln.split("|")[1].strip().isdigit()]
+    assert [int(ln.split("|")[1]) for ln in rows] == val["seeds"]
+    if val["seeds_raising_a_constraint"]:
+        assert (f"Warning: the optimum raises a constrained measure above the nominal's own value on "
+                f"{val['seeds_raising_a_constraint']} of {len(val['seeds'])}") in md
+
+
+@pytest.fixture(scope="module")
+def load_cases(tmp_path_factory):
+    """A stationary optimize with two load cases (a few seconds): its folder and optimum.json."""
+    from conftest import run_cli
+
+    tmp = tmp_path_factory.mktemp("lc")
+    cfg = tmp / "lc.toml"
+    cfg.write_text('statistic = "stationary"\naggregate = "max"\n[limits]\nsusp_defl = 0.04\n'
+                   'seat_defl = 0.03\ntire_load = 0.65\n'
+                   '[[scenarios]]\nspeed_kmh = 30\nparameters = { mp = 55 }\n'
+                   '[[scenarios]]\nspeed_kmh = 80\nparameters = { mp = 110 }\n')
+
+    class Cap:  # run_cli's capsys: a module fixture has none, so capture here
+        def readouterr(self):
+            return "", ""
+
+    out = tmp / "o"
+    code, _, _ = run_cli(Cap(), "optimize", "--config", cfg, "--quiet", "--out", out)
+    assert code == 0
+    return out, json.loads((out / "optimum.json").read_text())
+
+
+def test_stationary_report_names_its_statistic_and_shows_every_load_case(load_cases):
+    out, doc = load_cases
+    md = (out / "report.md").read_text()
+    no_repr(md)
+    no_repr(" ".join(parse(out / "report.html").text))
+    # the tables are stationary, peaks as 3 sigma; the plots are one record, and say so
+    assert "Statistic: stationary" in md and "peaks are 3 sigma" in md
+    assert "nominal (stationary)" in md and "one record of the scenario" in md
+    rows = cells(md, "Load cases")
+    assert [r[0] for r in rows] == [c["name"] for c in doc["scenarios"]]
+    for r, case in zip(rows, doc["scenarios"]):
+        binds = [c["name"] for c in case["constraints"] if c["optimal"] >= c["limit"] * (1 - 1e-3)]
+        assert r[-2] == (", ".join(binds) or "none"), r
+        assert (r[-1] == "worst") == (case["name"] == doc["worst_case"])
+        assert r[3] == f"{case['objective']['optimal']:.4g}"
+    assert sum(r[-1] == "worst" for r in rows) == 1
+    # the long simulation's check is a table, not a dict
+    assert "| optimal | seat_wrms |" in md
+
+
+def test_numbers_in_a_report_never_show_minus_zero():
+    from qcar.optimizer.runreport import num, pct, signed_pct
+
+    assert num(-1e-20) == "-1e-20" and num(-0.0) == "0" and num(-0.00004) == "-4e-05"
+    assert pct(0.41285, 0.41302) == "-0.04%" and pct(1.0, 1.0) == "0%" and pct(1 - 1e-12, 1.0) == "0%"
+    assert signed_pct(-0.0004) == "-0.0004%" and signed_pct(12.345, 1) == "+12.3%"
+    assert num(24000.0) == "24000" and num(0.0062683) == "0.006268" and num(625.1877) == "625.2"
 
 
 def test_pareto_report(tmp_path, cli):

@@ -308,3 +308,74 @@ design = ["b2", "k2"]
         assert float(row["opt_b2"]) > 0 and float(row["opt_k2"]) > 0
         if row["status"] == "optimal":
             assert float(row["objective_optimal"]) <= float(row["objective_nominal"]) * (1 + 1e-6)
+
+
+#: Two stationary optimizations under absolute limits: class A meets them, class E cannot.
+INFEASIBLE_STUDY = """name = "one-infeasible"
+kind = "optimize"
+[scenario]
+duration_s = 1.0
+lead_in_s = 0.5
+[[vary]]
+name = "road"
+values = ["iso8608:A", "iso8608:E"]
+[optimize]
+objective = "wrms"
+design = ["b1", "b2", "k1", "k2"]
+statistic = "stationary"
+[optimize.limits]
+susp_defl = 0.04
+seat_defl = 0.03
+tire_load = 0.8
+"""
+
+
+@pytest.fixture(scope="module")
+def infeasible_study(tmp_path_factory):
+    """The study above, run without --quiet into a pipe (stderr is not a terminal)."""
+    tmp = tmp_path_factory.mktemp("inf")
+    f = tmp / "s.toml"
+    f.write_text(INFEASIBLE_STUDY)
+    r = qcar("study", str(f), "--out", str(tmp / "o"), "--jobs", "1")
+    return r, tmp / "o"
+
+
+def test_an_infeasible_case_is_counted_and_named_wherever_a_user_looks(infeasible_study):
+    r, out = infeasible_study
+    rows = rows_of(out / "cases.csv")
+    assert [row["status"] for row in rows] == ["optimal", "infeasible"]  # the premise
+    doc = json.loads((out / "study.json").read_text())
+    assert doc["counts"]["infeasible"] == 1 and doc["counts"]["failed"] == 0  # failed: rows with an error
+    assert doc["summary_left_out"] == [{"case_id": 1, "case": "case 1 (road iso8608:E)",
+                                        "reason": "infeasible"}]
+    assert all(s["cases"] == 1 for s in doc["summary"].values())
+    assert doc["summary"]["objective_optimal"]["unit"] == "m/s^2"
+    assert "2/2 cases, 1 infeasible" in r.stdout
+    assert "summary over 1 of 2 cases; left out: case 1 (road iso8608:E): infeasible" in r.stdout
+    assert "warning: 1 of 2 cases left out of the summary" in r.stderr
+    md = (out / "report.md").read_text()
+    assert "1 infeasible" in md and "left out: case 1 (road iso8608:E): infeasible" in md
+    assert "| infeasible | 1 |" in md
+
+
+def test_no_progress_bar_into_a_pipe(infeasible_study, tmp_path):
+    """tqdm draws only on a terminal: a log gets no carriage-return lines (study and pareto)."""
+    r, _ = infeasible_study
+    assert r.returncode == 0, r.stderr
+    assert "\r" not in r.stderr and "case/s" not in r.stderr and "it/s" not in r.stderr
+    p = qcar("pareto", "--tradeoff", "seat_defl", "--points", "2", "--statistic", "stationary",
+             "--out", str(tmp_path / "p"))
+    assert p.returncode in (0, 1), p.stderr
+    assert "\r" not in p.stderr and "solve/s" not in p.stderr and "solve]" not in p.stderr
+
+
+def test_progress_bar_on_a_terminal(tmp_path, monkeypatch):
+    """The same run on a terminal does draw the bar (the check above can fail)."""
+    from qcar.optimizer.study import load_study, run_study
+
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True, raising=False)
+    f = write(tmp_path, grid(4))
+    lines = []
+    monkeypatch.setattr(sys.stderr, "write", lambda s: lines.append(s) or len(s), raising=False)
+    run_study(load_study(f), out=tmp_path / "o", jobs=1)
+    assert any("\r" in s for s in lines)

@@ -120,7 +120,7 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(clean(res), indent=2))
         return 0
     print(f"{args.file}: column {column}, {acc.size} samples at {1 / dt:g} Hz, "
-          f"weighting {args.weighting.upper()}")
+          f"weighting {args.weighting.capitalize()} (ISO 2631-1)")
     for key, unit in (("wrms", "m/s^2"), ("vdv", "m/s^1.75"), ("mtvv", "m/s^2"),
                       ("crest_factor", "-"), ("unweighted_rms", "m/s^2")):
         v = res[key]

@@ -7,7 +7,8 @@ from ..options import add_model
 
 DESCRIPTION = (
     "Print a model's parameters with their units, nominal values (the paper's) and the default "
-    "optimisation bounds of the tunable ones (0.5x-2x nominal), then the undamped and damped "
+    "optimisation bounds of the tunable ones, as qcar optimize uses them for the design shown "
+    "(0.5x-2x the value in use; 0 to 2x nominal for a value of 0), then the undamped and damped "
     "eigenfrequencies (Hz) and damping ratios of the design (nominal, or --design FILE / --set)."
 )
 
@@ -37,19 +38,21 @@ def run(args: argparse.Namespace) -> int:
     from qcar.models.parameters import DESCRIPTIONS, UNITS
 
     from ..options import model_and_params
-    from ..problem import BOUND_FACTORS
+    from ..spec import default_bounds
     from .simulate import design_params
 
     model, params = model_and_params(args, *design_params(args))
-    lo, hi = BOUND_FACTORS
     print(f"{model.name}: {model.title}")
     print(f"  {'name':<5s} {'unit':<6s} {'nominal':>10s} {'value':>12s} {'bounds':>20s}  meaning")
     for n in model.parameters:
         nom = model.nominal[n]
-        bounds = (f"{lo * nom:g}:{hi * nom:g}" if n in model.tunable else "fixed")
+        # the bounds qcar optimize uses for this design (from the value in use, as it starts there)
+        bounds = ("{:g}:{:g}".format(*default_bounds(model, n, params[n])) if n in model.tunable
+                  else "fixed")
         print(f"  {n:<5s} {UNITS[n]:<6s} {nom:>10g} {params[n]:>12.6g} {bounds:>20s}  {DESCRIPTIONS[n]}")
     print(f"  static wheel load {float(model.static_wheel_load(params)):.6g} N")
     print("modes (|lambda|/2pi, damped Im(lambda)/2pi, damping ratio):")
     for i, (fn, fd, zeta) in enumerate(modes(model, params), 1):
+        zeta = 0.0 if abs(zeta) < 5e-5 else zeta  # an undamped mode: 0, never -0.0000
         print(f"  {i}: {fn:8.4f} Hz  {fd:8.4f} Hz  zeta {zeta:.4f}")
     return 0

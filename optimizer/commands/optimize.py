@@ -270,8 +270,8 @@ def run(args: argparse.Namespace) -> int:
     val = doc.get("validation")
     if val and "skipped" not in val:
         print(validation.summary_line(val))
-        if val["warning"]:
-            sys.stderr.write(f"qcar optimize: warning: {val['warning']}\n")
+        for wline in validation.warning_lines(val):
+            sys.stderr.write(f"qcar optimize: warning: {wline}\n")
     if not res.ok:
         sys.stderr.write(f"qcar optimize: {res.status}: {res.message}\n")
         print(f"wrote {target}/optimum.json (status {res.status}) and nominal.csv; no optimum")

@@ -46,11 +46,19 @@ def run(args: argparse.Namespace) -> int:
     print(f"study {study.name} ({study.kind}, {study.model}): {c['rows']}/{c['cases']} cases"
           + (f", {c['resumed']} resumed" if c["resumed"] else "")
           + (f", {c['failed']} failed" if c["failed"] else "")
+          + (f", {c['infeasible']} infeasible" if c.get("infeasible") else "")
           + f" in {doc['wall_s']:.1f} s on {doc['executor']}")
     if doc.get("tables_text"):
         print(doc["tables_text"].rstrip())
+    left = doc.get("summary_left_out") or []
+    if doc.get("summary"):
+        print(f"summary over {c['rows'] - len(left)} of {c['rows']} cases"
+              + ("; left out: " + "; ".join(f"{x['case']}: {x['reason']}" for x in left) if left else ""))
     for name, s in doc.get("summary", {}).items():
         print(f"  {name:<22s} mean {s['mean']:11.5g}  min {s['min']:11.5g}  max {s['max']:11.5g} {s['unit']}")
+    if left:
+        sys.stderr.write(f"qcar study: warning: {len(left)} of {c['rows']} cases left out of the summary: "
+                         + "; ".join(f"{x['case']}: {x['reason']}" for x in left) + "\n")
     for note in doc.get("notes", []):
         print(f"note: {note}")
     for code, n in doc.get("warnings", {}).items():

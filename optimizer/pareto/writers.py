@@ -280,11 +280,15 @@ def write(front: Front, out, versions: dict[str, str] | None = None,
 
 
 def progress_bar(total: int, desc: str, quiet: bool):
-    """A tqdm bar on stderr, as the study runner's; returns (bar, tick)."""
+    """A tqdm bar on stderr, as the study runner's; returns (bar, tick).
 
+    Shown only when stderr is a terminal and not ``quiet`` (:func:`optimizer.progress.on_terminal`).
+    """
     from tqdm import tqdm
 
-    bar = tqdm(total=total, desc=desc, unit="solve", file=sys.stderr, disable=quiet,
+    from ..progress import on_terminal
+
+    bar = tqdm(total=total, desc=desc, unit="solve", file=sys.stderr, disable=not on_terminal(quiet),
                dynamic_ncols=True, smoothing=0.1)
 
     def tick(label: str) -> None:

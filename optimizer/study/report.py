@@ -8,6 +8,7 @@ from typing import Any
 from qcar.models.metrics import METRIC_UNITS
 from qcar.models.parameters import DESCRIPTIONS, UNITS
 
+from ..objectives import OBJECTIVES
 from . import paper
 from .config import SCENARIO_UNITS, Study
 from .runner import fmt
@@ -39,10 +40,14 @@ METRIC_NAMES = {
 }
 
 
-def metric_label(name: str) -> str:
-    """Axis label of a metric column: the quantity's name and its unit."""
+def metric_label(name: str, study: Study | None = None) -> str:
+    """Axis label of a metric column: the quantity's name and its unit (the optimal objective's
+    from the study's objective)."""
     unit = METRIC_UNITS.get(name, "")
     what = METRIC_NAMES.get(name, name)
+    if name == "objective_optimal" and study is not None and study.optimize:
+        what = f"optimal objective {study.optimize.get('objective')}"
+        unit = _unit(study, name)
     if name.startswith("opt_"):
         unit = UNITS.get(name[4:], "")
         what = f"optimal {DESCRIPTIONS.get(name[4:], name[4:])} {name[4:]}"
@@ -123,20 +128,39 @@ def write_plots(study: Study, rows: list[dict[str, str]], out: Path) -> list[str
                 ax.plot([p[0] for p in pairs], [p[1] for p in pairs], "o-", ms=4, lw=1)
             _nominal_and_paper(ax, study, name, m)
             ax.set_xlabel(field_label(name), fontsize=8)
-            ax.set_ylabel(metric_label(m), fontsize=8)
+            ax.set_ylabel(metric_label(m, study), fontsize=8)
             ax.tick_params(labelsize=7)
             ax.grid(True, alpha=0.3)
             if categorical:
                 ax.set_xticks(range(len(cats)))
                 ax.set_xticklabels(cats, fontsize=7)
+                ax.set_xlim(-0.5, len(cats) - 0.5)  # the outer tick labels stay inside the figure
+            for x, r in zip(xs, sel):  # a case without a value says why, where its point would be
+                why = _why_left_out(study, r)
+                if why is not None and math.isfinite(x):
+                    ax.text(x, 0.5, why, transform=ax.get_xaxis_transform(), rotation=90, fontsize=7,
+                            color="C3", ha="center", va="center")
         for ax in list(axes.flat)[len(metrics):]:
             ax.set_visible(False)
-        fig.suptitle(f"{study.name}: metrics against {name}", fontsize=10)
-        fig.subplots_adjust(left=0.08, right=0.98, bottom=0.1, top=0.9, wspace=0.35, hspace=0.45)
+        fig.suptitle(f"{study.name}: metrics against {name}\n{_statistic_note(study)}", fontsize=9)
+        fig.subplots_adjust(left=0.08, right=0.98, bottom=0.1, top=0.87, wspace=0.35, hspace=0.45)
         fname = f"plot_{name}.png"
         write_atomic(out / fname, lambda p, fig=fig: _save(fig, p))
         names.append(fname)
     return names
+
+
+def _statistic_note(study: Study) -> str:
+    """Which statistic the plotted values are (one line, in the figure's title)."""
+    sc = study.scenario
+    seed = "its own seed" if "seed" in study.fields else f"seed {sc.get('seed')}"
+    duration = "its own duration" if "duration_s" in study.fields else f"{float(sc.get('duration_s')):g} s"
+    record = f"one record per case ({seed}, {duration})"
+    if study.kind == "optimize" and (study.optimize or {}).get("statistic") == "stationary":
+        sigma = float(study.optimize.get("sigma", 3))
+        return (f"optimal objective: stationary (Lyapunov, peaks as {sigma:g} sigma); "
+                f"the other metrics: {record} of the optimum")
+    return f"values over {record}"
 
 
 def _save(fig, path: Path) -> None:
@@ -233,14 +257,51 @@ def notes(study: Study) -> list[str]:
     return out
 
 
+def _why_left_out(study: Study, row: dict[str, str]) -> str | None:
+    """Why a case is left out of the summary (None when it is in it): an error, or an
+    optimization that did not end optimal (its status)."""
+    if row.get("error"):
+        return f"error: {row['error']}"
+    if study.kind == "optimize" and row.get("status") != "optimal":
+        return row.get("status") or "no status"
+    return None
+
+
+def case_label(study: Study, row: dict[str, str]) -> str:
+    """A case as a reader names it: ``case 4 (road iso8608:E)``."""
+    fields = ", ".join(f"{f} {row.get(f, '')}" for f in study.fields)
+    return f"case {row.get('case_id')}" + (f" ({fields})" if fields else "")
+
+
+def left_out(study: Study, rows: list[dict[str, str]]) -> list[dict[str, Any]]:
+    """The cases :func:`summary` leaves out, each ``{case_id, case, reason}`` (``case`` as
+    :func:`case_label` names it; ``reason`` ``infeasible``, ``failed`` or ``error: ...``)."""
+    out = []
+    for r in rows:
+        why = _why_left_out(study, r)
+        if why is not None:
+            out.append({"case_id": int(r["case_id"]), "case": case_label(study, r), "reason": why})
+    return out
+
+
+def _unit(study: Study, metric: str) -> str:
+    if metric == "objective_optimal":
+        obj = OBJECTIVES.get(str((study.optimize or {}).get("objective")))
+        return obj.unit if obj is not None else ""
+    return METRIC_UNITS.get(metric, UNITS.get(metric.removeprefix("opt_"), ""))
+
+
 def summary(study: Study, rows: list[dict[str, str]]) -> dict[str, Any]:
-    """Mean, min and max of the key metrics over the finished cases."""
+    """Mean, min and max of the key metrics over the finished cases, with the number of
+    cases each is over (``cases``). Cases with an error and optimizations that did not end
+    optimal are left out (:func:`left_out` names them)."""
     out: dict[str, Any] = {}
     keys = plot_metrics(study) + (("seat_wrms",) if study.kind == "optimize" else ())
+    kept = [r for r in rows if _why_left_out(study, r) is None]
     for m in dict.fromkeys(keys):
-        vals = [_num(r.get(m)) for r in rows if not r.get("error")]
+        vals = [_num(r.get(m)) for r in kept]
         vals = [v for v in vals if math.isfinite(v)]
         if vals:
             out[m] = {"mean": sum(vals) / len(vals), "min": min(vals), "max": max(vals),
-                      "unit": METRIC_UNITS.get(m, UNITS.get(m.removeprefix("opt_"), ""))}
+                      "unit": _unit(study, m), "cases": len(vals)}
     return out

@@ -172,6 +172,7 @@ def _run_cases_into(study: Study, folder, jobs, scheduler, resume: bool, quiet: 
         extra["tables_text"] = report.format_tables(study, tables)
     files += report.write_plots(study, rows, work)
     extra["summary"] = report.summary(study, rows)
+    extra["summary_left_out"] = report.left_out(study, rows)
     extra["warnings"] = warning_counts(rows)
     extra["files"] = files
     status = "complete" if len(rows) == len(study.cases) else "incomplete"

@@ -247,6 +247,8 @@ def run_cases(study: Study, out: Path, executor: Executor, resume: bool = False,
     """Run the study's missing cases into ``out/cases.csv``; returns counts."""
     from tqdm import tqdm
 
+    from ..progress import on_terminal
+
     header = columns(study)
     cf = CaseFile(out / "cases.csv", header)
     existing = cf.read() if resume else {}
@@ -257,9 +259,14 @@ def run_cases(study: Study, out: Path, executor: Executor, resume: bool = False,
     pending = [t for t in tasks if any(cid not in existing for cid in t.case_ids)]
     todo = sum(1 for t in pending for cid in t.case_ids if cid not in existing)
     by_id = {c.case_id: c for c in study.cases}
-    counts = {"cases": len(study.cases), "resumed": len(existing), "run": 0, "failed": 0, "lost": 0}
-    bar = tqdm(total=todo, desc=study.name, unit="case", file=sys.stderr, disable=quiet,
-               dynamic_ncols=True, smoothing=0.1)
+    # failed: rows with an error; infeasible: optimizations that ended infeasible (resumed rows too)
+    status_at = header.index("status") if "status" in header else None
+    infeasible = sum(status_at is not None and cells[status_at] == "infeasible"
+                     for cells in existing.values())
+    counts = {"cases": len(study.cases), "resumed": len(existing), "run": 0, "failed": 0,
+              "infeasible": infeasible, "lost": 0}
+    bar = tqdm(total=todo, desc=study.name, unit="case", file=sys.stderr,
+               disable=not on_terminal(quiet), dynamic_ncols=True, smoothing=0.1)
 
     def done(task: Task, result, error) -> None:
         if result is None:
@@ -275,6 +282,7 @@ def run_cases(study: Study, out: Path, executor: Executor, resume: bool = False,
             rows.append(cf.line(cid, c.fields, c.label, values))
             counts["run"] += 1
             counts["failed"] += bool(values.get("error"))
+            counts["infeasible"] += values.get("status") == "infeasible"
         cf.append(rows)
         bar.update(len(rows))
 
