@@ -109,6 +109,7 @@ class Simulation:
 
         if ax is None:
             fig, ax = plots.subplots(figsize=(7, 3.4))
+            fig.set_layout_engine("tight")  # fig.savefig() keeps the axis labels inside the image
         else:
             fig = ax.figure
         for name in signals:

@@ -3,6 +3,7 @@ against ISO 8608, transmissibility against the rigid-body limit, no "Seat" for q
 
 The figures are captured just before they are saved (plots.save patched), so the
 test reads the drawn data, not pixels."""
+import csv
 import json
 import math
 
@@ -54,6 +55,7 @@ def test_optimize_plots_carry_limits_lift_off_and_aw(tmp_path, cli, drawn):
     legend = " ".join(drawn["seat_acceleration.png"]["legend"])
     assert f"a_w {doc['objective']['nominal']:.3f}" in legend
     assert f"a_w {doc['objective']['optimal']:.3f}" in legend
+    assert legend.count("this record") == 4  # the statistic the figure shows: this record's a_w
     for name in ("seat_acceleration_psd.png", "road_psd.png", "weighted_transmissibility.png"):
         assert name in drawn and (out / name).is_file()
 
@@ -147,3 +149,66 @@ def test_study_plots_name_quantities_mark_nominal_and_overlay_the_paper(tmp_path
     rms = dict(panels)["r.m.s. seat acceleration (m/s^2)"]
     (paper,) = [ln for ln in rms if ln[0].startswith("paper")]
     assert paper[1] == [1300.0, 1550.0, 1800.0] and paper[2] == [0.6005, 0.6573, 0.7183]  # Table 2 as printed
+
+
+def outside(fig):
+    """The axis, tick and title texts of ``fig`` that reach outside the image (drawn, in pixels)."""
+    fig.canvas.draw()
+    r = fig.canvas.get_renderer()
+    w, h = fig.bbox.width, fig.bbox.height
+    bad = []
+    for ax in fig.get_axes():
+        if not ax.get_visible():
+            continue
+        texts = [ax.xaxis.label, ax.yaxis.label, ax.title]
+        for axis, (lo, hi) in ((ax.xaxis, ax.get_xlim()), (ax.yaxis, ax.get_ylim())):
+            lo, hi = min(lo, hi), max(lo, hi)
+            tol = 1e-9 * (hi - lo)
+            texts += [t.label1 for t in axis.get_major_ticks() if lo - tol <= t.get_loc() <= hi + tol]
+        for t in texts:
+            if t.get_visible() and t.get_text():
+                b = t.get_window_extent(r)
+                if b.x0 < -0.5 or b.y0 < -0.5 or b.x1 > w + 0.5 or b.y1 > h + 0.5:
+                    bad.append(t.get_text())
+    return bad
+
+
+def test_categorical_study_ticks_stay_inside_the_figure(tmp_path, cli, monkeypatch):
+    """The last road class's tick label (iso8608:E, a case without a value: infeasible) was cut at
+    the right edge; the panels say why it has no point."""
+    from qcar.optimizer.study import report
+
+    clipped = {}
+    real = report._save
+
+    def check(fig, p):
+        clipped[p.name] = outside(fig)
+        real(fig, p)
+
+    monkeypatch.setattr(report, "_save", check)
+    f = tmp_path / "s.toml"
+    f.write_text('name = "r"\nkind = "optimize"\n[scenario]\nduration_s = 1.0\nlead_in_s = 0.5\n'
+                 '[[vary]]\nname = "road"\nvalues = ["iso8608:A", "iso8608:B", "iso8608:E"]\n'
+                 '[optimize]\nstatistic = "stationary"\n'
+                 '[optimize.limits]\nsusp_defl = 0.04\nseat_defl = 0.03\ntire_load = 0.8\n')
+    texts = []
+    from matplotlib.axes import Axes
+
+    real_text = Axes.text
+    monkeypatch.setattr(Axes, "text", lambda self, x, y, s, *a, **k: texts.append((x, s))
+                        or real_text(self, x, y, s, *a, **k))
+    code, _, err = cli("study", f, "--out", tmp_path / "o", "--quiet", "--jobs", "1")
+    assert code == 0, err
+    rows = list(csv.DictReader(open(tmp_path / "o" / "cases.csv")))
+    assert [r["status"] for r in rows] == ["optimal", "optimal", "infeasible"]  # the premise
+    assert len(clipped) == 1 and list(clipped.values()) == [[]], clipped
+    assert texts and all(t == (2, "infeasible") for t in texts)  # every panel, at E's place
+
+
+def test_simulation_plot_saves_with_its_labels_inside():
+    import qcar
+
+    sim = qcar.simulate(duration_s=0.5, lead_in_s=0.1)
+    fig = sim.plot()
+    fig.savefig(__import__("io").BytesIO(), format="png")  # what a user does: savefig, no layout call
+    assert fig.get_axes()[0].get_ylabel() and outside(fig) == []

@@ -71,8 +71,10 @@ def no_repr(text):
 
 def test_optimize_report(tmp_path, cli):
     out = tmp_path / "o"
-    code, _, err = cli("optimize", "--method", "shooting", "--quiet", "--out", out)
+    code, so, err = cli("optimize", "--method", "shooting", "--quiet", "--out", out)
     assert code == 0, err
+    wrote = so.strip().splitlines()[-1]
+    assert "wrote" in wrote and "report.html" in wrote and "report.md" in wrote
     p = parse(out / "report.html")
     no_external(p)
     check_figures(p, out)
@@ -162,9 +164,11 @@ def test_numbers_in_a_report_never_show_minus_zero():
 
 def test_pareto_report(tmp_path, cli):
     out = tmp_path / "p"
-    code, _, err = cli("pareto", "--tradeoff", "seat_defl", "--points", "2", "--quiet",
+    code, so, err = cli("pareto", "--tradeoff", "seat_defl", "--points", "2", "--quiet",
                         "--duration", "1", "--lead-in", "1", "--out", out)
     assert code in (0, 1), err
+    wrote = so.strip().splitlines()[-1]
+    assert "wrote" in wrote and "report.html" in wrote and "report.md" in wrote
     p = parse(out / "report.html")
     no_external(p)
     check_figures(p, out)
@@ -212,3 +216,25 @@ def test_optimize_shows_progress_unless_quiet(tmp_path, cli, monkeypatch):
     code, _, err = cli("optimize", "--method", "shooting", "--global", "off", "--quiet",
                        "--out", tmp_path / "b")
     assert code == 0 and "iteration" not in err
+
+
+def test_console_lines_a_reader_trips_over(tmp_path, cli):
+    """qcar model shows the bounds qcar optimize uses (b2 = 0: [0, 2x nominal], README), an
+    undamped mode's damping ratio as 0, not -0; qcar comfort names the weighting as ISO does."""
+    code, out, _ = cli("model", "--set", "b2=0")
+    assert code == 0
+    b2 = next(ln for ln in out.splitlines() if ln.split()[:1] == ["b2"])
+    assert "0:3100" in b2.split() and "775:3100" not in out
+    code, out, _ = cli("model", "--set", "b1=1000")
+    assert "500:2000" in next(ln for ln in out.splitlines() if ln.split()[:1] == ["b1"]).split()
+    code, out, _ = cli("model", "--model", "qc2", "--set", "b2=0")
+    assert code == 0 and "zeta" in out and "-0.0000" not in out
+    import numpy as np
+
+    t = np.arange(0.0, 2.0005, 0.001)
+    f = tmp_path / "acc.csv"
+    f.write_text("t,acc\n" + "".join(f"{a:.6f},{0.5 * np.sin(8 * np.pi * a):.9f}\n" for a in t))
+    code, out, _ = cli("comfort", f)
+    assert code == 0 and "weighting Wk" in out and "WK" not in out
+    code, out, _ = cli("comfort", f, "--weighting", "wd")
+    assert "weighting Wd" in out

@@ -274,12 +274,13 @@ def run(args: argparse.Namespace) -> int:
             sys.stderr.write(f"qcar optimize: warning: {wline}\n")
     if not res.ok:
         sys.stderr.write(f"qcar optimize: {res.status}: {res.message}\n")
-        print(f"wrote {target}/optimum.json (status {res.status}) and nominal.csv; no optimum")
+        print(f"wrote {target}/optimum.json (status {res.status}), nominal.csv, report.html and report.md; "
+              "no optimum")
         return 1
     best = shown.params_for(res.values)
     # every parameter that differs from the model's nominal: the design from a plain command line
     changed = tuple(n for n in prob.model.parameters if best[n] != prob.model.nominal[n]) or prob.design
     print(f"as options: {designfile.set_line(best, changed)}")
-    print(f"status: optimal; wrote {target}/optimum.json, {designfile.NAME}, nominal.csv, optimal.csv "
-          "and plots")
+    print(f"status: optimal; wrote {target}/optimum.json, {designfile.NAME}, nominal.csv, optimal.csv, "
+          "report.html, report.md and plots")
     return 0

@@ -110,6 +110,6 @@ def run(args: argparse.Namespace) -> int:
         sys.stderr.write(f"qcar pareto: {len(bad)} of {points} points not verified ("
                          + ", ".join(f"#{p.index} {p.status}" for p in bad)
                          + "); they are flagged in pareto.csv\n")
-    print(f"wrote {target}/pareto.csv, pareto.json, pareto.png "
+    print(f"wrote {target}/pareto.csv, pareto.json, pareto.png, report.html, report.md "
           f"({len(front.front)} of {points} points on the front)")
     return 0 if len(bad) < points else 1
