@@ -22,7 +22,7 @@ from typing import Any
 _STYLE = ("body{font-family:sans-serif;max-width:60em;margin:2em auto;padding:0 1em;color:#222}"
           ".scroll{overflow-x:auto;max-width:100%;margin:0.5em 0 1.2em}"
           "table{border-collapse:collapse}"
-          "th,td{border:1px solid #bbb;padding:0.25em 0.6em;text-align:right}"
+          "th,td{border:1px solid #bbb;padding:0.25em 0.6em;text-align:right}td{white-space:nowrap}"
           "th:first-child,td:first-child{text-align:left}th{background:#eee}"
           "p,figcaption{overflow-wrap:anywhere}"
           "img{max-width:100%;height:auto}figure{margin:1em 0}.warn{color:#a40000}")

@@ -379,3 +379,38 @@ def test_progress_bar_on_a_terminal(tmp_path, monkeypatch):
     monkeypatch.setattr(sys.stderr, "write", lambda s: lines.append(s) or len(s), raising=False)
     run_study(load_study(f), out=tmp_path / "o", jobs=1)
     assert any("\r" in s for s in lines)
+
+
+def test_load_case_study_report_has_a_row_per_case_with_the_worst_marked(tmp_path):
+    f = write(tmp_path, """name = "lc"
+kind = "optimize"
+[optimize]
+statistic = "stationary"
+aggregate = "max"
+[optimize.limits]
+susp_defl = 0.04
+seat_defl = 0.03
+tire_load = 0.65
+[[optimize.scenarios]]
+speed_kmh = 30
+parameters = { mp = 55 }
+[[optimize.scenarios]]
+speed_kmh = 80
+parameters = { mp = 110 }
+""")
+    out = tmp_path / "o"
+    r = qcar("study", str(f), "--out", str(out), "--quiet", "--jobs", "1")
+    assert r.returncode == 0, r.stderr
+    (row,) = rows_of(out / "cases.csv")
+    assert row["status"] == "optimal"
+    md = (out / "report.md").read_text()
+    part = md.split("## Load cases", 1)[1].split("\n## ", 1)[0]
+    lines = [ln for ln in part.splitlines() if ln.startswith("| mp=")]
+    assert [ln.split("|")[1].strip() for ln in lines] == ["mp=55, 30 km/h", "mp=110, 80 km/h"]
+    for i, ln in enumerate(lines, 1):
+        cells = [c.strip() for c in ln.strip("|").split("|")]
+        assert cells[3] == f"{float(row[f'scenario_{i}_objective_optimal']):.4g}"
+        assert cells[5] == (row[f"scenario_{i}_active"].replace(" ", ", ") or "none")
+        assert (cells[6] == "worst") == (cells[0] == row["worst_case"])
+    assert sum(ln.rstrip(" |").endswith("worst") for ln in lines) == 1
+    assert "susp_defl <= 0.04 m" in part
