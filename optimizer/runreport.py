@@ -22,7 +22,8 @@ from typing import Any
 _STYLE = ("body{font-family:sans-serif;max-width:60em;margin:2em auto;padding:0 1em;color:#222}"
           ".scroll{overflow-x:auto;max-width:100%;margin:0.5em 0 1.2em}"
           "table{border-collapse:collapse}"
-          "th,td{border:1px solid #bbb;padding:0.25em 0.6em;text-align:right}td{white-space:nowrap}"
+          "th,td{border:1px solid #bbb;padding:0.25em 0.6em;text-align:right}"
+          "td{white-space:nowrap}td.t{text-align:left}"
           "th:first-child,td:first-child{text-align:left}th{background:#eee}"
           "p,figcaption{overflow-wrap:anywhere}"
           "img{max-width:100%;height:auto}figure{margin:1em 0}.warn{color:#a40000}")
@@ -138,7 +139,8 @@ def to_html(title: str, blocks: Sequence[Block]) -> str:
             out.append('<div class="scroll"><table>')
             out.append("<tr>" + "".join(f"<th>{esc(h)}</th>" for h in b.header) + "</tr>")
             for r in b.rows:
-                out.append("<tr>" + "".join(f"<td>{esc(c)}</td>" for c in r) + "</tr>")
+                out.append("<tr>" + "".join(f"<td>{esc(c)}</td>" if _numeric(c) else
+                                            f'<td class="t">{esc(c)}</td>' for c in r) + "</tr>")
             out.append("</table></div>")
         elif b.kind == "figure":
             data = base64.b64encode(b.path.read_bytes()).decode("ascii")
@@ -146,6 +148,15 @@ def to_html(title: str, blocks: Sequence[Block]) -> str:
                        f"<figcaption>{esc(b.text)} ({esc(b.path.name)})</figcaption></figure>")
     out += ["</body>", "</html>"]
     return "\n".join(out) + "\n"
+
+
+def _numeric(cell: str) -> bool:
+    """A number, a change in % or an empty cell (right-aligned); text is left-aligned."""
+    try:
+        float(cell.removesuffix("%"))
+    except ValueError:
+        return cell in ("", "-")
+    return True
 
 
 def _md_cell(text: str) -> str:

@@ -93,13 +93,20 @@ def validate(problem, values: Mapping[str, float], count: int,
             "warning": warning}
 
 
+def _pct(x: float) -> str:
+    """``x`` % with one decimal; a change too small for it with one significant digit, never -0.0%."""
+    if abs(x) < 5e-5:
+        return "0.0%"
+    return f"{x:.1g}%" if round(x, 1) == 0 else f"{x:.1f}%"
+
+
 def summary_line(v: Mapping[str, Any]) -> str:
     """The console line of a validation record: the gains (its findings are :func:`warning_lines`)."""
     n = len(v["seeds"])
     g = v["improvement_pct"]
     return (f"validation on {n} unseen seeds ({v['seeds'][0]}-{v['seeds'][-1]}): improvement mean "
-            f"{g['mean']:.1f}% (min {g['min']:.1f}%, max {g['max']:.1f}%; training record "
-            f"{v['training_improvement_pct']:.1f}%); the optimum exceeds a limit the nominal met on "
+            f"{_pct(g['mean'])} (min {_pct(g['min'])}, max {_pct(g['max'])}; training record "
+            f"{_pct(v['training_improvement_pct'])}); the optimum exceeds a limit the nominal met on "
             f"{v['seeds_exceeding_limit_nominal_met']} of {n} seeds and raises a constraint above "
             f"the nominal's own value on {v['seeds_raising_a_constraint']} of {n}")
 

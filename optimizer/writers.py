@@ -182,8 +182,10 @@ def improvement_table(doc: dict[str, Any]) -> str:
     label = "optimal" if ok else "last point"
     lines = [f"  {'':<22s} {'nominal':>12s} {label:>12s} {'change':>9s}"]
 
+    from .runreport import signed_pct
+
     def row(name, a, b, unit=""):
-        ch = f"{100 * (b / a - 1):+.1f}%" if a else ""
+        ch = signed_pct(100 * (b / a - 1), 1) if a else ""  # never -0.0%
         lines.append(f"  {name:<22s} {a:>12.5g} {b:>12.5g} {ch:>9s} {unit}")
 
     o = doc["objective"]

@@ -238,3 +238,22 @@ def test_console_lines_a_reader_trips_over(tmp_path, cli):
     assert code == 0 and "weighting Wk" in out and "WK" not in out
     code, out, _ = cli("comfort", f, "--weighting", "wd")
     assert "weighting Wd" in out
+
+
+def test_console_changes_never_show_minus_zero():
+    """The before/after table and the validation line: a small decrease is -0.04%, not -0.0%."""
+    from qcar.optimizer.validation import summary_line
+    from qcar.optimizer.writers import improvement_table
+
+    doc = {"status": "optimal",
+           "objective": {"name": "wrms", "nominal": 1.0, "optimal": 0.9, "unit": "m/s^2"},
+           "parameters": {"b1": 850.0}, "nominal_parameters": {"b1": 850.0}, "parameters_at_bound": {},
+           "constraints": [{"name": "tire_load", "limit": 0.413, "nominal": 0.41302, "optimal": 0.41285,
+                            "unit": "-", "active": True, "ok": True}]}
+    text = improvement_table(doc)
+    assert "-0.0%" not in text and "+0.0%" not in text
+    assert "-0.04%" in text and "-10.0%" in text  # 0.41285 / 0.41302 - 1 = -0.041%
+    line = summary_line({"seeds": [2, 3], "improvement_pct": {"mean": 1.2, "min": -0.029, "max": 2.0},
+                         "training_improvement_pct": 2.3, "seeds_exceeding_limit_nominal_met": 0,
+                         "seeds_raising_a_constraint": 0})
+    assert "min -0.03%" in line and "-0.0%" not in line
