@@ -173,6 +173,8 @@ def test_pareto_report(tmp_path, cli):
     no_external(p)
     check_figures(p, out)
     text = " ".join(p.text)
+    no_repr(text)
+    no_repr((out / "report.md").read_text())
     assert "Front against nominal" in text and "Limits held" in text and "Warnings" in text
 
 
@@ -184,6 +186,8 @@ def test_study_report(tmp_path, cli):
     no_external(p)
     check_figures(p, out)
     text = " ".join(p.text)
+    no_repr(text)
+    no_repr((out / "report.md").read_text())
     assert "tyre lift off" in text  # class E, from the warnings counts
     assert "Summary" in text
 
