@@ -168,6 +168,7 @@ class Simulation:
                 raise UsageError(f"unknown signal '{name}'{suggest(name, self.signals)}")
         if ax is None:
             fig, ax = plots.subplots(figsize=(7, 3.4))
+            fig.set_layout_engine("tight")  # fig.savefig() keeps the axis labels inside the image
         else:
             fig = ax.figure
         for name in names:
