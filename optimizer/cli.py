@@ -38,6 +38,16 @@ class Parser(argparse.ArgumentParser):
         sys.stderr.write(f"{self.prog}: error: {message}\n")
         sys.exit(2)
 
+    def _get_values(self, action: argparse.Action, arg_strings: list[str]):  # noqa: D102
+        # every value given on the command line passes here (the defaults do not): an
+        # empty or blank one (--config '', --out=) is an error for every option alike
+        if action.nargs not in (argparse.PARSER, argparse.REMAINDER):
+            for text in arg_strings:
+                if not text.strip():
+                    name = "/".join(action.option_strings) or action.metavar or action.dest
+                    self.error(f"argument {name}: expected a value, got an empty string")
+        return super()._get_values(action, arg_strings)
+
 
 def build_parser() -> Parser:
     """The full ``qcar`` parser; each command's options come from its module."""

@@ -54,12 +54,10 @@ def read(path: str | Path, model: str | None = None) -> tuple[str, dict[str, flo
         A missing or malformed file, an unknown key or parameter, a
         non-numeric value or a model mismatch (one line, naming the file).
     """
-    from .spec import read_toml
+    from .spec import read_toml, to_float
 
     p = Path(path)
-    if not p.is_file():
-        raise UsageError(f"no such design file: {p}")
-    data = read_toml(p)
+    data = read_toml(p, "design file")
     for k in data:
         if k not in ("model", "parameters"):
             raise UsageError(f"{p}: unknown key '{k}' in a design file (model, [parameters])")
@@ -81,7 +79,8 @@ def read(path: str | Path, model: str | None = None) -> tuple[str, dict[str, flo
         if k not in mdl.parameters:
             raise UsageError(f"{p}: unknown parameter '{k}' for {mdl.name} "
                              f"(known: {', '.join(mdl.parameters)})")
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise UsageError(f"{p}: parameter {k} must be a number, got {v!r}")
-        out[k] = float(v)
+        try:
+            out[k] = to_float(v, f"parameter {k}")
+        except UsageError as exc:
+            raise UsageError(f"{p}: {exc}") from None
     return mdl.name, out

@@ -41,6 +41,8 @@ from .sobol import scrambled_sobol
 
 #: Local (SLSQP) solves of the default global phase, the nominal start included.
 DEFAULT_STARTS = 2
+#: At most this many (``--starts``; each screens SCREEN_PER_START designs).
+MAX_STARTS = 1000
 #: Screened Sobol designs per start (rounded up to a power of two).
 SCREEN_PER_START = 32
 #: Seed of the scrambled Sobol sample.

@@ -10,8 +10,8 @@ from qcar.models.vehicle import DEFAULT_MODEL, MODELS, VehicleModel, get_model, 
 from .errors import UsageError
 from .spec import ProblemSpec, to_float
 
-__all__ = ["add_model", "add_scenario", "model_and_params", "parse_assignments", "scenario_from",
-           "to_float"]
+__all__ = ["add_model", "add_scenario", "model_and_params", "parse_assignments", "parse_float",
+           "parse_float_pair", "scenario_from", "to_float"]
 
 if TYPE_CHECKING:
     from qcar.models.scenario import Scenario
@@ -85,6 +85,28 @@ def parse_assignments(items: list[str], option: str) -> dict[str, str]:
     return out
 
 
+def parse_float(text: str, what: str) -> float:
+    """Command-line text to a finite float (``--set k2=20000``, ``--limit``, ``--sigma``).
+
+    The text form belongs to the command line only: files and the Python API give
+    numbers, checked by :func:`optimizer.spec.to_float`, which refuses a string.
+    """
+    try:
+        v = float(text)
+    except (TypeError, ValueError):
+        raise UsageError(f"{what} must be a number, got '{text}'") from None
+    return to_float(v, what)  # finite
+
+
+def parse_float_pair(text: str, what: str) -> tuple[float, float]:
+    """``"LO:HI"`` command-line text (``--bounds``, ``--range``) to two floats; their order and
+    range are checked with the files' pairs by :func:`optimizer.spec.parse_pair`."""
+    lo, sep, hi = text.partition(":")
+    if not sep:
+        raise UsageError(f"{what} must be LO:HI, got '{text}'")
+    return parse_float(lo, f"lower {what}"), parse_float(hi, f"upper {what}")
+
+
 def model_and_params(args: argparse.Namespace, base: dict[str, float] | None = None,
                      base_model: str | None = None) -> tuple[VehicleModel, dict[str, float]]:
     """The model and its validated parameters from ``--model`` and ``--set`` over ``base``.
@@ -104,8 +126,9 @@ def split_sets(args: argparse.Namespace, base: Mapping[str, Any] | None = None,
     overrides, travel limits in m)."""
     from qcar.models.validity import split_rattle
 
-    sets = {**(base or {}), **parse_assignments(getattr(args, "set", []) or [], "--set")}
-    over = {k: to_float(v, f"parameter {k}") for k, v in sets.items()}
+    over = {k: to_float(v, f"parameter {k}") for k, v in (base or {}).items()}
+    over.update({k: parse_float(v, f"--set {k}")
+                 for k, v in parse_assignments(getattr(args, "set", []) or [], "--set").items()})
     try:
         return split_rattle(over)
     except ValueError as exc:

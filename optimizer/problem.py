@@ -211,24 +211,18 @@ def _with_cases(spec: ProblemSpec, default_constraints: tuple[str, ...]) -> Desi
 
     from .errors import UsageError
     from .scenarios import FIELDS, LoadCase, case_name
-    from .spec import to_float
 
-    mdl = spec.vehicle()
     base_sc = spec.make_scenario().to_dict()
     cases = []
     for i, e in enumerate(spec.scenarios, 1):
         name = case_name(e, i)
         label = f"scenario {i} ({name})"
-        over = dict(e.get("parameters") or {})
-        for k in over:
-            if k in mdl.tunable and k in spec.design:
-                raise UsageError(f"{label}: parameters.{k} is a design variable, shared by every scenario")
+        over = dict(e.get("parameters") or {})  # numbers, no design variable: checked by validate()
         try:
             sub_spec = replace(
                 spec, scenarios=None, aggregate="mean",
                 scenario={**base_sc, **{k: e[k] for k in FIELDS if k in e}},
-                parameters={**spec.parameters, **{k: to_float(v, f"{label}: parameters.{k}")
-                                                  for k, v in over.items()}},
+                parameters={**spec.parameters, **over},
                 limits={**spec.limits, **(e.get("limits") or {})})
             sub = resolve(sub_spec, default_constraints)
         except (UsageError, ParameterError, RoadError, ScenarioError, TypeError) as exc:

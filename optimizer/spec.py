@@ -17,12 +17,16 @@ one place, :meth:`ProblemSpec.validate`. The TOML key lists, the study's
 from __future__ import annotations
 
 import math
+import numbers
+import os
+import stat
 import sys
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
+from qcar.models.parameters import ParameterError
 from qcar.models.road import RoadError
 from qcar.models.scenario import Scenario, ScenarioError
 from qcar.models.vehicle import DEFAULT_MODEL, MODELS, VehicleModel
@@ -195,22 +199,16 @@ class ProblemSpec:
         parse_objective(self.objective)
         design = self._design(model)
         bounds = self._bounds(model, base, design)
-        limits = {}
-        for c, v in self.limits.items():
-            check_constraint(c, model, "limit")
-            val = to_float(v, f"limit {c}")
-            if val <= 0:
-                raise UsageError(f"limit {c} must be > 0, got {val:g}")
-            limits[c] = val
+        limits = _limits(self.limits, model)
         if self.method not in METHODS:
             raise UsageError(f"unknown method '{self.method}'{suggest(self.method, METHODS)}")
         statistic = check_statistic(self.statistic)
         if statistic == "record" and self.method == "lyapunov":
             raise UsageError("--method lyapunov solves --statistic stationary only")
-        sigma = check_sigma(self.sigma)
+        sigma = check_sigma(to_float(self.sigma, "sigma"))
         scenarios = None
         if self.scenarios is not None:
-            scenarios = check_entries(self.scenarios)
+            scenarios = self._entries(model, params, scenario, design)
         aggregate = check_aggregate(self.aggregate)
         if scenarios is None and aggregate != "mean":
             raise UsageError("aggregate applies to [[scenarios]] only")
@@ -266,6 +264,38 @@ class ProblemSpec:
             raise UsageError("--design lists a variable twice")
         return names
 
+    def _entries(self, model: VehicleModel, params: Mapping[str, float], scenario: Scenario,
+                 design: tuple[str, ...]) -> list[dict[str, Any]]:
+        """``[[scenarios]]`` load cases, every value checked now (before any simulation):
+        parameters are numbers and no design variable, limits as :attr:`limits`,
+        each case's scenario is built and its road parsed."""
+        from .scenarios import FIELDS, case_name
+
+        out = []
+        for i, e in enumerate(check_entries(self.scenarios), 1):
+            label = f"scenario {i} ({case_name(e, i)})"
+            over = {}
+            for k, v in (e.get("parameters") or {}).items():
+                if k in design:
+                    raise UsageError(f"{label}: parameters.{k} is a design variable, shared by every "
+                                     "scenario")
+                over[k] = to_float(v, f"{label}: parameters.{k}")
+            try:
+                model.params({**params, **over})
+                limits = _limits(e.get("limits") or {}, model)
+                sc = {k: e[k] for k in FIELDS if k in e}
+                if sc:
+                    Scenario(**{**scenario.to_dict(), **sc}).make_road()
+            except (UsageError, ParameterError, ScenarioError, RoadError) as exc:
+                raise UsageError(f"{label}: {exc}") from None
+            entry = dict(e)
+            if "parameters" in e:
+                entry["parameters"] = over
+            if "limits" in e:
+                entry["limits"] = limits
+            out.append(entry)
+        return out
+
     def _bounds(self, model: VehicleModel, base: Mapping[str, float],
                 design: tuple[str, ...]) -> dict[str, tuple[float, float]]:
         out = {n: default_bounds(model, n, base[n]) for n in design}
@@ -299,33 +329,62 @@ class ProblemSpec:
         return out
 
 
-def to_float(value: Any, what: str) -> float:
-    """A finite float, or a one-line :class:`UsageError` naming ``what``.
+def _limits(given: Mapping[str, Any], model: VehicleModel) -> dict[str, float]:
+    """``[limits]``: known constraints of ``model``, each a number > 0."""
+    out = {}
+    for c, v in given.items():
+        check_constraint(c, model, "limit")
+        val = to_float(v, f"limit {c}")
+        if val <= 0:
+            raise UsageError(f"limit {c} must be > 0, got {val:g}")
+        out[c] = val
+    return out
 
-    A boolean is not a number here (TOML ``true`` would otherwise read as 1.0).
+
+def to_float(value: Any, what: str) -> float:
+    """A finite float from a number, or a one-line :class:`UsageError` naming ``what``.
+
+    The one check of a numeric value from a ``--config`` file, a study file, a
+    ``design.toml`` and the Python API: a number is an int or a float, not a
+    boolean (TOML ``true`` would read as 1.0) and not a string (``"0.02"``).
+    Command-line text is converted first, by :func:`optimizer.options.parse_float`.
     """
     if isinstance(value, bool):
         raise UsageError(f"{what} must be a number, got the boolean {str(value).lower()}")
+    if isinstance(value, str):
+        raise UsageError(f"{what} must be a number, got the string {value!r} (write numbers unquoted)")
+    if not isinstance(value, numbers.Real):
+        raise UsageError(f"{what} must be a number, got {describe(value)}")
     try:
         v = float(value)
-    except (TypeError, ValueError):
-        raise UsageError(f"{what} must be a number, got '{value}'") from None
+    except OverflowError:  # an int beyond the float range (from Python)
+        v = math.inf
     if not math.isfinite(v):
-        raise UsageError(f"{what} must be finite, got '{value}'")
+        raise UsageError(f"{what} must be finite, got {value!r}")
     return v
 
 
+def describe(value: Any) -> str:
+    """What a wrong value is, for messages: ``a string 'x'``, ``a list [1, 2]``, ``a table``."""
+    kind = {str: "a string", bool: "a boolean", int: "an integer", float: "a number",
+            list: "a list", tuple: "a list", dict: "a table"}.get(type(value), type(value).__name__)
+    if isinstance(value, dict):
+        return kind
+    text = repr(value)
+    return f"{kind} {text if len(text) <= 60 else text[:57] + '...'}"
+
+
 def parse_pair(value: Any, what: str, lo_min: float | None = None) -> tuple[float, float]:
-    """``"LO:HI"`` or a pair ``[lo, hi]`` to floats with ``lo < hi`` (and ``lo >= lo_min``)."""
-    if isinstance(value, str):
-        lo_s, sep, hi_s = value.partition(":")
-        if not sep:
-            raise UsageError(f"{what} must be LO:HI, got '{value}'")
-        value = (lo_s, hi_s)
+    """A pair ``[lo, hi]`` of numbers to floats with ``lo < hi`` (and ``lo >= lo_min``).
+
+    Command-line text ``LO:HI`` is split by :func:`optimizer.options.parse_float_pair` first.
+    """
+    if isinstance(value, (str, bytes, Mapping)):
+        raise UsageError(f"{what} must be a pair [LO, HI] of numbers, got {describe(value)}")
     try:
         lo, hi = value
     except (TypeError, ValueError):
-        raise UsageError(f"{what} must be a pair LO, HI") from None
+        raise UsageError(f"{what} must be a pair [LO, HI] of numbers, got {describe(value)}") from None
     lo, hi = to_float(lo, f"lower {what}"), to_float(hi, f"upper {what}")
     if lo >= hi:
         raise UsageError(f"{what}: LO must be < HI, got {lo:g}:{hi:g}")
@@ -334,17 +393,83 @@ def parse_pair(value: Any, what: str, lo_min: float | None = None) -> tuple[floa
     return lo, hi
 
 
-def read_toml(path: Path) -> dict:
-    """Parse the TOML file; a missing or malformed file is a :class:`UsageError`."""
+#: The largest TOML file read (config, study, design.toml), checked before reading it.
+MAX_TOML_BYTES = 16 * 2**20
+#: The deepest nesting of tables and arrays in a TOML file (the document itself is level 1).
+MAX_DEPTH = 100
+
+
+def regular_file(path: str | Path, what: str = "file") -> os.stat_result:
+    """``os.stat`` of ``path`` if it is a regular file, else a one-line :class:`UsageError`.
+
+    Checked before the file is opened, so that a FIFO (or a device) never blocks
+    a read and a directory is named as one.
+    """
     try:
-        data = Path(path).read_bytes()
+        st = os.stat(path)
     except FileNotFoundError:
-        raise UsageError(f"{path}: no such file") from None
+        raise UsageError(f"{path}: no such {what}") from None
     except OSError as exc:
         raise UsageError(f"{path}: cannot read: {exc.strerror}") from None
+    if not stat.S_ISREG(st.st_mode):
+        kind = ("a directory" if stat.S_ISDIR(st.st_mode) else "a FIFO" if stat.S_ISFIFO(st.st_mode)
+                else "a device or socket")
+        raise UsageError(f"{path}: {kind}, not a regular {what}")
+    return st
+
+
+def nesting_depth(data: Any) -> int:
+    """The deepest nesting of dicts and lists in ``data`` (a scalar is 0, ``{}`` 1), without recursion."""
+    deepest = 0
+    stack = [(data, 1)]
+    while stack:
+        value, depth = stack.pop()
+        if isinstance(value, dict):
+            items = value.values()
+        elif isinstance(value, list):
+            items = value
+        else:
+            continue
+        deepest = max(deepest, depth)
+        if depth > MAX_DEPTH:  # deep enough to refuse: no need to walk the rest
+            return depth
+        stack.extend((v, depth + 1) for v in items)
+    return deepest
+
+
+def read_toml(path: str | Path, what: str = "file") -> dict:
+    """Parse a TOML file; every TOML input (``--config``, a study, ``design.toml``) is read here.
+
+    Raises
+    ------
+    UsageError
+        One line naming the file: missing, not a regular file (a FIFO is refused
+        before it is opened), larger than :data:`MAX_TOML_BYTES`, not UTF-8,
+        invalid TOML, or nested deeper than :data:`MAX_DEPTH` levels.
+    """
+    st = regular_file(path, what)
+    if st.st_size > MAX_TOML_BYTES:
+        raise UsageError(f"{path}: {st.st_size:,} bytes; a TOML input is at most {MAX_TOML_BYTES:,} bytes")
     try:
-        return tomllib.loads(data.decode("utf-8"))
+        # O_NONBLOCK: a file swapped for a FIFO after the check still does not block the open
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+        with os.fdopen(fd, "rb") as f:
+            if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):
+                raise UsageError(f"{path}: not a regular {what}")
+            data = f.read(MAX_TOML_BYTES + 1)
+    except OSError as exc:
+        raise UsageError(f"{path}: cannot read: {exc.strerror}") from None
+    if len(data) > MAX_TOML_BYTES:
+        raise UsageError(f"{path}: a TOML input is at most {MAX_TOML_BYTES:,} bytes")
+    deep = UsageError(f"{path}: nested deeper than {MAX_DEPTH} levels of tables and arrays")
+    try:
+        doc = tomllib.loads(data.decode("utf-8"))
     except UnicodeDecodeError:
         raise UsageError(f"{path}: not UTF-8 text") from None
     except tomllib.TOMLDecodeError as exc:
         raise UsageError(f"{path}: invalid TOML: {exc}") from None
+    except RecursionError:  # the parser recurses into nested arrays and inline tables
+        raise deep from None
+    if nesting_depth(doc) > MAX_DEPTH:  # dotted keys and [a.b.c] headers nest without recursing
+        raise deep
+    return doc

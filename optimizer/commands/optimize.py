@@ -77,11 +77,13 @@ def add_global_arguments(p: argparse.ArgumentParser) -> None:
 def global_options(args: argparse.Namespace) -> dict:
     """``starts`` and ``global_phase`` keyword arguments of the driver, checked."""
     from ..errors import UsageError
-    from ..globalsearch import DEFAULT_STARTS
+    from ..globalsearch import DEFAULT_STARTS, MAX_STARTS
 
     starts = DEFAULT_STARTS if args.starts is None else args.starts
     if starts < 1:
         raise UsageError(f"--starts must be >= 1, got {starts}")
+    if starts > MAX_STARTS:
+        raise UsageError(f"--starts must be <= {MAX_STARTS:,} (one local solve each), got {starts}")
     if args.starts is not None and args.global_phase == "off":
         raise UsageError("--starts needs the global phase; drop --global off")
     return {"starts": starts, "global_phase": args.global_phase == "on"}
@@ -109,14 +111,15 @@ def spec_from_args(args: argparse.Namespace, cfg: dict | None = None):
 
     from ..config import spec_of
     from ..errors import UsageError
-    from ..options import parse_assignments, scenario_fields
+    from ..options import parse_assignments, parse_float, parse_float_pair, scenario_fields
 
     cfg = cfg or {}
     spec = spec_of(cfg, str(getattr(args, "config", "") or ""))
     grid = {k: v for k, v in (("intervals_per_s", args.grid_rate), ("degree", args.degree)) if v is not None}
     statistic = args.statistic or cfg.get("statistic", "record")
     explicit_method = getattr(args, "method", None) or cfg.get("method")
-    sigma = args.sigma if args.sigma is not None else cfg.get("sigma")
+    arg_sigma = None if args.sigma is None else parse_float(args.sigma, "--sigma")
+    sigma = arg_sigma if arg_sigma is not None else cfg.get("sigma")
     if statistic == "stationary":
         for given, what in ((explicit_method, "--method"), (args.grid_rate, "--grid-rate"),
                             (args.degree, "--degree"), (cfg.get("grid"), "[grid]")):
@@ -127,10 +130,13 @@ def spec_from_args(args: argparse.Namespace, cfg: dict | None = None):
         raise UsageError("--sigma applies to --statistic stationary only")
     spec = spec.merged(
         model=args.model, scenario=scenario_fields(args) or None, objective=args.objective,
-        design=args.design, bounds=parse_assignments(args.bounds, "--bounds") or None,
-        limits=parse_assignments(args.limit, "--limit") or None,
+        design=args.design,
+        bounds={k: parse_float_pair(v, f"--bounds {k}")
+                for k, v in parse_assignments(args.bounds, "--bounds").items()} or None,
+        limits={k: parse_float(v, f"--limit {k}")
+                for k, v in parse_assignments(args.limit, "--limit").items()} or None,
         method=explicit_method or ("lyapunov" if statistic == "stationary" else None),
-        grid=grid or None, statistic=args.statistic, sigma=args.sigma)
+        grid=grid or None, statistic=args.statistic, sigma=arg_sigma)
     # [parameters] and --set without the travel limits (rattle_space), which are no vehicle parameters
     return replace(spec, parameters=rattle_split(args, cfg)[0])
 
@@ -207,10 +213,10 @@ def run(args: argparse.Namespace) -> int:
     from ..validation import DEFAULT_SEEDS, MAX_SEEDS
     from ..writers import improvement_table, optimum_document, write_optimize_files
 
-    prob, method, grid, cfg = resolve(args)
-    gopts = global_options(args)
+    gopts = global_options(args)  # the options' own sizes before any work (resolve simulates)
     if args.validate is not None and not 0 <= args.validate <= MAX_SEEDS:
         raise UsageError(f"--validate must be a whole number 0..{MAX_SEEDS}, got {args.validate}")
+    prob, method, grid, cfg = resolve(args)
     if prob.statistic == "stationary" and (args.validate or args.starts is not None
                                            or args.global_phase == "off"):
         raise UsageError("--validate, --starts and --global apply to --statistic record only (the "

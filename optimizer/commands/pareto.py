@@ -50,13 +50,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def settings(args: argparse.Namespace, cfg: dict):
     """Validate the sweep options (and the [pareto] table of the loaded --config
     ``cfg``) before any work."""
-    from ..options import parse_assignments
+    from ..options import parse_assignments, parse_float_pair
     from ..pareto import DEFAULT_POINTS, check_settings
 
     table = dict(cfg.get("pareto") or {})
     tradeoff = args.tradeoff if args.tradeoff is not None else table.get("tradeoff")
     points = args.points if args.points is not None else table.get("points", DEFAULT_POINTS)
-    rng = args.range if args.range is not None else table.get("range")
+    rng = parse_float_pair(args.range, "--range") if args.range is not None else table.get("range")
     limits = dict(cfg.get("limits") or {})
     limits.update(parse_assignments(args.limit, "--limit"))
     return check_settings(tradeoff, points, rng, model_name(args, cfg), limits)
@@ -75,8 +75,8 @@ def run(args: argparse.Namespace) -> int:
     tradeoff, points, rng = settings(args, cfg)
     if args.jobs is not None and args.jobs < 1:
         raise UsageError(f"--jobs must be >= 1, got {args.jobs}")
-    prob, _, grid, _ = resolve(args, allow_pareto=True, cfg=cfg)
     gopts = global_options(args)
+    prob, _, grid, _ = resolve(args, allow_pareto=True, cfg=cfg)
     grid_given = args.grid_rate is not None or args.degree is not None or bool(cfg.get("grid"))
     requested = args.front_method or (cfg.get("pareto") or {}).get("method") or cfg.get("method")
     method = pareto.front_method(requested, prob, grid_given)

@@ -23,7 +23,7 @@ from qcar.models.vehicle import DEFAULT_MODEL, MODELS
 from ..errors import INPUT_ERRORS, UsageError
 from ..errors import suggest as _suggest
 from ..pareto.settings import DEFAULT_POINTS, check_settings
-from ..spec import SCENARIO_FIELDS, ProblemSpec, read_toml
+from ..spec import SCENARIO_FIELDS, ProblemSpec, describe, read_toml, to_float
 
 #: Study kinds run by this version.
 KINDS = ("variation", "grid", "sample", "optimize", "pareto")
@@ -120,32 +120,26 @@ class _Ctx:
 
     def table(self, value: Any, where: str) -> dict:
         if not isinstance(value, dict):
-            raise self.fail(f"{where} must be a table, got {_tname(value)}")
+            raise self.fail(f"{where} must be a table, got {describe(value)}")
         return value
 
     def string(self, value: Any, where: str) -> str:
         if not isinstance(value, str):
-            raise self.fail(f"{where} must be a string, got {_tname(value)} {value!r}")
+            raise self.fail(f"{where} must be a string, got {describe(value)}")
         return value
 
     def integer(self, value: Any, where: str, lo: int = 0) -> int:
         if not isinstance(value, int) or isinstance(value, bool):
-            raise self.fail(f"{where} must be a whole number, got {_tname(value)} {value!r}")
+            raise self.fail(f"{where} must be a whole number, got {describe(value)}")
         if value < lo:
             raise self.fail(f"{where} must be >= {lo}, got {value}")
         return value
 
     def number(self, value: Any, where: str) -> float:
-        if not isinstance(value, (int, float)) or isinstance(value, bool):
-            raise self.fail(f"{where} must be a number, got {_tname(value)} {value!r}")
-        if not math.isfinite(value):
-            raise self.fail(f"{where} must be finite, got {value!r}")
-        return float(value)
-
-
-def _tname(v: Any) -> str:
-    return {str: "a string", bool: "a boolean", int: "an integer", float: "a number",
-            list: "a list", dict: "a table"}.get(type(v), type(v).__name__)
+        try:
+            return to_float(value, where)  # the one number check, as --config's
+        except UsageError as exc:
+            raise self.fail(str(exc)) from None
 
 
 def _field_value(ctx: _Ctx, name: str, value: Any, where: str) -> Any:
@@ -315,7 +309,7 @@ def _vary(ctx: _Ctx, raw: Any, known: tuple, model, kind: str) -> list[dict[str,
         seen.add(name)
         vals = t["values"]
         if not isinstance(vals, list):
-            raise ctx.fail(f"{where} ({name}): values must be a list, got {_tname(vals)}")
+            raise ctx.fail(f"{where} ({name}): values must be a list, got {describe(vals)}")
         if not vals:
             raise ctx.fail(f"{where} ({name}): values is empty; give at least one value")
         vals = [_field_value(ctx, name, v, f"{where} ({name}) value") for v in vals]
