@@ -216,7 +216,10 @@ def run(args: argparse.Namespace) -> int:
     gopts = global_options(args)  # the options' own sizes before any work (resolve simulates)
     if args.validate is not None and not 0 <= args.validate <= MAX_SEEDS:
         raise UsageError(f"--validate must be a whole number 0..{MAX_SEEDS}, got {args.validate}")
-    prob, method, grid, cfg = resolve(args)
+    cfg = load_config(args)
+    if args.start:  # the file's own errors before any work; checked against the problem below
+        designfile.read(args.start, model_name(args, cfg))
+    prob, method, grid, cfg = resolve(args, cfg=cfg)
     if prob.statistic == "stationary" and (args.validate or args.starts is not None
                                            or args.global_phase == "off"):
         raise UsageError("--validate, --starts and --global apply to --statistic record only (the "
