@@ -266,9 +266,9 @@ class ProblemSpec:
 
     def _entries(self, model: VehicleModel, params: Mapping[str, float], scenario: Scenario,
                  design: tuple[str, ...]) -> list[dict[str, Any]]:
-        """``[[scenarios]]`` load cases, every value checked now (before any simulation):
-        parameters are numbers and no design variable, limits as :attr:`limits`,
-        each case's scenario is built and its road parsed."""
+        """``[[scenarios]]`` load cases, every value checked now, before any simulation:
+        parameters are numbers within their ranges and no design variable, limits as
+        :attr:`limits`, and each case's scenario is built and its road parsed."""
         from .scenarios import FIELDS, case_name
 
         out = []
@@ -282,18 +282,13 @@ class ProblemSpec:
                 over[k] = to_float(v, f"{label}: parameters.{k}")
             try:
                 model.params({**params, **over})
-                limits = _limits(e.get("limits") or {}, model)
+                _limits(e.get("limits") or {}, model)
                 sc = {k: e[k] for k in FIELDS if k in e}
                 if sc:
                     Scenario(**{**scenario.to_dict(), **sc}).make_road()
             except (UsageError, ParameterError, ScenarioError, RoadError) as exc:
                 raise UsageError(f"{label}: {exc}") from None
-            entry = dict(e)
-            if "parameters" in e:
-                entry["parameters"] = over
-            if "limits" in e:
-                entry["limits"] = limits
-            out.append(entry)
+            out.append(dict(e))  # as given (the record keeps it): checked, each case is built from it
         return out
 
     def _bounds(self, model: VehicleModel, base: Mapping[str, float],

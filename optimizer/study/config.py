@@ -379,15 +379,13 @@ def _optimize(ctx: _Ctx, raw: Any, model, scenario: dict, overrides: dict) -> di
     if "scenarios" in raw or "aggregate" in raw:
         if spec.scenarios is None:
             raise ctx.fail("[optimize]: aggregate applies to [[scenarios]] only")
-        from ..scenarios import FIELDS
-
-        out["scenarios"] = [dict(e) for e in spec.scenarios]
+        out["scenarios"] = [dict(e) for e in spec.scenarios]  # each one checked by validate()
         out["aggregate"] = spec.aggregate
         for i, e in enumerate(out["scenarios"], 1):
-            sc = _scenario(ctx, {k: e[k] for k in FIELDS if k in e}, f"[optimize] scenario {i}")
-            if statistic == "stationary" and not sc.road.startswith("iso8608:"):
+            road = str(e.get("road", scenario["road"]))
+            if statistic == "stationary" and not road.startswith("iso8608:"):
                 raise ctx.fail(f"[optimize] scenario {i}: statistic = \"stationary\" needs an "
-                               f"ISO 8608 road, not '{sc.road}'")
+                               f"ISO 8608 road, not '{road}'")
     return out
 
 
