@@ -309,7 +309,7 @@ class ProblemSpec:
                 raise UsageError(f"unknown key '{k}' in [grid]{suggest(k, GRID_FIELDS)}")
         out: dict[str, Any] = {}
         if "intervals_per_s" in g:
-            rate = to_float(g["intervals_per_s"], "grid rate")
+            rate = to_float(g["intervals_per_s"], "grid intervals_per_s")
             lo, hi = GRID_RATE_RANGE
             if not lo <= rate <= hi:
                 raise UsageError(f"--grid-rate must be within {lo:g}..{hi:g} intervals per second, "

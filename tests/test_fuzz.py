@@ -319,6 +319,208 @@ def test_fuzz_optimize_configs(capsys, monkeypatch, doc, cmd):
                                             "--lead-in", "0.2", "--out", str(out)])
 
 
+# --------------------------------------------------------------------------- numbers, nesting, empty values
+#: Valid documents (each reaches the work: test_the_number_fuzz_bases_are_valid) whose every
+#: number the fuzz below replaces by its quoted text or a boolean.
+SHORT_SCENARIO = {"speed_kmh": 40, "duration_s": 0.5, "lead_in_s": 0.2, "dt": 0.001, "seed": 1}
+LOAD_CASE = {"road": "iso8608:C", "speed_kmh": 30, "weight": 2.0, "parameters": {"mp": 80.0},
+             "limits": {"susp_defl": 0.05}}
+CONFIG_BASES = {
+    "record": {"scenario": SHORT_SCENARIO, "parameters": {"k2": 20000.0}, "limits": {"susp_defl": 0.05},
+               "bounds": {"b2": [400.0, 4000.0]}, "grid": {"intervals_per_s": 100.0, "degree": 3}},
+    "stationary": {"statistic": "stationary", "sigma": 2.5, "scenario": SHORT_SCENARIO,
+                   "limits": {"tire_load": 0.9}},
+    "load cases": {"scenario": SHORT_SCENARIO, "scenarios": [LOAD_CASE]},
+}
+STUDY_BASES = {
+    "grid": {"kind": "grid", "batch": 10, "scenario": SHORT_SCENARIO, "parameters": {"k2": 20000.0},
+             "vary": [{"name": "b2", "values": [1000.0, 2000]}]},
+    "sample": {"kind": "sample", "n": 3, "seed": 2, "scenario": SHORT_SCENARIO,
+               "ranges": {"b2": [1000.0, 2000.0], "seed": [1, 4]}},
+    "optimize": {"kind": "optimize", "scenario": SHORT_SCENARIO,
+                 "optimize": {"limits": {"susp_defl": 0.05}, "bounds": {"b2": [400.0, 4000.0]},
+                              "scenarios": [LOAD_CASE]}},
+    "stationary": {"kind": "optimize", "scenario": SHORT_SCENARIO,
+                   "optimize": {"statistic": "stationary", "sigma": 2.5}},
+    "pareto": {"kind": "pareto", "scenario": SHORT_SCENARIO,
+               "pareto": {"tradeoff": "susp_defl", "points": 3, "range": [0.01, 0.02],
+                          "method": "collocation", "intervals_per_s": 100.0, "degree": 3}},
+}
+
+
+def _number_paths(doc, path=()):
+    """Paths to every number of ``doc``, each with the key a message must name (the nearest
+    table key; a [[vary]] value's field name)."""
+    if isinstance(doc, dict):
+        items = doc.items()
+    elif isinstance(doc, list):
+        items = enumerate(doc)
+    else:
+        if isinstance(doc, (int, float)) and not isinstance(doc, bool):
+            keys = [k for k in path if isinstance(k, str)]
+            yield path, (keys[-1] if keys[-1] != "values" else None)
+        return
+    for k, v in items:
+        yield from _number_paths(v, (*path, k))
+
+
+def _replaced(doc, path, value):
+    import copy
+
+    out = copy.deepcopy(doc)
+    box = out
+    for k in path[:-1]:
+        box = box[k]
+    box[path[-1]] = value
+    return out
+
+
+def _stop_the_work(monkeypatch):
+    from qcar.optimizer import driver, pareto
+    from qcar.optimizer.study import run as run_mod
+
+    def reached(*a, **k):
+        raise Reached
+
+    for mod, name in ((driver, "optimize"), (pareto, "compute"), (run_mod, "_run_cases_into")):
+        monkeypatch.setattr(mod, name, reached)
+    import qcar.optimizer.pareto.methods as front_methods
+
+    monkeypatch.setattr(front_methods, "compute_front", reached)
+
+
+def _argv(kind, f, out):
+    if kind == "config":
+        return ["optimize", "--config", str(f), "--out", str(out)]
+    return ["study", str(f), "--out", str(out), "--quiet", "--jobs", "1"]
+
+
+@pytest.mark.parametrize("kind,name", [("config", n) for n in CONFIG_BASES]
+                         + [("study", n) for n in STUDY_BASES])
+def test_the_number_fuzz_bases_are_valid(capsys, monkeypatch, kind, name):
+    """Guards the property below: every base document is valid, so its rejection is the number's."""
+    _stop_the_work(monkeypatch)
+    doc = (CONFIG_BASES if kind == "config" else STUDY_BASES)[name]
+    assert list(_number_paths(doc))
+    with tempfile.TemporaryDirectory() as d:
+        f = Path(d) / "doc.toml"
+        f.write_text(tomli_w.dumps(doc))
+        with pytest.raises(Reached):
+            _run(capsys, _argv(kind, f, Path(d) / "o"))
+
+
+@st.composite
+def number_swap(draw):
+    """A valid document with one number quoted (``"0.02"``, ``"5"``) or made a boolean."""
+    kind = draw(st.sampled_from(["config", "study"]))
+    bases = CONFIG_BASES if kind == "config" else STUDY_BASES
+    doc = bases[draw(st.sampled_from(sorted(bases)))]
+    path, key = draw(st.sampled_from(list(_number_paths(doc))))
+    number = doc
+    for k in path:
+        number = number[k]
+    value = draw(st.sampled_from([str(number), repr(number), f" {number}", True, False]))
+    if key is None:  # a [[vary]] value: the message names the varied field
+        key = doc["vary"][path[1]]["name"]
+    return kind, _replaced(doc, path, value), key, value
+
+
+@FAST
+@given(case=number_swap())
+def test_fuzz_a_quoted_number_or_boolean_is_exit_2_naming_the_key(capsys, monkeypatch, case):
+    kind, doc, key, value = case
+    _stop_the_work(monkeypatch)
+    with tempfile.TemporaryDirectory() as d:
+        work = Path(d)
+        f = work / "doc.toml"
+        f.write_text(tomli_w.dumps(doc))
+        out = work / "o"
+        before = {str(p.relative_to(work)) for p in work.rglob("*")}
+        rc, err = _run(capsys, _argv(kind, f, out))  # Reached (the work) fails the test
+        assert rc == 2, (doc, err)
+        check_contract(rc, err, work, out, before)
+        assert key in err, (key, value, err)
+
+
+NESTINGS = {
+    "arrays": lambda n: "[" * n + "1" + "]" * n,
+    "inline tables": lambda n: "{a = " * n + "1" + "}" * n,
+}
+
+
+@st.composite
+def deep_toml(draw) -> str:
+    """A TOML text nested deeper than 100 levels, under a drawn key, in one of four forms."""
+    n = draw(st.one_of(st.integers(101, 300), st.sampled_from([1000, 5000])))
+    key = draw(st.sampled_from(["x", "scenario", "parameters", "optimize", "vary", "design"]))
+    form = draw(st.sampled_from(["arrays", "inline tables", "dotted keys", "table headers"]))
+    head = draw(st.sampled_from(["", 'kind = "grid"\n']))
+    if form == "dotted keys":
+        body = key + ".a" * n + " = 1\n"
+    elif form == "table headers":
+        body = "[" + key + ".a" * n + "]\nx = 1\n"
+    else:
+        body = f"{key} = {NESTINGS[form](n)}\n"
+    return head + body
+
+
+@FAST
+@given(text=deep_toml(), kind=st.sampled_from(["config", "study", "design", "start"]))
+def test_fuzz_deep_nesting_is_exit_2(capsys, monkeypatch, text, kind):
+    _stop_the_work(monkeypatch)
+    with tempfile.TemporaryDirectory() as d:
+        work = Path(d)
+        f = work / "deep.toml"
+        f.write_text(text)
+        out = work / "o"
+        argv = {"design": ["simulate", "--design", str(f), "--out", str(out)],
+                "start": ["optimize", "--start", str(f), "--out", str(out)]}.get(kind) or _argv(kind, f, out)
+        before = {str(p.relative_to(work)) for p in work.rglob("*")}
+        rc, err = _run(capsys, argv)
+        check_contract(rc, err, work, out, before)
+        assert rc == 2 and "nested deeper than 100 levels" in err, err
+
+
+def _value_options() -> list[tuple[str, str]]:
+    """(command, option) of every option that takes a value, read from the parser itself,
+    so that an option added later is fuzzed too."""
+    import argparse
+
+    from qcar.optimizer.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    return [(cmd, a.option_strings[-1]) for cmd, p in sorted(sub.choices.items()) for a in p._actions
+            if a.option_strings and a.nargs is None and a.option_strings[0] != "--help"
+            and not isinstance(a, (argparse._StoreConstAction, argparse._VersionAction))]
+
+
+VALUE_OPTIONS = _value_options()
+
+
+def test_the_empty_value_fuzz_sees_every_option():
+    assert {("simulate", "--design"), ("optimize", "--config"), ("optimize", "--start"),
+            ("study", "--scheduler"), ("pareto", "--range"), ("optimize", "--starts")} <= set(VALUE_OPTIONS)
+
+
+@FAST
+@given(opt=st.sampled_from(VALUE_OPTIONS), blank=st.sampled_from(["", " ", "\t", "  "]),
+       joined=st.booleans())
+def test_fuzz_an_empty_option_value_is_exit_2(capsys, monkeypatch, opt, blank, joined):
+    _stop_the_work(monkeypatch)
+    cmd, option = opt
+    with tempfile.TemporaryDirectory() as d:
+        work = Path(d)
+        (work / "s.toml").write_text('kind = "grid"\n[[vary]]\nname = "b2"\nvalues = [1000]\n')
+        (work / "r.csv").write_text("t,a\n0,0\n0.001,0\n")
+        head = {"study": [str(work / "s.toml")], "comfort": [str(work / "r.csv")]}.get(cmd, [])
+        given_ = [f"{option}={blank}"] if joined else [option, blank]
+        out = work / "o"
+        before = {str(p.relative_to(work)) for p in work.rglob("*")}
+        rc, err = _run(capsys, [cmd, *head, *given_])
+        check_contract(rc, err, work, out, before)
+        assert rc == 2 and f"argument {option}" in err and "empty" in err, err
+
+
 # --------------------------------------------------------------------------- the long profile
 @pytest.mark.slow
 @LONG
