@@ -385,8 +385,10 @@ def _stop_the_work(monkeypatch):
     for mod, name in ((driver, "optimize"), (pareto, "compute"), (run_mod, "_run_cases_into")):
         monkeypatch.setattr(mod, name, reached)
     import qcar.optimizer.pareto.methods as front_methods
+    import qcar.optimizer.study.pareto as pareto_study
 
     monkeypatch.setattr(front_methods, "compute_front", reached)
+    monkeypatch.setattr(pareto_study, "compute_front", reached)  # bound at its import
 
 
 def _argv(kind, f, out):
