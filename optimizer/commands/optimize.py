@@ -68,7 +68,7 @@ def add_global_arguments(p: argparse.ArgumentParser) -> None:
     """``--starts`` and ``--global``: the global phase before the local solve."""
     p.add_argument("--starts", metavar="N", type=int, default=None,
                    help="local SLSQP solves of the global phase, from the nominal design and the best "
-                        "of a Sobol screen of the bounds (default 2)")
+                        "of a Sobol screen of the bounds (default 2, at most 1000)")
     p.add_argument("--global", dest="global_phase", choices=("on", "off"), default="on",
                    help="on (default): global phase first, the local solve starts from its best "
                         "candidate; off: the local solve starts from the nominal design")
