@@ -112,6 +112,8 @@ def _main(argv: list[str] | None, prog: str) -> int:
     except KeyboardInterrupt:
         sys.stderr.write(f"{prog}: interrupted\n")
         return process.EXIT_INTERRUPTED
+    except SystemExit as exc:  # argparse: --help and --version (0), a usage error (2, its line written)
+        return exc.code if isinstance(exc.code, int) else 2
     try:
         return int(args._run(args) or 0)
     except KeyboardInterrupt:
