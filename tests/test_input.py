@@ -169,6 +169,16 @@ def test_a_design_variable_in_a_load_case_is_refused_before_any_simulation(cli, 
     assert line.split("error: ", 1)[1] in line2
 
 
+def test_the_python_api_refuses_a_design_variable_in_a_load_case(no_work):
+    from qcar.optimizer.spec import ProblemSpec
+
+    spec = ProblemSpec(design=("b2", "k2"), scenarios=[{"road": "iso8608:C"},
+                                                      {"parameters": {"k2": 20000.0}}])
+    with pytest.raises(UsageError, match="scenario 2 .*parameters.k2 is a design variable"):
+        spec.validate()
+    ProblemSpec(design=("b2",), scenarios=[{"parameters": {"k2": 20000.0}}]).validate()  # not tuned
+
+
 def test_a_load_case_may_set_a_parameter_that_is_not_tuned(cli, tmp_path, no_work):
     cfg = tmp_path / "c.toml"
     cfg.write_text(LOAD_CASES)
@@ -189,6 +199,7 @@ TOML_COMMANDS = {
     "study": lambda f, out: ["study", f, "--out", out],
     "design": lambda f, out: ["simulate", "--design", f, "--out", out],
     "start": lambda f, out: ["optimize", "--start", f, "--out", out],
+    "model": lambda f, out: ["model", "--design", f],
 }
 
 
