@@ -15,12 +15,13 @@ MAX_POINTS = 1000
 
 
 def parse_range(text: Any) -> tuple[float, float]:
-    """``"LO:HI"`` or a pair to ``(lo, hi)`` with ``0 < lo < hi``; one-line :class:`UsageError` otherwise."""
+    """A pair of numbers to ``(lo, hi)`` with ``0 < lo < hi``; one-line :class:`UsageError` otherwise
+    (the command line's ``LO:HI`` text is split by :func:`optimizer.options.parse_float_pair` first)."""
     try:
         lo, hi = parse_pair(text, "--range")
     except UsageError as exc:
         if "must be a number" in str(exc) or "a pair" in str(exc):
-            raise UsageError(f"--range must be two numbers LO:HI, got '{text}'") from None
+            raise UsageError(f"range must be two numbers [LO, HI] (--range LO:HI), got {text!r}") from None
         raise
     if lo <= 0:
         raise UsageError(f"--range: LO must be > 0, got {lo:g}")
