@@ -38,6 +38,16 @@ class Parser(argparse.ArgumentParser):
         sys.stderr.write(f"{self.prog}: error: {message}\n")
         sys.exit(2)
 
+    def _get_values(self, action: argparse.Action, arg_strings: list[str]):  # noqa: D102
+        # every value given on the command line passes here (the defaults do not): an
+        # empty or blank one (--config '', --out=) is an error for every option alike
+        if action.nargs not in (argparse.PARSER, argparse.REMAINDER):
+            for text in arg_strings:
+                if not text.strip():
+                    name = "/".join(action.option_strings) or action.metavar or action.dest
+                    self.error(f"argument {name}: expected a value, got an empty string")
+        return super()._get_values(action, arg_strings)
+
 
 def build_parser() -> Parser:
     """The full ``qcar`` parser; each command's options come from its module."""
@@ -102,6 +112,8 @@ def _main(argv: list[str] | None, prog: str) -> int:
     except KeyboardInterrupt:
         sys.stderr.write(f"{prog}: interrupted\n")
         return process.EXIT_INTERRUPTED
+    except SystemExit as exc:  # argparse: --help and --version (0), a usage error (2, its line written)
+        return exc.code if isinstance(exc.code, int) else 2
     try:
         return int(args._run(args) or 0)
     except KeyboardInterrupt:

@@ -11,7 +11,7 @@ from .errors import UsageError
 from .spec import ProblemSpec, to_float
 
 __all__ = ["add_model", "add_scenario", "check_jobs", "model_and_params", "parse_assignments",
-           "scenario_from", "to_float"]
+           "parse_float", "parse_float_pair", "scenario_from", "to_float"]
 
 if TYPE_CHECKING:
     from qcar.models.scenario import Scenario
@@ -96,6 +96,28 @@ def parse_assignments(items: list[str], option: str) -> dict[str, str]:
     return out
 
 
+def parse_float(text: str, what: str) -> float:
+    """Command-line text to a finite float (``--set k2=20000``, ``--limit``, ``--sigma``).
+
+    The text form belongs to the command line only: files and the Python API give
+    numbers, checked by :func:`optimizer.spec.to_float`, which refuses a string.
+    """
+    try:
+        v = float(text)
+    except (TypeError, ValueError):
+        raise UsageError(f"{what} must be a number, got '{text}'") from None
+    return to_float(v, what)  # finite
+
+
+def parse_float_pair(text: str, what: str) -> tuple[float, float]:
+    """``"LO:HI"`` command-line text (``--bounds``, ``--range``) to two floats; their order and
+    range are checked with the files' pairs by :func:`optimizer.spec.parse_pair`."""
+    lo, sep, hi = text.partition(":")
+    if not sep:
+        raise UsageError(f"{what} must be LO:HI, got '{text}'")
+    return parse_float(lo, f"lower {what}"), parse_float(hi, f"upper {what}")
+
+
 def model_and_params(args: argparse.Namespace, base: dict[str, float] | None = None,
                      base_model: str | None = None) -> tuple[VehicleModel, dict[str, float]]:
     """The model and its validated parameters from ``--model`` and ``--set`` over ``base``.
@@ -113,7 +135,10 @@ def split_sets(args: argparse.Namespace, base: Mapping[str, Any] | None = None,
                ) -> tuple[dict[str, float], dict[str, float]]:
     """``--set`` over ``base`` (a config's ``[parameters]``) as (vehicle parameter
     overrides, travel limits in m)."""
-    return split_parameters({**(base or {}), **parse_assignments(getattr(args, "set", []) or [], "--set")})
+    # command-line text becomes numbers here; a file's values must already be numbers
+    sets = {k: parse_float(v, f"--set {k}")
+            for k, v in parse_assignments(getattr(args, "set", []) or [], "--set").items()}
+    return split_parameters({**(base or {}), **sets})
 
 
 def split_parameters(values: Mapping[str, Any]) -> tuple[dict[str, float], dict[str, float]]:

@@ -69,7 +69,7 @@ def add_global_arguments(p: argparse.ArgumentParser) -> None:
     """``--starts`` and ``--global``: the global phase before the local solve."""
     p.add_argument("--starts", metavar="N", type=int, default=None,
                    help="local SLSQP solves of the global phase, from the nominal design and the best "
-                        "of a Sobol screen of the bounds (default 2)")
+                        "of a Sobol screen of the bounds (default 2, at most 1000)")
     p.add_argument("--global", dest="global_phase", choices=("on", "off"), default="on",
                    help="on (default): global phase first, the local solve starts from its best "
                         "candidate; off: the local solve starts from the nominal design")
@@ -78,11 +78,13 @@ def add_global_arguments(p: argparse.ArgumentParser) -> None:
 def global_options(args: argparse.Namespace) -> dict:
     """``starts`` and ``global_phase`` keyword arguments of the driver, checked."""
     from ..errors import UsageError
-    from ..globalsearch import DEFAULT_STARTS
+    from ..globalsearch import DEFAULT_STARTS, MAX_STARTS
 
     starts = DEFAULT_STARTS if args.starts is None else args.starts
     if starts < 1:
         raise UsageError(f"--starts must be >= 1, got {starts}")
+    if starts > MAX_STARTS:
+        raise UsageError(f"--starts must be <= {MAX_STARTS:,} (one local solve each), got {starts}")
     if args.starts is not None and args.global_phase == "off":
         raise UsageError("--starts needs the global phase; drop --global off")
     return {"starts": starts, "global_phase": args.global_phase == "on"}
@@ -132,7 +134,7 @@ def spec_from_args(args: argparse.Namespace, cfg: dict | None = None):
     from dataclasses import replace
 
     from ..config import spec_of
-    from ..options import parse_assignments, scenario_fields
+    from ..options import parse_assignments, parse_float, parse_float_pair, scenario_fields
 
     cfg = cfg or {}
     spec = spec_of(cfg, str(getattr(args, "config", "") or ""))
@@ -141,12 +143,16 @@ def spec_from_args(args: argparse.Namespace, cfg: dict | None = None):
     explicit_method = getattr(args, "method", None) or cfg.get("method")
     record_methods(statistic, ((explicit_method, "--method"), (args.grid_rate, "--grid-rate"),
                                (args.degree, "--degree"), (cfg.get("grid"), "[grid]")))
+    arg_sigma = None if args.sigma is None else parse_float(args.sigma, "--sigma")
     spec = spec.merged(
         model=args.model, scenario=scenario_fields(args) or None, objective=args.objective,
-        design=args.design, bounds=parse_assignments(args.bounds, "--bounds") or None,
-        limits=parse_assignments(args.limit, "--limit") or None,
+        design=args.design,
+        bounds={k: parse_float_pair(v, f"--bounds {k}")
+                for k, v in parse_assignments(args.bounds, "--bounds").items()} or None,
+        limits={k: parse_float(v, f"--limit {k}")
+                for k, v in parse_assignments(args.limit, "--limit").items()} or None,
         method=explicit_method or ("lyapunov" if statistic == "stationary" else None),
-        grid=grid or None, statistic=args.statistic, sigma=args.sigma)
+        grid=grid or None, statistic=args.statistic, sigma=arg_sigma)
     # [parameters] and --set without the travel limits (rattle_space), which are no vehicle parameters
     return replace(spec, parameters=rattle_split(args, cfg)[0])
 
@@ -222,10 +228,13 @@ def run(args: argparse.Namespace) -> int:
     from ..validation import DEFAULT_SEEDS
     from ..writers import improvement_table, optimum_document, write_optimize_files
 
-    prob, method, grid, cfg = resolve(args)
-    gopts = global_options(args)
+    gopts = global_options(args)  # the options' own sizes before any work (resolve simulates)
     if args.validate is not None:
         validation.check_count(args.validate)
+    cfg = load_config(args)
+    if args.start:  # the file's own errors before any work; checked against the problem below
+        designfile.read(args.start, model_name(args, cfg))
+    prob, method, grid, cfg = resolve(args, cfg=cfg)
     record_only(prob.statistic, args.validate, args.starts, args.global_phase == "on")
     rattle = rattle_split(args, cfg)[1]
     start = start_values(args, prob)
