@@ -154,7 +154,10 @@ def test_the_problem_is_frozen_and_optimize_leaves_it_unchanged():
     before = (copy.deepcopy(prob.limits), copy.deepcopy(prob.limit_source), copy.deepcopy(prob.bounds))
     res = optimize(prob, method="shooting")
     assert (prob.limits, prob.limit_source, prob.bounds) == before
-    assert res.problem.limits.keys() == prob.limits.keys()
+    # the result's problem holds the caller's limits, plus the one-sided lift-off hard limit
+    # (1/1.001, added by the driver to a copy, never to the caller's problem)
+    assert {k: v for k, v in res.problem.limits.items() if k != "lift_off"} == prob.limits
+    assert res.problem.limits["lift_off"] == pytest.approx(1.0 / 1.001, rel=1e-12)
 
 
 def test_pareto_leaves_the_callers_problem_unchanged():
