@@ -75,20 +75,39 @@ def main(argv: list[str] | None = None) -> int:
     # is checked for non-finite values, which are an error that names the metric
     warnings.filterwarnings("ignore", r".*(overflow|invalid value|divide by zero|underflow) "
                                       r"encountered", RuntimeWarning)
-    previous = signal.getsignal(signal.SIGINT)
+    previous, previous_hook = signal.getsignal(signal.SIGINT), sys.unraisablehook
     process.install()
     process.reset()
     prog = "qcar"
     process.arm(prog)
     try:
-        return _main(argv, prog)
+        try:
+            return _main(argv, prog)
+        except KeyboardInterrupt:  # landed between _main's own handlers and here
+            return _interrupted()
     finally:
+        process.committed()  # the status is decided: a later SIGINT changes nothing
         process.disarm()
-        if argv is not None and previous is not None:
+        if argv is None:
+            # Python's shutdown puts SIG_DFL back in place of a Python handler, and a Ctrl-C
+            # then killed runs that had succeeded; SIG_IGN it keeps until the process exits
+            try:
+                signal.signal(signal.SIGINT, signal.SIG_IGN)
+            except ValueError:  # not the main thread
+                pass
+        elif previous is not None:
+            sys.unraisablehook = previous_hook
             try:
                 signal.signal(signal.SIGINT, previous)
             except ValueError:
                 pass
+
+
+def _interrupted() -> int:
+    """Say ``interrupted`` once (a second Ctrl-C no longer raises) and return 130."""
+    process.committed()
+    sys.stderr.write(f"{process.program()}: interrupted\n")
+    return process.EXIT_INTERRUPTED
 
 
 def _main(argv: list[str] | None, prog: str) -> int:
@@ -100,13 +119,11 @@ def _main(argv: list[str] | None, prog: str) -> int:
         # after parsing: the error types come with the models (numpy), which --help does not need
         from .errors import INPUT_ERRORS, SolverFailure
     except KeyboardInterrupt:
-        sys.stderr.write(f"{prog}: interrupted\n")
-        return process.EXIT_INTERRUPTED
+        return _interrupted()
     try:
         return int(args._run(args) or 0)
     except KeyboardInterrupt:
-        sys.stderr.write(f"{prog}: interrupted\n")
-        return process.EXIT_INTERRUPTED
+        return _interrupted()
     except BrokenPipeError:
         return _broken_pipe()
     except INPUT_ERRORS as exc:

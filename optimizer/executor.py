@@ -16,7 +16,7 @@ from functools import partial
 from typing import Any
 
 from .errors import UsageError
-from .process import worker_init
+from .process import check_interrupt, worker_init
 
 #: Where :func:`report` sends a label: a queue shared with forked workers, or the
 #: parent's own callback when the work runs in this process.
@@ -82,6 +82,7 @@ class Executor:
             _CHANNEL["callback"] = progress
             try:
                 for t in tasks:
+                    check_interrupt()  # a safe point: a Ctrl-C deferred from a callback stops here
                     done(t, fn(t), None)
             finally:
                 _CHANNEL.clear()
@@ -100,6 +101,7 @@ class Executor:
             pending = set(futures)
             while pending:
                 finished, pending = wait(pending, timeout=0.1, return_when=FIRST_COMPLETED)
+                check_interrupt()  # a safe point (see optimizer.process)
                 self._drain(progress)
                 for fut in finished:
                     t = futures[fut]
@@ -152,6 +154,7 @@ class Executor:
         futures = {self.client.submit(fn, t, pure=False): t for t in tasks}
         try:
             for fut in as_completed(futures):
+                check_interrupt()
                 t = futures[fut]
                 try:
                     res = fut.result()

@@ -114,11 +114,16 @@ def default_out(command: str, root: str = "results") -> Path:
     return path
 
 
-#: Suffixes of the hidden siblings of a result folder ``NAME``: ``.NAME.qcar-lock``
-#: (held with ``flock`` while a run owns NAME) and ``.NAME.qcar-stage-XXXX`` (files
-#: being written; the old folder parks there after an ``--overwrite`` swap).
+#: Suffixes of the hidden siblings of a result folder ``NAME``: ``.NAME.qcar-lock`` (held
+#: with ``flock`` while a run owns NAME; it lists, one a line, the staging folders the run
+#: made) and ``.NAME.qcar-stage-XXXXXXXX`` (files being written; the old folder parks there
+#: after an ``--overwrite`` swap).
 LOCK_SUFFIX = ".qcar-lock"
 STAGE_TAG = ".qcar-stage-"
+#: The longest hidden sibling qcar adds to ``NAME``, ``.NAME.qcar-stage-XXXXXXXX-old``, must
+#: fit in a file name (255 bytes on every common file system).
+_SIBLING_EXTRA = len(".") + len(STAGE_TAG) + 8 + len("-old")
+_NAME_MAX = 255
 
 
 def _umask() -> int:
@@ -152,16 +157,33 @@ def check_out(target: str | os.PathLike, overwrite: bool = True, option: str = "
     """Check an output folder before any work; return it as a Path.
 
     :class:`UsageError` (exit 2) if ``target`` is empty or ends in ``.``/``..``/``/``,
-    exists and is not a folder, lies under a file, cannot be created or written, or (unless
-    ``overwrite``) is a folder that is not empty.
+    takes the name of qcar's own hidden siblings (``*.qcar-stage-*``, ``*.qcar-lock``) or
+    a name too long for them, is a symbolic link (``--overwrite`` would replace the link,
+    not the folder), exists and is not a folder, is a mount point (it cannot be renamed),
+    lies under a file, cannot be created or written, or (unless ``overwrite``) is a
+    folder that is not empty.
     """
     if not str(target).strip():
         raise _usage(f"{option} must name a folder, got ''")
     path = Path(target)
     if path.name in ("", ".", ".."):  # replaced whole on --overwrite: it must be a named folder
         raise _usage(f"{option} must name a folder of its own, got '{target}'")
+    if STAGE_TAG in path.name or path.name.endswith(LOCK_SUFFIX):
+        raise _usage(f"{option} {path}: names with '{STAGE_TAG}' or ending in '{LOCK_SUFFIX}' are "
+                     "qcar's own hidden folders; choose another name")
+    size = len(os.fsencode(path.name))
+    if size > _NAME_MAX - _SIBLING_EXTRA:
+        raise _usage(f"{option} {path.name[:40]}...: the name is {size} bytes long, at most "
+                     f"{_NAME_MAX - _SIBLING_EXTRA} (qcar adds hidden siblings "
+                     f".NAME{STAGE_TAG}XXXXXXXX-old beside it)")
+    if path.is_symlink():
+        raise _usage(f"{option} {path} is a symbolic link (to {os.readlink(path)}); give the "
+                     "folder itself")
     if path.exists() and not path.is_dir():
         raise _usage(f"{option} {path} exists and is not a folder")
+    if path.is_dir() and os.path.ismount(path):
+        raise _usage(f"{option} {path} is a mount point, which cannot be replaced; use a folder "
+                     "inside it")
     if path.is_dir() and not overwrite and any(path.iterdir()):
         raise _usage(f"{option} {path} is not empty; use --overwrite to replace it "
                      f"(or another {option})")
@@ -173,20 +195,54 @@ def check_out(target: str | os.PathLike, overwrite: bool = True, option: str = "
     return path
 
 
+def _try_lock(path: Path) -> tuple[int | None, bool]:
+    """``(fd, busy)``: ``fd`` holds the ``flock`` of the lock file ``path`` (None if it is
+    gone or cannot be opened); ``busy`` is True when another run holds it."""
+    import fcntl
+
+    try:
+        fd = os.open(path, os.O_RDWR)
+    except OSError:
+        return None, False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        os.close(fd)
+        return None, True
+    except OSError:
+        os.close(fd)
+        return None, False
+    return fd, False
+
+
+def _recorded_stages(fd: int) -> set[str]:
+    """The staging folders listed in an open lock file."""
+    size = os.fstat(fd).st_size
+    return {n for n in os.fsdecode(os.pread(fd, size, 0)).splitlines() if n}
+
+
 class FolderLock:
     """Exclusive ``flock`` on ``.NAME.qcar-lock`` beside the folder ``NAME``.
 
-    A second run on the same folder gets :class:`UsageError` ("in use"). The
-    kernel drops the lock when the process dies (kill -9 included); the lock
-    file is removed on :meth:`release`.
+    A second run on the same folder gets :class:`UsageError` ("in use"), and so
+    does a lock file that cannot be created (``/proc/x``). The kernel drops the
+    lock when the process dies (kill -9 included); the lock file is removed on
+    :meth:`release`. The file lists the staging folders the run made
+    (:meth:`record`): that list is what proves a hidden folder to be qcar's.
     """
 
     def __init__(self, target: Path) -> None:
         import fcntl
 
+        self.target = target
         self.path = target.parent / f".{target.name}{LOCK_SUFFIX}"
+        self.fd: int | None = None
         while True:
-            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o666)
+            try:
+                fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o666)
+            except OSError as exc:
+                raise _usage(f"--out {target}: cannot create its lock file {self.path}: "
+                             f"{exc.strerror}") from None
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except BlockingIOError:
@@ -198,63 +254,125 @@ class FolderLock:
             except FileNotFoundError:
                 same = False
             if same:
-                self.fd: int | None = fd
+                self.fd = fd
                 return
             os.close(fd)
 
-    def release(self) -> None:
-        """Remove the lock file and drop the lock."""
+    def record(self, stage: Path) -> None:
+        """Note ``stage`` (a sibling of the folder) as this run's staging folder, before
+        it is made: a run killed at any moment leaves no stage that is not on record."""
+        assert self.fd is not None
+        os.lseek(self.fd, 0, os.SEEK_END)
+        os.write(self.fd, os.fsencode(stage.name) + b"\n")
+
+    def recorded(self) -> set[str]:
+        """The staging folders on record (this run's and those of killed runs before it)."""
+        assert self.fd is not None
+        return _recorded_stages(self.fd)
+
+    def forget(self, keep: set[str] = frozenset()) -> None:
+        """Keep only ``keep`` on record."""
+        assert self.fd is not None
+        os.ftruncate(self.fd, 0)
+        for name in sorted(keep):
+            self.record(self.target.parent / name)
+
+    def release(self, unlink: bool = True) -> None:
+        """Remove the lock file (unless ``unlink`` is False: a stage it lists is still
+        there, for the next run to clean) and drop the lock."""
         if self.fd is None:
             return
         try:
-            self.path.unlink(missing_ok=True)
+            if unlink:
+                self.path.unlink(missing_ok=True)
         finally:
             os.close(self.fd)
             self.fd = None
 
 
-def clean_stale(parent: Path, own: str | None = None) -> list[Path]:
+def clean_stale(parent: Path, own: FolderLock | None = None) -> list[Path]:
     """Remove staging folders in ``parent`` left by killed runs; return them.
 
-    A staging folder ``.NAME.qcar-stage-*`` is stale when nobody holds NAME's
-    lock (every run holds it while it stages); those of ``own``, the folder
-    whose lock the caller holds, are stale by definition.
+    Only folders that are on record in their lock file (:meth:`FolderLock.record`)
+    are qcar's: a user's ``.notes.qcar-stage-keep`` is never touched. Such a
+    folder is stale when nobody holds its lock (every run holds it while it
+    stages); those on record in ``own``, the lock the caller holds, are stale by
+    definition.
     """
-    import fcntl
-
-    removed = []
+    removed: list[Path] = []
     try:
         entries = sorted(parent.iterdir())
     except OSError:
         return removed
+    mine = own.recorded() if own is not None else set()
     for e in entries:
         name = e.name
-        if not (name.startswith(".") and STAGE_TAG in name and e.is_dir()):
+        if not (name.startswith(".") and STAGE_TAG in name) or e.is_symlink() or not e.is_dir():
+            continue
+        if name in mine:
+            shutil.rmtree(e, ignore_errors=True)
+            removed.append(e)
             continue
         owner = name[1:name.rindex(STAGE_TAG)]
-        if owner == own:
-            shutil.rmtree(e, ignore_errors=True)
-            removed.append(e)
-            continue
-        lock = parent / f".{owner}{LOCK_SUFFIX}"
-        try:
-            fd = os.open(lock, os.O_RDWR)
-        except FileNotFoundError:
-            fd = None
-        except OSError:
+        if own is not None and owner == own.target.name:
+            continue  # not on our record: not a stage of ours
+        fd, _ = _try_lock(parent / f".{owner}{LOCK_SUFFIX}")
+        if fd is None:  # a live run's, or no lock file to prove it is qcar's
             continue
         try:
-            if fd is not None:
-                try:
-                    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-                except BlockingIOError:
-                    continue  # a live run: its staging folder is not stale
-            shutil.rmtree(e, ignore_errors=True)
-            removed.append(e)
+            if name in _recorded_stages(fd):
+                shutil.rmtree(e, ignore_errors=True)
+                removed.append(e)
         finally:
-            if fd is not None:
-                os.close(fd)
+            os.close(fd)
+    if own is not None:
+        own.forget({n for n in mine if os.path.lexists(parent / n)})
     return removed
+
+
+def _check_ancestors(target: Path) -> None:
+    """:class:`UsageError` if a folder above ``target`` is locked by a live run: that run
+    may replace its folder whole (``--overwrite``), this one with it."""
+    real = Path(os.path.realpath(target))
+    for p in real.parents:
+        if p.parent == p:
+            break
+        lock = p.parent / f".{p.name}{LOCK_SUFFIX}"
+        if not os.path.lexists(lock):
+            continue
+        fd, busy = _try_lock(lock)
+        if fd is not None:
+            os.close(fd)
+        if busy:
+            raise _usage(f"--out {target} lies inside {p}, which another qcar run is writing "
+                         f"(locked by {lock}); wait for it or use another --out")
+
+
+def _hold_nested(target: Path) -> list[int]:
+    """Lock every qcar lock file below ``target`` (held until the run ends, so that no
+    run starts in a folder this one will replace); :class:`UsageError` naming the run
+    folder if a live run holds one."""
+    held: list[int] = []
+    if target.is_symlink() or not target.is_dir():
+        return held
+    try:
+        for root, _, files in os.walk(target):
+            for f in files:
+                if not (f.startswith(".") and f.endswith(LOCK_SUFFIX)):
+                    continue
+                lock = Path(root) / f
+                fd, busy = _try_lock(lock)
+                if busy:
+                    inner = Path(root) / f[1:-len(LOCK_SUFFIX)]
+                    raise _usage(f"--out {target}: {inner} inside it is in use by another qcar run "
+                                 f"(locked by {lock}); wait for it or use another --out")
+                if fd is not None:
+                    held.append(fd)
+    except BaseException:
+        for fd in held:
+            os.close(fd)
+        raise
+    return held
 
 
 def _exchange(a: Path, b: Path) -> bool:
@@ -276,9 +394,11 @@ def _exchange(a: Path, b: Path) -> bool:
     raise OSError(err, os.strerror(err), str(b))
 
 
-def replace_folder(stage: Path, target: Path) -> None:
+def replace_folder(stage: Path, target: Path, record: Callable[[Path], None] | None = None) -> None:
     """Put the complete folder ``stage`` at ``target``, replacing (never merging
-    into) what is there; the old folder ends up at ``stage`` and is removed."""
+    into) what is there; the old folder ends up at ``stage`` and is removed.
+    ``record`` notes the name the old folder parks under when the system cannot
+    swap atomically (:meth:`FolderLock.record`)."""
     import signal
 
     old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
@@ -288,6 +408,8 @@ def replace_folder(stage: Path, target: Path) -> None:
             return
         if not _exchange(stage, target):
             parked = stage.with_name(stage.name + "-old")
+            if record is not None:
+                record(parked)
             os.rename(target, parked)
             os.rename(stage, target)
             stage = parked
@@ -301,64 +423,137 @@ class OutputDir:
 
     On entry (before any work): ``target`` is checked (:func:`check_out`: a
     non-empty folder needs ``overwrite``), locked (:class:`FolderLock`: a
-    second run on it is an error), stale staging folders of killed runs in
-    its parent are removed, and a hidden staging folder is made. Files go
-    there; :meth:`commit` puts the complete folder in place in one rename (an
+    second run on it is an error), refused if a folder above it or a run folder
+    inside it is locked by a live run (the inner locks are then held, so that no
+    run starts inside a folder this one replaces), stale staging folders of killed
+    runs in its parent are removed, and the real operations are tried (a staging
+    folder is made and renamed; a study's folder is written to), so that an
+    unwritable place is bad input before any solve. Files go to the staging
+    folder; :meth:`commit` puts the complete folder in place in one rename (an
     existing folder is swapped out atomically and deleted). Leaving the
     ``with`` block without a commit removes the staging folder (and any
     parent folders it created), so a failed or interrupted run leaves nothing.
 
     With ``stage=False`` (studies, which write in place so that a killed run
-    can be resumed) nothing is staged until :meth:`begin_stage`; the lock and
-    the clean-up are the same.
+    can be resumed) nothing is staged until :meth:`begin_stage`; the lock, the
+    checks and the clean-up are the same.
     """
 
     def __init__(self, target: str | os.PathLike, overwrite: bool = False, stage: bool = True) -> None:
         self.target = check_out(target, overwrite)
         self._made = missing_parents(self.target)
-        self.target.parent.mkdir(parents=True, exist_ok=True)
-        for d in self._made:
-            follow_umask(d, directory=True)
         self.lock: FolderLock | None = None
         self.stage: Path | None = None
         self.committed = False
+        self._held: list[int] = []
         try:
+            try:
+                self.target.parent.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise _usage(f"--out {self.target}: cannot create {exc.filename or self.target.parent}: "
+                             f"{exc.strerror}") from None
+            for d in self._made:
+                follow_umask(d, directory=True)
             self.lock = FolderLock(self.target)
             check_out(self.target, overwrite)  # again, now that we own it
-            clean_stale(self.target.parent, own=self.target.name)
-            if stage:
-                self.begin_stage()
+            _check_ancestors(self.target)
+            self._held = _hold_nested(self.target)
+            clean_stale(self.target.parent, own=self.lock)
+            self._probe(stage)
         except BaseException:
             self.close()
             raise
 
+    def _probe(self, keep: bool) -> None:
+        """Try the operations of the run on the real folder: make a staging folder, rename
+        it within the parent (as the commit will), and for a study that writes in place,
+        write a file into the folder. :class:`UsageError` if the system refuses."""
+        try:
+            stage = self.begin_stage()
+            parked = stage.with_name(stage.name + "-old")
+            self.lock.record(parked)
+            os.rename(stage, parked)
+            os.rename(parked, stage)
+            if not keep:
+                os.rmdir(stage)
+                self.stage = None
+                if self.target.is_dir():
+                    fd, probe = tempfile.mkstemp(prefix=".qcar-probe-", dir=self.target)
+                    os.close(fd)
+                    os.unlink(probe)
+        except OSError as exc:
+            where = exc.filename or self.target.parent
+            raise _usage(f"--out {self.target} cannot be written: {exc.strerror} ({where})") from None
+
     def begin_stage(self) -> Path:
         """Make the hidden staging folder (the user's umask applies) and return it."""
-        self.stage = Path(tempfile.mkdtemp(prefix=f".{self.target.name}{STAGE_TAG}",
-                                           dir=self.target.parent))
-        follow_umask(self.stage, directory=True)
-        return self.stage
+        import secrets
+
+        assert self.lock is not None
+        while True:
+            stage = self.target.parent / f".{self.target.name}{STAGE_TAG}{secrets.token_hex(4)}"
+            self.lock.record(stage)  # first: no stage of a killed run is off the record
+            try:
+                os.mkdir(stage)
+                break
+            except FileExistsError:
+                continue
+        self.stage = stage
+        follow_umask(stage, directory=True)
+        return stage
 
     def path(self, name: str) -> Path:
         """Where to write ``name``: in the staging folder, if any, else in the target."""
         return (self.stage or self.target) / name
 
-    def commit(self) -> Path:
-        """Put the staged folder in place of the target."""
-        from .process import check_interrupt
+    def commit(self, last: Callable[[], None] | None = None) -> Path:
+        """Put the staged folder in place of the target: from then on the run has
+        succeeded, and a Ctrl-C that arrives later changes nothing.
 
-        if self.stage is not None:
-            check_interrupt()  # an interrupted run commits nothing
-            replace_folder(self.stage, self.target)
-        self.committed = True
+        ``last`` writes the file that completes the result in place (a study's
+        ``study.json`` with status ``complete``, which is its commit when it has no
+        staging folder). SIGINT is held off from the last check for an interrupt to
+        the end of the commit; :func:`optimizer.process.committed` is called inside.
+        A folder that vanished (its parent deleted by another program) fails with
+        :class:`SolverFailure` (exit 1): the result is not there.
+        """
+        import signal
+
+        from .errors import SolverFailure
+        from .process import check_interrupt, committed
+
+        check_interrupt()  # an interrupted run commits nothing
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+        try:
+            check_interrupt()  # one that arrived just before the block
+            try:
+                if last is not None:
+                    last()
+                if self.stage is not None:
+                    replace_folder(self.stage, self.target, self.lock.record if self.lock else None)
+                elif not os.path.isdir(self.target):
+                    raise FileNotFoundError(2, "No such file or directory", str(self.target))
+            except OSError as exc:
+                gone = not os.path.isdir(self.target.parent)
+                raise SolverFailure(f"the result could not be put in place at {self.target}: "
+                                    + (f"its folder {self.target.parent} no longer exists" if gone
+                                       else f"{exc.strerror} ({exc.filename})")) from None
+            self.committed = True
+            committed()
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
         return self.target
 
     def close(self) -> None:
-        """Remove the staging folder (if not committed) and release the lock."""
+        """Remove the staging folder (if not committed) and release the locks."""
         if self.stage is not None and not self.committed:
             shutil.rmtree(self.stage, ignore_errors=True)
-        if self.lock is not None:
-            self.lock.release()
+        for fd in self._held:
+            os.close(fd)
+        self._held = []
+        if self.lock is not None and self.lock.fd is not None:
+            left = any(os.path.lexists(self.target.parent / n) for n in self.lock.recorded())
+            self.lock.release(unlink=not left)
         if not os.path.lexists(self.target):
             for d in reversed(self._made):
                 try:

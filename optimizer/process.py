@@ -2,13 +2,18 @@
 with their parent.
 
 The CLI calls :func:`install` first thing, before the heavy imports. From then
-on a SIGINT sets a flag and raises :class:`KeyboardInterrupt`. Native code
-that swallows the exception (CasADi turns it into an IPOPT
-``NonIpopt_Exception_Thrown`` status) cannot hide it: the solve wrappers call
-:func:`check_interrupt` afterwards, and so does every commit of a result
-folder, so an interrupted run is never recorded as a failure and commits
-nothing. Before :func:`arm` (while the CLI's own imports run) a SIGINT prints
-``interrupted`` and ends the process at once with status 130.
+on a SIGINT sets a flag and raises :class:`KeyboardInterrupt`. Where Python
+cannot raise it (a ``__del__``, a weakref or import-lock callback: Python would
+print ``Exception ignored in ...``), it is deferred, silently: the flag stays
+set, and the next safe point raises it (:func:`check_interrupt`: after every
+solve, between a pool's tasks, before every commit). Native code that swallows
+the exception (CasADi turns it into an IPOPT ``NonIpopt_Exception_Thrown``
+status) cannot hide it either: the solve wrappers call :func:`check_interrupt`
+afterwards, so an interrupted run is never recorded as a failure and commits
+nothing. Once a run has committed its result (:func:`committed`), a SIGINT
+changes nothing: the run has succeeded. Before :func:`arm` (while the CLI's own
+imports run) a SIGINT prints ``interrupted`` and ends the process at once with
+status 130.
 """
 from __future__ import annotations
 
@@ -19,10 +24,12 @@ import sys
 #: Exit status of an interrupted run (128 + SIGINT).
 EXIT_INTERRUPTED = 130
 
-_state = {"hit": False, "armed": False, "prog": "qcar"}
+_state = {"hit": False, "armed": False, "done": False, "prog": "qcar"}
 
 
 def _handler(signum, frame) -> None:
+    if _state["done"]:  # the result is in place: the run has succeeded, whatever comes now
+        return
     _state["hit"] = True
     if not _state["armed"]:
         try:
@@ -32,13 +39,23 @@ def _handler(signum, frame) -> None:
     raise KeyboardInterrupt
 
 
+def _unraisable(info) -> None:
+    """``sys.unraisablehook``: a Ctrl-C that landed where Python cannot raise it is
+    deferred to the next :func:`check_interrupt` (its flag is set), not printed."""
+    if isinstance(info.exc_value, KeyboardInterrupt) and (_state["hit"] or _state["done"]):
+        return
+    sys.__unraisablehook__(info)
+
+
 def install(prog: str = "qcar") -> None:
-    """Install the SIGINT handler (main thread only; a no-op elsewhere)."""
+    """Install the SIGINT handler and the hook that defers an interrupt Python cannot
+    raise (main thread only; a no-op elsewhere)."""
     _state["prog"] = prog
     try:
         signal.signal(signal.SIGINT, _handler)
     except ValueError:  # not the main thread (an embedding application)
-        pass
+        return
+    sys.unraisablehook = _unraisable
 
 
 def arm(prog: str) -> None:
@@ -48,13 +65,25 @@ def arm(prog: str) -> None:
 
 
 def reset() -> None:
-    """Forget an earlier SIGINT (a new command starts; for in-process callers)."""
+    """Forget an earlier SIGINT and commit (a new command starts; for in-process callers)."""
     _state["hit"] = False
+    _state["done"] = False
 
 
 def disarm() -> None:
     """Back to "print interrupted and exit 130 at once" (after the command ends)."""
     _state["armed"] = False
+
+
+def committed() -> None:
+    """The run's result is in place (:meth:`optimizer.output.OutputDir.commit`), or its
+    exit status is decided: from now on a SIGINT is ignored and raises nothing."""
+    _state["done"] = True
+
+
+def program() -> str:
+    """The name the interrupt message starts with (``qcar optimize``)."""
+    return _state["prog"]
 
 
 def interrupted() -> bool:
@@ -64,8 +93,9 @@ def interrupted() -> bool:
 
 def check_interrupt() -> None:
     """Raise :class:`KeyboardInterrupt` if a SIGINT arrived (even one that native
-    code caught and turned into an ordinary return)."""
-    if _state["hit"]:
+    code caught and turned into an ordinary return, or that Python could not raise
+    where it landed), unless the run has already committed its result."""
+    if _state["hit"] and not _state["done"]:
         raise KeyboardInterrupt
 
 

@@ -91,22 +91,30 @@ def test_a_second_run_on_a_locked_folder_is_refused(tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["o"]
 
 
-def test_stale_staging_of_a_killed_run_is_cleaned_but_a_live_one_is_kept(tmp_path):
-    from qcar.optimizer.output import FolderLock
+def killed_run(target: Path) -> Path:
+    """What kill -9 of a run staging into ``target`` leaves: its staging folder, on
+    record in its lock file, whose lock the kernel has dropped."""
+    from qcar.optimizer.output import OutputDir
 
-    stale_mine = tmp_path / ".o.qcar-stage-dead1"
-    stale_other = tmp_path / ".x.qcar-stage-dead2"
-    live = tmp_path / ".busy.qcar-stage-live"
-    for d in (stale_mine, stale_other, live):
-        d.mkdir()
-        (d / "optimum.json").write_text("{}")
-    held = FolderLock(tmp_path / "busy")
+    od = OutputDir(target)
+    (od.stage / "optimum.json").write_text("{}")
+    os.close(od.lock.fd)  # the process is gone: the flock goes with it, nothing is cleaned up
+    od.lock.fd = None
+    return od.stage
+
+
+def test_stale_staging_of_a_killed_run_is_cleaned_but_a_live_one_is_kept(tmp_path):
+    from qcar.optimizer.output import OutputDir
+
+    stale_mine = killed_run(tmp_path / "o")
+    stale_other = killed_run(tmp_path / "x")
+    live = OutputDir(tmp_path / "busy")  # a live run, staging
     try:
         assert main(["simulate", *QUICK, "--out", str(tmp_path / "o")]) == 0
         assert not stale_mine.exists() and not stale_other.exists()
-        assert live.exists()
+        assert live.stage.exists()
     finally:
-        held.release()
+        live.close()
 
 
 @pytest.mark.parametrize("mask", [0o022, 0o002])
@@ -208,8 +216,9 @@ def test_a_rejected_resume_writes_nothing(tmp_path, capsys):
     f = tmp_path / "g.toml"
     f.write_text(GRID)
     out = tmp_path / "r"
-    out.mkdir()
+    assert main(["study", str(f), "--out", str(out), "--quiet", "--jobs", "1"]) == 0  # this study's folder
     (out / "cases.csv").write_text("case_id,something_else\n0,1\n")
+    capsys.readouterr()
     before = snapshot(out)
     assert main(["study", str(f), "--out", str(out), "--quiet", "--resume"]) == 2
     one_line_error(capsys, "columns")

@@ -135,6 +135,7 @@ def test_resume_after_interruption_gives_the_same_bytes(tmp_path):
     # An interrupted run: some finished rows in completion order, then a torn line.
     part = tmp_path / "part"
     part.mkdir()
+    (part / "study.json").write_bytes((full / "study.json").read_bytes())  # the folder is this study's
     lines = expect.decode().splitlines(keepends=True)
     kept = [lines[0]] + [lines[i] for i in (4, 1, 2, 9, 3)]
     (part / "cases.csv").write_text("".join(kept) + lines[6][:25])

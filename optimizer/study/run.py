@@ -55,12 +55,23 @@ def _owner(old: dict[str, Any]) -> str:
     return str(src.get("file") or old.get("file") or "an unknown study file")
 
 
+#: The statuses a study.json can record.
+_STATUSES = ("running", "interrupted", "complete", "incomplete")
+
+
+def _is_record(old: dict[str, Any]) -> bool:
+    """``old`` is a study.json as qcar writes it: the resolved study, its source and a status."""
+    src = old.get("source")
+    return (isinstance(old.get("study"), dict) and isinstance(src, dict)
+            and isinstance(src.get("file"), str) and old.get("status") in _STATUSES)
+
+
 def _same_source(old: dict[str, Any], study: Study) -> bool:
     """The folder's study is ``study``: the same file (perhaps edited), or a file with
-    the same bytes. A study.json without a source record (older qcar) counts as ours."""
+    the same bytes."""
     src = old.get("source")
     if not isinstance(src, dict):
-        return True
+        return False
     mine = source_record(study)["source"]
     return src.get("file") == mine["file"] or (src.get("sha256") is not None
                                                and src.get("sha256") == mine["sha256"])
@@ -69,40 +80,50 @@ def _same_source(old: dict[str, Any], study: Study) -> bool:
 def check_folder(study: Study, out: Path, resume: bool, overwrite: bool) -> None:
     """May this run use ``out``? :class:`UsageError` (exit 2, nothing written) if not.
 
-    A missing or empty folder is always fine. A folder that holds a study needs
-    ``--resume`` (continue it: the same study only) or ``--overwrite``
-    (replace it); any other non-empty folder needs ``--overwrite``.
+    A missing or empty folder is always fine, and ``--overwrite`` may replace any
+    folder. Otherwise a folder is this study's only if it holds a valid study.json of
+    this study (:func:`check_resume`); ``--resume`` continues it, and anything else
+    (another study's folder, an optimize or simulate result, a damaged study.json)
+    exits 2.
     """
     if resume and overwrite:
         raise UsageError("--resume continues the study in the folder and --overwrite replaces it; "
                          "give one of them")
     if not out.is_dir() or not any(out.iterdir()):
         return
-    old = _old_record(out)
     if overwrite:
         return
-    if old is not None and not _same_source(old, study):
+    old = _old_record(out)
+    if old is None:
+        if resume:
+            raise UsageError(f"--resume: {out} holds no study (no study.json), so it is not this "
+                             "study's folder; use another --out, or --overwrite to replace it")
+        raise UsageError(f"--out {out} is not empty; use --overwrite to replace it (or another --out)")
+    if not _is_record(old):
+        raise UsageError(f"{out}/study.json is not a qcar study record (unreadable or incomplete); "
+                         "use another --out, or --overwrite to replace the folder")
+    if not _same_source(old, study):
         raise UsageError(f"{out} belongs to another study ({_owner(old)}); use another --out, "
                          "or --overwrite to replace it")
     if resume:
         check_resume(study, out)
         return
-    if old is not None:
-        raise UsageError(f"{out} holds the results of study {study.name} (status "
-                         f"{old.get('status', 'unknown')}); use --resume to continue it or "
-                         "--overwrite to replace it")
-    raise UsageError(f"--out {out} is not empty; use --overwrite to replace it (or another --out)")
+    raise UsageError(f"{out} holds the results of study {study.name} (status "
+                     f"{old.get('status', 'unknown')}); use --resume to continue it or "
+                     "--overwrite to replace it")
 
 
 def check_resume(study: Study, out: Path) -> None:
-    """``--resume`` must continue the same study, and its ``cases.csv`` must have this
-    study's columns (checked before anything is written)."""
+    """``--resume`` must continue the same study: a valid study.json of this study's file
+    (or of a file with the same bytes) whose resolved study is this one, and a
+    ``cases.csv`` with this study's columns (checked before anything is written)."""
     old = _old_record(out)
-    if old:
-        prev = old.get("study")
-        if prev is not None and prev != json.loads(json.dumps(study.resolved())):
-            raise UsageError(f"--resume: {out} holds results of a different study "
-                             f"(its study.json differs); use another --out or run without --resume")
+    if not old or not _is_record(old) or not _same_source(old, study):
+        raise UsageError(f"--resume: {out} does not hold this study's study.json; use another --out "
+                         "or run without --resume")
+    if old["study"] != json.loads(json.dumps(study.resolved())):
+        raise UsageError(f"--resume: {out} holds results of a different study "
+                         f"(its study.json differs); use another --out or run without --resume")
     CaseFile(out / "cases.csv", columns(study)).read()
 
 
@@ -142,6 +163,8 @@ def run_study(study: Study, out: str | Path | None = None, jobs: int | None = No
 
 
 def _run_cases_into(study: Study, folder, jobs, scheduler, resume: bool, quiet: bool) -> dict[str, Any]:
+    import signal
+
     from ..output import follow_umask, write_json
 
     work, target = folder.path(""), folder.target
@@ -154,15 +177,42 @@ def _run_cases_into(study: Study, folder, jobs, scheduler, resume: bool, quiet: 
         t0 = time.perf_counter()
         try:
             counts = run_cases(study, work, executor, resume=resume, quiet=quiet)
+            wall = time.perf_counter() - t0
+            doc, extra = _finish(study, work, executor, counts)
+            # the commit: study.json says complete (in place), or the staged folder is swapped in
+            folder.commit(lambda: write_json(work / "study.json", doc))
         except KeyboardInterrupt:
-            if work == target:  # the finished rows stay for --resume; say so in study.json
-                write_json(work / "study.json", _recorded(study, executor, None, "interrupted"))
+            if work == target and not folder.committed:  # the finished rows stay for --resume
+                old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})  # say it whole
+                try:
+                    write_json(work / "study.json", _recorded(study, executor, None, "interrupted"))
+                finally:
+                    signal.pthread_sigmask(signal.SIG_SETMASK, old)
             raise
-        wall = time.perf_counter() - t0
     finally:
         executor.close()
+    doc = dict(doc, counts={**doc["counts"], **counts})  # the console's, with resume bookkeeping
+    doc["tables_text"] = extra.get("tables_text", "")
+    doc["out"] = str(target)
+    doc["wall_s"] = wall
+    doc["executor"] = executor.describe()
+    return doc
+
+
+def _finish(study: Study, work: Path, executor: Executor,
+            counts: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Sort cases.csv, write the tables, plots and reports; return study.json's document
+    (not yet written) and the extras for the console.
+
+    study.json's counts are those of the folder, never of this session: how many rows
+    were resumed or run now (``counts["resumed"]``, ``counts["run"]``) is printed, not
+    recorded, so that a resumed study's files are the bytes of an uninterrupted run.
+    """
+    from .. import runreport
+
     rows = finalise(study, work)
     counts["rows"] = len(rows)
+    counts["failed"] = sum(1 for r in rows if r.get("error"))
     files = ["cases.csv", "study.json"]
     extra: dict[str, Any] = {}
     if study.kind == "variation":
@@ -175,20 +225,13 @@ def _run_cases_into(study: Study, folder, jobs, scheduler, resume: bool, quiet: 
     extra["warnings"] = warning_counts(rows)
     extra["files"] = files
     status = "complete" if len(rows) == len(study.cases) else "incomplete"
-    doc = _recorded(study, executor, counts, status, extra)
-    doc.pop("tables_text", None)
-    from .. import runreport
-
+    recorded = {k: v for k, v in counts.items() if k not in ("resumed", "run")}
+    doc = _recorded(study, executor, recorded, status, extra)
+    tables_text = doc.pop("tables_text", None)
     figures = [(f, f.removesuffix(".png").replace("_", " ")) for f in files if f.endswith(".png")]
     doc["files"] = files + runreport.write(runreport.Folder(work), f"qcar study {study.name}",
                                            runreport.study_blocks(doc, runreport.Folder(work), figures))
-    write_json(work / "study.json", doc)
-    folder.commit()
-    doc["tables_text"] = extra.get("tables_text", "")
-    doc["out"] = str(target)
-    doc["wall_s"] = wall
-    doc["executor"] = executor.describe()
-    return doc
+    return doc, {"tables_text": tables_text or ""}
 
 
 def warning_counts(rows: list[dict[str, str]]) -> dict[str, int]:
