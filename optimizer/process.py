@@ -25,6 +25,8 @@ import sys
 EXIT_INTERRUPTED = 130
 
 _state = {"hit": False, "armed": False, "done": False, "prog": "qcar"}
+#: The ``sys.unraisablehook`` that :func:`install` found (what other exceptions go to).
+_next_hook = [sys.__unraisablehook__]
 
 
 def _handler(signum, frame) -> None:
@@ -44,7 +46,7 @@ def _unraisable(info) -> None:
     deferred to the next :func:`check_interrupt` (its flag is set), not printed."""
     if isinstance(info.exc_value, KeyboardInterrupt) and (_state["hit"] or _state["done"]):
         return
-    sys.__unraisablehook__(info)
+    _next_hook[0](info)
 
 
 def install(prog: str = "qcar") -> None:
@@ -55,7 +57,9 @@ def install(prog: str = "qcar") -> None:
         signal.signal(signal.SIGINT, _handler)
     except ValueError:  # not the main thread (an embedding application)
         return
-    sys.unraisablehook = _unraisable
+    if sys.unraisablehook is not _unraisable:
+        _next_hook[0] = sys.unraisablehook
+        sys.unraisablehook = _unraisable
 
 
 def arm(prog: str) -> None:
