@@ -216,9 +216,20 @@ def _try_lock(path: Path) -> tuple[int | None, bool]:
 
 
 def _recorded_stages(fd: int) -> set[str]:
-    """The staging folders listed in an open lock file."""
+    """The staging folders listed in an open lock file (its lines that name one; the
+    others say which process holds it)."""
     size = os.fstat(fd).st_size
-    return {n for n in os.fsdecode(os.pread(fd, size, 0)).splitlines() if n}
+    return {n for n in os.fsdecode(os.pread(fd, size, 0)).splitlines() if n.startswith(".")}
+
+
+def _holder(lock: Path) -> str:
+    """``lock`` and the process that holds it, for a message: ``locked by PATH, pid N``."""
+    try:
+        pids = [ln.split()[1] for ln in lock.read_text(errors="replace").splitlines()
+                if ln.startswith("pid ") and len(ln.split()) == 2]
+    except OSError:
+        pids = []
+    return f"locked by {lock}" + (f", pid {pids[-1]}" if pids else "")
 
 
 class FolderLock:
@@ -247,7 +258,7 @@ class FolderLock:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except BlockingIOError:
                 os.close(fd)
-                raise _usage(f"{target} is in use by another qcar run (locked by {self.path}); "
+                raise _usage(f"{target} is in use by another qcar run ({_holder(self.path)}); "
                              "wait for it or use another --out") from None
             try:  # the holder before us may have unlinked the file: lock the live one
                 same = os.stat(self.path).st_ino == os.fstat(fd).st_ino
@@ -255,6 +266,8 @@ class FolderLock:
                 same = False
             if same:
                 self.fd = fd
+                os.lseek(fd, 0, os.SEEK_END)
+                os.write(fd, f"pid {os.getpid()}\n".encode())  # named in a second run's message
                 return
             os.close(fd)
 
@@ -274,6 +287,8 @@ class FolderLock:
         """Keep only ``keep`` on record."""
         assert self.fd is not None
         os.ftruncate(self.fd, 0)
+        os.lseek(self.fd, 0, os.SEEK_SET)
+        os.write(self.fd, f"pid {os.getpid()}\n".encode())
         for name in sorted(keep):
             self.record(self.target.parent / name)
 
@@ -345,7 +360,7 @@ def _check_ancestors(target: Path) -> None:
             os.close(fd)
         if busy:
             raise _usage(f"--out {target} lies inside {p}, which another qcar run is writing "
-                         f"(locked by {lock}); wait for it or use another --out")
+                         f"({_holder(lock)}); wait for it or use another --out")
 
 
 def _hold_nested(target: Path) -> list[int]:
@@ -365,7 +380,7 @@ def _hold_nested(target: Path) -> list[int]:
                 if busy:
                     inner = Path(root) / f[1:-len(LOCK_SUFFIX)]
                     raise _usage(f"--out {target}: {inner} inside it is in use by another qcar run "
-                                 f"(locked by {lock}); wait for it or use another --out")
+                                 f"({_holder(lock)}); wait for it or use another --out")
                 if fd is not None:
                     held.append(fd)
     except BaseException:

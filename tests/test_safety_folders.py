@@ -97,7 +97,7 @@ def test_overwrite_of_a_folder_with_a_live_run_inside_is_refused(tmp_path, capsy
         capsys.readouterr()
         for cmd in (["study", str(f), "--quiet", "--jobs", "1"], ["simulate", *QUICK]):
             assert main([*cmd, "--out", str(st), "--overwrite"]) == 2
-            one_line_error(capsys, str(st / "inner"), "in use")
+            one_line_error(capsys, str(st / "inner"), "in use", f"pid {os.getpid()}")  # the run named
             assert snapshot(st) == before and inner.stage.is_dir()
     finally:
         inner.close()
@@ -194,6 +194,22 @@ def test_an_unwritable_out_is_bad_input_before_any_work(tmp_path, capsys, no_sim
         assert main([*cmd, *QUICK, "--out", target]) == 2
         one_line_error(capsys, needle)
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("target", ["/proc/qcar-x", "n" * 300])
+def test_an_unwritable_study_folder_is_bad_input_before_any_case(tmp_path, capsys, monkeypatch, target):
+    from qcar.optimizer.study import runner
+
+    def forbidden(*a, **k):
+        raise AssertionError("ran a case before checking --out")
+
+    monkeypatch.setattr(runner, "run_task", forbidden)
+    f = tmp_path / "g.toml"
+    f.write_text(GRID)
+    monkeypatch.chdir(tmp_path)
+    assert main(["study", str(f), "--out", target, "--quiet", "--jobs", "1"]) == 2
+    one_line_error(capsys, "--out")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["g.toml"]
 
 
 def test_a_mount_point_is_refused_before_any_work(tmp_path, capsys, no_simulation):
