@@ -442,10 +442,11 @@ class OutputDir:
     inside it is locked by a live run (the inner locks are then held, so that no
     run starts inside a folder this one replaces), stale staging folders of killed
     runs in its parent are removed, and the real operations are tried (a staging
-    folder is made and renamed; a study's folder is written to), so that an
-    unwritable place is bad input before any solve. Files go to the staging
-    folder; :meth:`commit` puts the complete folder in place in one rename (an
-    existing folder is swapped out atomically and deleted). Leaving the
+    folder is made and renamed; a study's folder is written to, with
+    :meth:`probe_in_place`), so that an unwritable place is bad input before
+    any solve. Files go to the staging folder; :meth:`commit` puts the
+    complete folder in place in one rename (an existing folder is swapped out
+    atomically and deleted). Leaving the
     ``with`` block without a commit removes the staging folder (and any
     parent folders it created), so a failed or interrupted run leaves nothing.
 
@@ -492,13 +493,21 @@ class OutputDir:
             if not keep:
                 os.rmdir(stage)
                 self.stage = None
-                if self.target.is_dir():
-                    fd, probe = tempfile.mkstemp(prefix=".qcar-probe-", dir=self.target)
-                    os.close(fd)
-                    os.unlink(probe)
         except OSError as exc:
             where = exc.filename or self.target.parent
             raise _usage(f"--out {self.target} cannot be written: {exc.strerror} ({where})") from None
+
+    def probe_in_place(self) -> None:
+        """For a run that writes into the folder itself (a study, ``stage=False``): try
+        writing a file there; :class:`UsageError` if the system refuses."""
+        if not self.target.is_dir():
+            return  # made by the run, in a parent folder already tried
+        try:
+            fd, probe = tempfile.mkstemp(prefix=".qcar-probe-", dir=self.target)
+            os.close(fd)
+            os.unlink(probe)
+        except OSError as exc:
+            raise _usage(f"--out {self.target} cannot be written: {exc.strerror}") from None
 
     def begin_stage(self) -> Path:
         """Make the hidden staging folder (the user's umask applies) and return it."""

@@ -217,3 +217,29 @@ def test_a_mount_point_is_refused_before_any_work(tmp_path, capsys, no_simulatio
     assert main(["simulate", *QUICK, "--out", "/proc", "--overwrite"]) == 2
     one_line_error(capsys, "mount point")
     assert not [p for p in Path("/").iterdir() if p.name.startswith(".proc.qcar")]
+
+
+def test_a_study_folder_that_cannot_be_written_in_place_is_refused_before_any_case(
+        tmp_path, capsys, monkeypatch):
+    import tempfile
+
+    from qcar.optimizer.study import runner
+
+    f = tmp_path / "g.toml"
+    f.write_text(GRID)
+    out = tmp_path / "r"
+    assert main(["study", str(f), "--out", str(out), "--quiet", "--jobs", "1"]) == 0
+    before = snapshot(out)
+    real = tempfile.mkstemp
+
+    def read_only(*a, dir=None, **k):  # the folder is read-only (simulated: the tests may run as root)
+        if dir is not None and Path(dir) == out:
+            raise PermissionError(13, "Permission denied", str(dir))
+        return real(*a, dir=dir, **k)
+
+    monkeypatch.setattr(tempfile, "mkstemp", read_only)
+    monkeypatch.setattr(runner, "run_task", lambda task: (_ for _ in ()).throw(AssertionError("ran")))
+    capsys.readouterr()
+    assert main(["study", str(f), "--out", str(out), "--quiet", "--jobs", "1", "--resume"]) == 2
+    one_line_error(capsys, "cannot be written", "Permission denied")
+    assert snapshot(out) == before

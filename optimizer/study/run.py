@@ -159,6 +159,8 @@ def run_study(study: Study, out: str | Path | None = None, jobs: int | None = No
         check_folder(study, target, resume, overwrite)  # again, under the lock
         if overwrite and target.is_dir() and any(target.iterdir()):
             folder.begin_stage()  # the old folder stays intact until this one is complete
+        else:
+            folder.probe_in_place()  # written in place: bad input if it cannot be, before any case
         return _run_cases_into(study, folder, jobs, scheduler, resume, quiet)
 
 
