@@ -132,11 +132,15 @@ def _main(argv: list[str] | None, prog: str) -> int:
         sys.stderr.write(f"{prog}: error: {_one_line(exc)}\n")
         return 2
     except SolverFailure as exc:
+        if process.interrupted():  # native code turned a Ctrl-C into a failed solve
+            return _interrupted()
         if debug:
             raise
         sys.stderr.write(f"{prog}: {_one_line(exc)}\n")
         return 1
     except Exception as exc:  # an internal failure: still one clear line
+        if process.interrupted():  # ... or one that a Ctrl-C caused inside native code
+            return _interrupted()
         if debug:
             raise
         sys.stderr.write(f"{prog}: internal error: {type(exc).__name__}: "

@@ -33,7 +33,7 @@ from qcar.models.vehicle import StateSpace
 
 from .objectives import CONSTRAINTS, OBJECTIVES, objective_value
 from .problem import DesignProblem
-from .process import check_interrupt
+from .process import check_interrupt, deferred
 from .solution import Solution
 from .start_state import MAX_RECENTRES, RADIUS, StartModel
 
@@ -398,14 +398,14 @@ class Transcription:
         self.nlp_constraints = int(g.numel())
         self._nlp = {"x": w, "f": obj, "g": g, "p": ca.vertcat(par, pstart)}
         self._callback_opts: dict = {}
-        if self._progress is not None:
-            from .progress import ipopt_callback
+        from .progress import ipopt_callback
 
-            # kept on self: CasADi holds only a reference to the callback object; every
-            # solver of this NLP (cold, started, warm) reports through it
-            self._callback = ipopt_callback(int(w.numel()), int(g.numel()), self.lbg, self.ubg,
-                                            self._progress)
-            self._callback_opts = {"iteration_callback": self._callback}
+        # always there, progress or not: it is where a Ctrl-C stops IPOPT (process.deferred).
+        # Kept on self: CasADi holds only a reference to the callback object; every
+        # solver of this NLP (cold, started, warm) reports through it
+        self._callback = ipopt_callback(int(w.numel()), int(g.numel()), self.lbg, self.ubg,
+                                        self._progress)
+        self._callback_opts = {"iteration_callback": self._callback}
         self._solvers: dict[str, ca.Function] = {}
         self._jac_g = self._solver(self._first).get_function("nlp_jac_g")
         # the measures read the collocation points only, not the start state; the
@@ -519,7 +519,8 @@ class Transcription:
             args.update(lam_x0=lam[0], lam_g0=lam[1])
         solver = self._solver("warm" if lam is not None else "started" if started else "cold")
         t0 = time.perf_counter()
-        res = solver(**args)
+        with deferred():  # Ctrl-C stops IPOPT at its next iteration, then raises here
+            res = solver(**args)
         check_interrupt()  # CasADi turns Ctrl-C into an IPOPT failure status: not a failure
         return res, solver.stats(), time.perf_counter() - t0
 

@@ -40,6 +40,7 @@ from scipy.linalg import solve_continuous_lyapunov
 from . import statistic
 from .collocation import Solution, Transcription
 from .objectives import CONSTRAINTS, OBJECTIVES
+from .process import deferred
 
 IPOPT_OPTIONS = {
     # Measured on the default problem (CPU time, median of 9): 19 ms and 18 iterations
@@ -303,8 +304,9 @@ class LyapunovNLP:
         if w0 is None:
             w0 = self.start_point(start) if start else self.w_nominal
         t0 = time.perf_counter()
-        res = self.solver(x0=w0, lbx=self.lbw, ubx=self.ubw, lbg=self.lbg, ubg=self.ubg,
-                          p=self.limit_vector(limits))
+        with deferred():  # a Ctrl-C is raised once IPOPT returns (no CasADi warning)
+            res = self.solver(x0=w0, lbx=self.lbw, ubx=self.ubw, lbg=self.lbg, ubg=self.ubg,
+                              p=self.limit_vector(limits))
         wall = time.perf_counter() - t0
         stats = self.solver.stats()
         w = np.asarray(res["x"]).reshape(-1)

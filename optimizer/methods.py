@@ -26,7 +26,7 @@ import numpy as np
 from .collocation import IPOPT_OPTIONS, Grid, Transcription
 from .errors import SolverFailure, UsageError
 from .problem import DesignProblem
-from .process import check_interrupt
+from .process import check_interrupt, deferred
 from .shooting import Shooting as _SLSQP
 from .solution import Solution
 
@@ -89,9 +89,10 @@ def minimise_limit(tr, problem: DesignProblem, limits: Mapping[str, float],
                        dict(getattr(tr, "ipopt_options", IPOPT_OPTIONS)))
     e0 = tr.measure(tr.w_nominal)[name] / scale * 1.001
     t0 = time.perf_counter()
-    res = solver(x0=np.append(tr.w_nominal, e0), lbx=np.append(tr.lbw, 1e-6),
-                 ubx=np.append(tr.ubw, np.inf), lbg=tr.lbg, ubg=tr.ubg,
-                 p=tr.limit_vector(dict(limits)))
+    with deferred():  # no CasADi warning for a Ctrl-C: it is raised once IPOPT returns
+        res = solver(x0=np.append(tr.w_nominal, e0), lbx=np.append(tr.lbw, 1e-6),
+                     ubx=np.append(tr.ubw, np.inf), lbg=tr.lbg, ubg=tr.ubg,
+                     p=tr.limit_vector(dict(limits)))
     check_interrupt()  # Ctrl-C inside IPOPT is an interrupt, not a failed solve
     st = solver.stats()
     x = np.asarray(res["x"]).reshape(-1)

@@ -16,6 +16,7 @@ import casadi as ca
 import numpy as np
 
 from .collocation import IPOPT_OPTIONS, Solution, Transcription
+from .process import deferred
 
 
 class RecordCases:
@@ -93,7 +94,8 @@ class RecordCases:
         """Solve for every case's limits from the nominal design."""
         p = np.concatenate([tr.limit_vector(lim) for tr, lim in zip(self.trs, self.limits)])
         t0 = time.perf_counter()
-        res = self.solver(x0=self.w_nominal, lbx=self.lbw, ubx=self.ubw, lbg=self.lbg, ubg=self.ubg, p=p)
+        with deferred():  # a Ctrl-C is raised once IPOPT returns (no CasADi warning)
+            res = self.solver(x0=self.w_nominal, lbx=self.lbw, ubx=self.ubw, lbg=self.lbg, ubg=self.ubg, p=p)
         wall = time.perf_counter() - t0
         stats = self.solver.stats()
         w = np.asarray(res["x"]).reshape(-1)

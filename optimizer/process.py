@@ -17,14 +17,16 @@ status 130.
 """
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import sys
+import threading
 
 #: Exit status of an interrupted run (128 + SIGINT).
 EXIT_INTERRUPTED = 130
 
-_state = {"hit": False, "armed": False, "done": False, "prog": "qcar"}
+_state = {"hit": False, "armed": False, "done": False, "defer": 0, "prog": "qcar"}
 #: The ``sys.unraisablehook`` that :func:`install` found (what other exceptions go to).
 _next_hook = [sys.__unraisablehook__]
 
@@ -33,6 +35,8 @@ def _handler(signum, frame) -> None:
     if _state["done"]:  # the result is in place: the run has succeeded, whatever comes now
         return
     _state["hit"] = True
+    if _state["defer"]:  # native code runs: it stops at its next safe point (see deferred)
+        return
     if not _state["armed"]:
         try:
             os.write(2, f"{_state['prog']}: interrupted\n".encode())
@@ -93,6 +97,28 @@ def program() -> str:
 def interrupted() -> bool:
     """True once a SIGINT has arrived in this process."""
     return _state["hit"]
+
+
+@contextlib.contextmanager
+def deferred():
+    """Hold a SIGINT as a flag while native code runs, and raise it at the end.
+
+    CasADi calls Python's signal handlers from inside IPOPT and prints a warning
+    (``KeyboardInterruptException``) when one raises there; inside this block the
+    handler only sets the flag, IPOPT's iteration callback asks it to stop
+    (:func:`optimizer.progress.ipopt_callback`), and :func:`check_interrupt`
+    raises on the way out. Only the main thread's blocks count: signal handlers
+    run there.
+    """
+    main = threading.current_thread() is threading.main_thread()
+    if main:
+        _state["defer"] += 1
+    try:
+        yield
+    finally:
+        if main:
+            _state["defer"] -= 1
+    check_interrupt()
 
 
 def check_interrupt() -> None:

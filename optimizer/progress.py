@@ -49,14 +49,17 @@ def violation(g: np.ndarray, lbg: np.ndarray, ubg: np.ndarray) -> float:
     return float(max(np.nanmax(worst, initial=0.0), 0.0))
 
 
-def ipopt_callback(nx: int, ng: int, lbg: np.ndarray, ubg: np.ndarray, report: Report):
+def ipopt_callback(nx: int, ng: int, lbg: np.ndarray, ubg: np.ndarray, report: Report | None):
     """A CasADi iteration callback for ``nlpsol(..., {"iteration_callback": cb})``.
 
     It receives the iterate ``(x, f, g, lam_x, lam_g, lam_p)`` after every
-    IPOPT iteration and calls ``report(iteration, f, violation(g))``; it
-    never stops the solve.
+    IPOPT iteration and calls ``report(iteration, f, violation(g))`` (if
+    given); it stops the solve only once a Ctrl-C is pending
+    (:func:`optimizer.process.deferred`), which the caller then raises.
     """
     import casadi as ca
+
+    from .process import interrupted
 
     class _Callback(ca.Callback):
         def __init__(self) -> None:
@@ -88,7 +91,8 @@ def ipopt_callback(nx: int, ng: int, lbg: np.ndarray, ubg: np.ndarray, report: R
 
         def eval(self, arg):  # noqa: D102
             self.iteration += 1  # IPOPT's own count, as optimum.json's solver.iterations
-            report(self.iteration, float(arg[1]), violation(np.asarray(arg[2]), lbg, ubg))
-            return [0]
+            if report is not None:
+                report(self.iteration, float(arg[1]), violation(np.asarray(arg[2]), lbg, ubg))
+            return [1 if interrupted() else 0]  # non-zero: IPOPT stops (User_Requested_Stop)
 
     return _Callback()

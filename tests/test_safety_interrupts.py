@@ -231,3 +231,99 @@ def test_ctrl_c_of_a_study_stops_at_the_next_safe_point(tmp_path, capsys, monkey
     assert json.loads((tmp_path / "r" / "study.json").read_text())["status"] == "interrupted"
     assert capsys.readouterr().err == "qcar study: interrupted\n"
     assert Path(tmp_path / "r" / "cases.csv").read_text().count("\n") == 2
+
+
+IN_IPOPT = """
+import os, pathlib, sys, time
+from qcar.optimizer import progress
+from qcar.optimizer.cli import main
+
+real, seen = progress.bar, []
+
+def bar(desc, quiet):
+    line, report = real(desc, quiet)
+
+    def watched(it, f, inf):
+        seen.append(it)
+        report(it, f, inf)
+        if it == 2:  # inside IPOPT's iteration callback: the test sends SIGINT now
+            pathlib.Path(os.environ["MARK"]).write_text("in ipopt")
+            for _ in range(12000):  # bounded: 120 s
+                if pathlib.Path(os.environ["SENT"]).exists():
+                    break
+                time.sleep(0.01)
+            for _ in range(10):
+                time.sleep(0.01)
+
+    return line, watched
+
+progress.bar = bar
+status = main(["optimize", "--duration", "1", "--lead-in", "0.5", "--grid-rate", "50", "--global", "off",
+               "--out", os.environ["OUT"]])
+print(max(seen))
+sys.exit(status)
+"""
+
+
+def test_a_real_ctrl_c_inside_ipopt_stops_it_at_once_and_says_only_interrupted(tmp_path):
+    """IPOPT runs with the interrupt deferred (a flag, no exception inside CasADi, which
+    would print a warning): its iteration callback must then stop it at once."""
+    env = {"OUT": str(tmp_path / "o"), "MARK": str(tmp_path / "mark"), "SENT": str(tmp_path / "sent")}
+    p = python(IN_IPOPT, env)
+    try:
+        t0 = time.time()
+        while not (tmp_path / "mark").exists() and p.poll() is None and time.time() - t0 < 300:
+            time.sleep(0.01)
+        assert (tmp_path / "mark").exists(), p.communicate()[1]
+        p.send_signal(signal.SIGINT)
+        (tmp_path / "sent").write_text("sent")
+        out, err = p.communicate(timeout=300)
+    finally:
+        p.kill()
+    assert p.returncode == 130 and err == "qcar optimize: interrupted\n", err  # no CasADi warning
+    assert out.split() == ["2"]  # IPOPT stopped at the iteration the Ctrl-C came in
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["mark", "sent"]
+
+
+def test_native_code_runs_with_the_interrupt_deferred_and_raised_on_the_way_out(monkeypatch):
+    """Inside ``process.deferred`` (IPOPT's solves) a SIGINT only sets the flag, as CasADi
+    needs (it reports a KeyboardInterrupt raised inside IPOPT as a warning on stderr);
+    the flag is raised on the way out, and the CLI calls a failure after a Ctrl-C
+    interrupted."""
+    from qcar.optimizer import process
+
+    monkeypatch.setitem(process._state, "armed", True)
+    previous = signal.signal(signal.SIGINT, process._handler)
+    try:
+        process.reset()
+        reached = []
+        try:
+            with process.deferred():
+                signal.raise_signal(signal.SIGINT)  # as CasADi's PyErr_CheckSignals runs the handler
+                reached.append("after the signal")
+        except KeyboardInterrupt:
+            reached.append("raised on the way out")
+        assert reached == ["after the signal", "raised on the way out"]
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        process.reset()
+
+
+def test_a_failure_that_follows_a_ctrl_c_is_interrupted(tmp_path, capsys, monkeypatch):
+    """Native code that turns a Ctrl-C into an error (a failed solve, an exception of its
+    own) cannot make the run look failed."""
+    from qcar.optimizer import driver
+    from qcar.optimizer.errors import SolverFailure
+
+    for error in (SolverFailure("IPOPT failed: NonIpopt_Exception_Thrown"), RuntimeError("casadi")):
+        def solve(*a, error=error, **k):
+            try:
+                signal.raise_signal(signal.SIGINT)
+            except KeyboardInterrupt:  # swallowed by the native code, which fails instead
+                pass
+            raise error
+
+        monkeypatch.setattr(driver, "optimize", solve)
+        assert main(["optimize", *QUICK, "--out", str(tmp_path / "o")]) == 130
+        assert capsys.readouterr().err == "qcar optimize: interrupted\n"
+        assert list(tmp_path.iterdir()) == []
