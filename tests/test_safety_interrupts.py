@@ -327,3 +327,29 @@ def test_a_failure_that_follows_a_ctrl_c_is_interrupted(tmp_path, capsys, monkey
         assert main(["optimize", *QUICK, "--out", str(tmp_path / "o")]) == 130
         assert capsys.readouterr().err == "qcar optimize: interrupted\n"
         assert list(tmp_path.iterdir()) == []
+
+
+def test_an_error_that_a_ctrl_c_caused_is_not_a_failed_row(tmp_path, capsys, monkeypatch):
+    """A case whose native code turned a Ctrl-C into an error is interrupted, not
+    recorded as a failed case (which --resume would then never run again)."""
+    from qcar.optimizer.study import runner
+
+    f = tmp_path / "g.toml"
+    f.write_text(GRID)
+    real = runner._metrics_rows
+
+    def broken_by_ctrl_c(model, params, scenario):
+        if any(p["b2"] == 1550.0 for p in params):
+            try:
+                signal.raise_signal(signal.SIGINT)
+            except KeyboardInterrupt:  # swallowed by native code, which fails instead
+                pass
+            raise RuntimeError("native code failed")
+        return real(model, params, scenario)
+
+    monkeypatch.setattr(runner, "_metrics_rows", broken_by_ctrl_c)
+    out = tmp_path / "r"
+    assert main(["study", str(f), "--out", str(out), "--quiet", "--jobs", "1"]) == 130
+    assert capsys.readouterr().err == "qcar study: interrupted\n"
+    assert "native code failed" not in (out / "cases.csv").read_text()
+    assert json.loads((out / "study.json").read_text())["status"] == "interrupted"

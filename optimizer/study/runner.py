@@ -28,6 +28,7 @@ from qcar.models.metrics import METRIC_COLUMNS, STATIONARY_COLUMNS, metric_rows
 
 from ..errors import UsageError
 from ..executor import Executor
+from ..process import check_interrupt
 from ..writers import fmt
 from .config import SCENARIO_FIELDS, Study
 
@@ -130,11 +131,13 @@ def run_task(task: Task) -> list[tuple[int, dict[str, Any]]]:
     try:
         rows = _metrics_rows(model, task.params, scenario)
     except Exception:
+        check_interrupt()  # an error a Ctrl-C caused is no failed case: it is not a row
         rows = []
         for p in task.params:
             try:
                 rows.append(_metrics_rows(model, [p], scenario)[0])
             except Exception as exc:
+                check_interrupt()
                 rows.append({"error": _error_text(exc)})
     return list(zip(task.case_ids, rows))
 
@@ -181,6 +184,7 @@ def _optimize_case(model, params: dict, scenario, opt: dict) -> dict[str, Any]:
                                       sim.scenario)[0])
         return row
     except Exception as exc:
+        check_interrupt()  # a solve that a Ctrl-C broke is no failed case: it is not a row
         return {"error": _error_text(exc)}
 
 
