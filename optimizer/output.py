@@ -481,9 +481,10 @@ class OutputDir:
             raise
 
     def _probe(self, keep: bool) -> None:
-        """Try the operations of the run on the real folder: make a staging folder, rename
-        it within the parent (as the commit will), and for a study that writes in place,
-        write a file into the folder. :class:`UsageError` if the system refuses."""
+        """Try the operations of the run on the real folder: make a staging folder (kept if
+        ``keep``) and rename it within the parent, as the commit will (a study that writes
+        in place also calls :meth:`probe_in_place`). :class:`UsageError` if the system
+        refuses."""
         try:
             stage = self.begin_stage()
             parked = stage.with_name(stage.name + "-old")
