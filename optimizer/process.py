@@ -10,7 +10,9 @@ solve, between a pool's tasks, before every commit). Native code that swallows
 the exception (CasADi turns it into an IPOPT ``NonIpopt_Exception_Thrown``
 status) cannot hide it either: the solve wrappers call :func:`check_interrupt`
 afterwards, so an interrupted run is never recorded as a failure and commits
-nothing. Once a run has committed its result (:func:`committed`), a SIGINT
+nothing; IPOPT's solves run inside :func:`deferred` (a flag only, and IPOPT
+stops at its next iteration), because CasADi prints a warning for an exception
+raised inside it. Once a run has committed its result (:func:`committed`), a SIGINT
 changes nothing: the run has succeeded. Before :func:`arm` (while the CLI's own
 imports run) a SIGINT prints ``interrupted`` and ends the process at once with
 status 130.
