@@ -492,7 +492,8 @@ def test_a_zero_nominal_gets_bounds_from_the_model_and_optimizes(tmp_path, capsy
     out = tmp_path / "o"
     rc = main(["optimize", *QUICK, "--set", "b2=0", "--method", "shooting", "--out", str(out)])
     cap = capsys.readouterr()
-    assert rc == 0 and cap.err == "", cap.err
+    # no error: stderr holds at most validation findings, each a warning line
+    assert rc == 0 and all(ln.startswith("qcar optimize: warning: ") for ln in cap.err.splitlines()), cap.err
     doc = json.loads((out / "optimum.json").read_text())
     assert doc["bounds"]["b2"] == [0.0, 3100.0]
     assert 0 <= doc["parameters"]["b2"] <= 3100 and doc["status"] == "optimal"
