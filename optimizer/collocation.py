@@ -34,7 +34,7 @@ from qcar.models.vehicle import StateSpace
 from .objectives import CONSTRAINTS, OBJECTIVES, objective_value
 from .problem import DesignProblem
 from .process import check_interrupt
-from .solution import Solution
+from .solution import Solution, converged
 from .start_state import MAX_RECENTRES, RADIUS, StartModel
 
 __all__ = ["IPOPT_OPTIONS", "WARM_MAX_ITER", "Grid", "Solution", "Transcription", "radau_coefficients"]
@@ -485,7 +485,8 @@ class Transcription:
             w = np.asarray(res["x"]).reshape(-1)
             lam = (np.asarray(res["lam_x"]).reshape(-1), np.asarray(res["lam_g"]).reshape(-1))
             moved = np.max(np.abs(self.start_model.centre(self.theta_of(w)) - centre))
-            if not stats.get("success", False) or moved <= RADIUS or attempt == MAX_RECENTRES:
+            ok = converged("ipopt", stats.get("return_status"))
+            if not ok or moved <= RADIUS or attempt == MAX_RECENTRES:
                 break
             centre = self.start_model.centre(self.theta_of(w))
         theta = self.theta_of(w)
@@ -502,7 +503,8 @@ class Transcription:
             activity[c] = float(abs(lam_g[off]))
             off += 1
         self.last_centre = centre
-        return Solution(success=bool(stats.get("success", False)), status=str(stats.get("return_status")),
+        return Solution(success=converged("ipopt", stats.get("return_status")),
+                        status=str(stats.get("return_status")), code=str(stats.get("return_status")),
                         values=values, measures=meas,
                         objective=self.problem.objective_value(meas),
                         iterations=total_it, wall_s=total_s, w=w,

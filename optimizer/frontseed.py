@@ -41,7 +41,7 @@ from . import lockstep
 from .backoff import margins, over
 from .globalsearch import Candidate, Cloud, best_first, local_solve
 from .problem import DesignProblem
-from .shooting import Shooting
+from .shooting import Shooting, slsqp
 
 #: Designs of the global phase's screen when it seeds a front (one batch, ~0.5 s).
 SCREEN = 256
@@ -212,8 +212,9 @@ def tightest_exact(problem: DesignProblem, limits: Mapping[str, float], tradeoff
     -------
     (value, design, ok)
         The trade-off measure of the design found (re-simulated, in the
-        trade-off's unit), the design (SI), and whether SLSQP converged with
-        every other limit held (relative excess <= 1e-6).
+        trade-off's unit), the design (SI), and whether SLSQP converged by the
+        status rule (:func:`optimizer.shooting.slsqp`) with every other limit
+        held on exact re-simulation (relative excess <= 1e-6).
     """
     from scipy.optimize import minimize
 
@@ -238,15 +239,25 @@ def tightest_exact(problem: DesignProblem, limits: Mapping[str, float], tradeoff
         return np.hstack([dc, col])
 
     e0 = 1.0 - float(np.min(sh._evaluate(theta0)[2][:block]))
-    res = minimize(lambda z: z[n], np.append(theta0, e0), jac=lambda z: np.eye(n + 1)[n], method="SLSQP",
-                   bounds=[*zip(lb, ub), (1e-9, None)],
-                   constraints=[{"type": "ineq", "fun": cons, "jac": jac}],
-                   options={"maxiter": max_iter, "ftol": 1e-12})
+
+    def run(z0):
+        return minimize(lambda z: z[n], z0, jac=lambda z: np.eye(n + 1)[n], method="SLSQP",
+                        bounds=[*zip(lb, ub), (1e-9, None)],
+                        constraints=[{"type": "ineq", "fun": cons, "jac": jac}],
+                        options={"maxiter": max_iter, "ftol": 1e-12})
+
+    def merit(z):
+        z = np.append(np.clip(z[:n], lb, ub), z[n])
+        return float(z[n]), float(max(0.0, -np.min(cons(z))))
+
+    # converged by the status rule (SLSQP's exit mode 8 re-checked by a restart), not by
+    # scipy's flag alone; held: the other limits on the design's exact re-simulation
+    res, ok, _ = slsqp(run, np.append(theta0, e0), merit)
     theta = np.clip(res.x[:n], lb, ub)
     meas = dict(zip(sh.names, sh._measures(theta[None, :])[0].tolist()))
     design = {d: float(theta[i] * sh.scale[i]) for i, d in enumerate(problem.design)}
     held = all(-m <= 1e-6 for m in margins(meas, others).values())
-    return float(meas[tradeoff]), design, bool(res.success) and held
+    return float(meas[tradeoff]), design, ok and held
 
 
 def tightest(problem: DesignProblem, cloud: Cloud | None, limits: Mapping[str, float], tradeoff: str,

@@ -40,6 +40,7 @@ from scipy.linalg import solve_continuous_lyapunov
 from . import statistic
 from .collocation import Solution, Transcription
 from .objectives import CONSTRAINTS, OBJECTIVES
+from .solution import converged
 
 IPOPT_OPTIONS = {
     # Measured on the default problem (CPU time, median of 9): 19 ms and 18 iterations
@@ -312,7 +313,8 @@ class LyapunovNLP:
         values = {n: float(theta[i] * self.scale_p[i]) for i, n in enumerate(self.problem.design)}
         meas = self.measure(w)
         lam_g = np.asarray(res["lam_g"]).reshape(-1)
-        return Solution(success=bool(stats.get("success", False)), status=str(stats.get("return_status")),
+        return Solution(success=converged("ipopt", stats.get("return_status")),
+                        status=str(stats.get("return_status")), code=str(stats.get("return_status")),
                         values=values, measures=meas,
                         objective=float(res["f"]) * self.f_nom,
                         iterations=int(stats.get("iter_count", -1)), wall_s=wall, w=w,

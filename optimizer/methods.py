@@ -28,7 +28,7 @@ from .errors import SolverFailure, UsageError
 from .problem import DesignProblem
 from .process import check_interrupt
 from .shooting import Shooting as _SLSQP
-from .solution import Solution
+from .solution import Solution, converged
 
 #: A start: None (the nominal design), an earlier :class:`Solution` (a warm start
 #: where the method can use one), or a design ``{name: value}`` (SI).
@@ -97,7 +97,7 @@ def minimise_limit(tr, problem: DesignProblem, limits: Mapping[str, float],
     x = np.asarray(res["x"]).reshape(-1)
     info = {"status": str(st.get("return_status")), "iterations": int(st.get("iter_count", -1)),
             "wall_s": time.perf_counter() - t0}
-    if not st.get("success", False):
+    if not converged("ipopt", st.get("return_status")):
         raise SolverFailure(
             f"cannot find the tightest feasible {name} limit (solver: {info['status']}); "
             "the other limits may be infeasible within the bounds: loosen them, widen --bounds "

@@ -16,6 +16,7 @@ import casadi as ca
 import numpy as np
 
 from .collocation import IPOPT_OPTIONS, Solution, Transcription
+from .solution import converged
 
 
 class RecordCases:
@@ -101,7 +102,8 @@ class RecordCases:
         theta = tr.theta_of(w)
         values = {n: float(theta[i] * tr.scale_p[i]) for i, n in enumerate(self.problem.design)}
         per = self.case_measures(w)
-        return Solution(success=bool(stats.get("success", False)), status=str(stats.get("return_status")),
+        return Solution(success=converged("ipopt", stats.get("return_status")),
+                        status=str(stats.get("return_status")), code=str(stats.get("return_status")),
                         values=values, measures={n: max(m[n] for m in per) for n in per[0]},
                         objective=float(res["f"]) * self.f_ref,
                         iterations=int(stats.get("iter_count", -1)), wall_s=wall, w=w,

@@ -9,14 +9,63 @@ which makes it an independent cross-check of the optimum.
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
+from typing import Any
 
 import numpy as np
 
 from . import lockstep
 from .objectives import CONSTRAINTS, OBJECTIVES
 from .problem import DesignProblem
-from .solution import Solution
+from .solution import Solution, converged, no_descent
+
+#: Restarts of SLSQP from a point it returned with a re-checked exit mode (8), at most.
+RECHECKS = 2
+
+
+def slsqp(run: Callable[[np.ndarray], Any], x0: np.ndarray,
+          merit: Callable[[np.ndarray], tuple[float, float]], rechecks: int = RECHECKS
+          ) -> tuple[Any, bool, int]:
+    """SLSQP from ``x0`` judged by the status rule (:func:`optimizer.solution.converged`).
+
+    An exit mode of :data:`optimizer.solution.SLSQP_RECHECKED` is re-checked by a
+    restart from the returned point (a fresh quasi-Newton estimate): no descent
+    (:func:`optimizer.solution.no_descent`) accepts the point; a descent carries on
+    from the restart's result, which is judged the same way.
+
+    Parameters
+    ----------
+    run : callable
+        ``run(x) -> OptimizeResult``: one SLSQP solve from ``x``.
+    x0 : ndarray
+        The start.
+    merit : callable
+        ``merit(x) -> (objective, violation)``: a point's objective and largest
+        constraint violation (scaled, >= 0).
+    rechecks : int
+        Restarts at most.
+
+    Returns
+    -------
+    (result, converged, iterations)
+        The last result, whether it converged by the rule, and the iterations of
+        every solve.
+    """
+    res = run(x0)
+    iterations = int(res.nit)
+    for k in range(rechecks + 1):
+        again: list[Any] = []
+
+        def recheck(res=res, again=again) -> bool:
+            again.append(run(res.x))
+            return no_descent(*merit(res.x), *merit(again[0].x))
+
+        ok = converged("slsqp", int(res.status), recheck if k < rechecks else None)
+        iterations += sum(int(a.nit) for a in again)
+        if ok or not again:
+            return res, ok, iterations
+        res = again[0]  # the restart went further down: judge where it ended
+    return res, False, iterations
 
 #: The shooting result is the one :class:`optimizer.solution.Solution` type.
 ShootingSolution = Solution
@@ -123,16 +172,22 @@ class Shooting:
             f, _, c, _ = self._evaluate(x)
             progress(done[0], float(f), float(max(0.0, -np.min(c))) if np.size(c) else 0.0)
 
-        res = minimize(lambda x: self._evaluate(x)[0], x0, jac=lambda x: self._evaluate(x)[1],
-                       method="SLSQP", bounds=list(zip(lb, ub)), constraints=cons,
-                       options={"maxiter": max_iter, "ftol": 1e-10},
-                       callback=tick if progress else None)
+        def run(x):
+            return minimize(lambda x: self._evaluate(x)[0], x, jac=lambda x: self._evaluate(x)[1],
+                            method="SLSQP", bounds=list(zip(lb, ub)), constraints=cons,
+                            options={"maxiter": max_iter, "ftol": 1e-10},
+                            callback=tick if progress else None)
+
+        def merit(x):
+            f, _, c, _ = self._evaluate(np.clip(x, lb, ub))
+            return float(f), float(max(0.0, -np.min(c))) if np.size(c) else 0.0
+
+        res, ok, nit = slsqp(run, x0, merit)
         theta = np.clip(res.x, lb, ub)
         vals = self._measures(theta[None, :])[0]
         measures = dict(zip(self.names, vals.tolist()))
         values = {n: float(theta[i] * self.scale[i]) for i, n in enumerate(self.problem.design)}
-        return Solution(success=bool(res.success), status=str(res.message), values=values,
-                                measures=measures,
-                                objective=self.problem.objective_value(measures),
-                                iterations=int(res.nit), wall_s=time.perf_counter() - t0,
-                                evaluations=self.evaluations)
+        return Solution(success=ok, status=str(res.message), values=values, measures=measures,
+                        objective=self.problem.objective_value(measures),
+                        iterations=nit, wall_s=time.perf_counter() - t0,
+                        evaluations=self.evaluations, code=int(res.status))

@@ -1,9 +1,95 @@
-"""What a method's solve returns: one :class:`Solution` type for every method."""
+"""What a method's solve returns: one :class:`Solution` type for every method, and the
+one rule that says whether a solver converged.
+
+The status rule, in one line: a result is ``optimal`` when its solver's status is
+in the accepted set (:func:`converged`), every limit holds on exact re-simulation
+within the 0.1 % rule, and no verified candidate of the same run is better. This
+module holds the first part, the accepted statuses:
+
+* SLSQP (scipy): exit mode 0, "Optimization terminated successfully"; or exit
+  mode 8, "Positive directional derivative for linesearch", when a restart of
+  SLSQP from the returned point finds no descent (:func:`no_descent`). Mode 8
+  means the line search found no better point along a direction built from a
+  BFGS estimate; at a constrained optimum, rounding alone can do that (measured:
+  k2 36,078 N/m against the brute-force 36,070, excess 2e-11), so the point is
+  re-checked rather than trusted or dropped;
+* IPOPT: ``Solve_Succeeded`` or ``Solved_To_Acceptable_Level``.
+
+The limits and the comparison with the other candidates are checked where the
+exact re-simulation is (:func:`optimizer.driver.classify`,
+:func:`optimizer.driver.optimize`).
+"""
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+
+#: SLSQP exit modes accepted as they are.
+SLSQP_ACCEPTED = frozenset({0})
+#: SLSQP exit modes accepted when a restart from the returned point finds no descent.
+SLSQP_RECHECKED = frozenset({8})
+#: IPOPT return statuses accepted.
+IPOPT_ACCEPTED = frozenset({"Solve_Succeeded", "Solved_To_Acceptable_Level"})
+#: A restart that improves the objective by less than this (relative) finds no descent.
+NO_DESCENT = 1e-6
+#: A restart that lowers the largest constraint violation by less than this (in the
+#: scaled constraints, ``1 - value / limit``) finds no descent towards feasibility.
+FEASIBILITY = 1e-6
+
+
+def no_descent(objective: float, violation: float, again_objective: float, again_violation: float) -> bool:
+    """True when a restart from a point found nothing better than it.
+
+    Parameters
+    ----------
+    objective, violation : float
+        The point's objective (any unit; compared relatively) and its largest
+        constraint violation (scaled, >= 0).
+    again_objective, again_violation : float
+        The same of the restart's result.
+
+    Returns
+    -------
+    bool
+        False when the restart is closer to feasibility by more than
+        :data:`FEASIBILITY`, or as feasible and better by more than
+        :data:`NO_DESCENT` of the objective.
+    """
+    if again_violation < violation - FEASIBILITY:
+        return False
+    as_feasible = again_violation <= max(violation, FEASIBILITY)
+    better = again_objective < objective - NO_DESCENT * max(abs(objective), 1e-300)
+    return not (as_feasible and better)
+
+
+def converged(solver: str, code: int | str | None, recheck: Callable[[], bool] | None = None) -> bool:
+    """Whether a solve converged, from the solver's raw status (the status rule's first part).
+
+    Parameters
+    ----------
+    solver : {"slsqp", "ipopt"}
+        The solver.
+    code : int or str
+        SLSQP's exit mode (``OptimizeResult.status``) or IPOPT's ``return_status``.
+    recheck : callable, optional
+        For SLSQP's :data:`SLSQP_RECHECKED` modes: ``recheck() -> bool``, True when
+        a restart from the returned point finds no descent (:func:`no_descent`).
+        Without it those modes are not accepted.
+
+    Returns
+    -------
+    bool
+        True for an accepted status.
+    """
+    if solver == "slsqp":
+        if code in SLSQP_ACCEPTED:
+            return True
+        return code in SLSQP_RECHECKED and recheck is not None and bool(recheck())
+    if solver == "ipopt":
+        return str(code) in IPOPT_ACCEPTED
+    raise ValueError(f"unknown solver '{solver}'")
 
 
 @dataclass
@@ -13,7 +99,8 @@ class Solution:
     Attributes
     ----------
     success : bool
-        The solver reports convergence.
+        The solve converged by the status rule (:func:`converged`), judged from
+        ``code``: not the solver's own flag.
     status : str
         The solver's own status text.
     values : dict
@@ -33,6 +120,9 @@ class Solution:
         Sum of |multipliers| per constraint, where the method has them.
     evaluations : int
         Designs simulated by the method itself (shooting), else 0.
+    code : int or str or None
+        The solver's raw status: SLSQP's exit mode, IPOPT's ``return_status``;
+        None for a design that no solver returned (a ``--start`` design).
     """
 
     success: bool
@@ -47,3 +137,4 @@ class Solution:
     lam_g: np.ndarray | None = field(default=None, repr=False)
     constraint_activity: dict[str, float] = field(default_factory=dict)
     evaluations: int = 0
+    code: int | str | None = None

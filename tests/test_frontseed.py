@@ -220,3 +220,106 @@ def test_default_front_verifies_strictly_and_nsga2_dominates_no_point(tmp_path, 
         le = np.all(b <= p, axis=1)
         worst = float(np.max(1 - b[le] / p)) if le.any() else 0.0
         assert worst <= 1e-3, (row["point"], worst)
+
+
+# ---------------------------------------------------------------- the status rule (SLSQP exit mode 8)
+def _stop_with_mode_8(monkeypatch, calls: int = 1, maxiter: int | None = None):
+    """scipy's SLSQP, its first ``calls`` results relabelled exit mode 8 ("Positive directional
+    derivative for linesearch"), as it ends on some machines at the right point; with
+    ``maxiter`` those solves are also cut short, so they stop short of the optimum."""
+    import scipy.optimize
+
+    real = scipy.optimize.minimize
+    seen = []
+
+    def minimize(*args, **kwargs):
+        seen.append(1)
+        if len(seen) <= calls and maxiter is not None:
+            kwargs = {**kwargs, "options": {**kwargs.get("options", {}), "maxiter": maxiter}}
+        res = real(*args, **kwargs)
+        if len(seen) <= calls:
+            res.status, res.success = 8, False
+            res.message = "Positive directional derivative for linesearch"
+        return res
+
+    monkeypatch.setattr(scipy.optimize, "minimize", minimize)
+    return seen
+
+
+def test_converged_accepts_the_named_statuses_only():
+    from qcar.optimizer.solution import converged, no_descent
+
+    assert converged("slsqp", 0) and not converged("slsqp", 9) and not converged("slsqp", 4)
+    assert not converged("slsqp", 8)                          # mode 8 needs its re-check
+    assert converged("slsqp", 8, lambda: True) and not converged("slsqp", 8, lambda: False)
+    assert not converged("slsqp", 9, lambda: True)            # only mode 8 is re-checked
+    assert converged("ipopt", "Solve_Succeeded") and converged("ipopt", "Solved_To_Acceptable_Level")
+    assert not converged("ipopt", "Maximum_Iterations_Exceeded")
+    assert not converged("ipopt", "Infeasible_Problem_Detected")
+    # a restart that ends as feasible and 1e-4 better is a descent; 1e-8 better is not
+    assert not no_descent(1.0, 0.0, 1.0 - 1e-4, 0.0) and no_descent(1.0, 0.0, 1.0 - 1e-8, 0.0)
+    # better but further from feasibility: no descent; closer to feasibility: a descent
+    assert no_descent(1.0, 0.0, 0.9, 0.01) and not no_descent(1.0, 0.02, 1.5, 0.0)
+
+
+def test_slsqp_accepts_mode_8_where_a_restart_finds_no_descent_and_follows_one_that_does():
+    """``shooting.slsqp`` on min (x - 1)^2 with a scripted solver: mode 8 at the minimum is
+    accepted (the restart stays); mode 8 short of it is not (the restart goes on down, and
+    its result is judged instead); a restart that always descends is never accepted."""
+    from types import SimpleNamespace
+
+    from qcar.optimizer.shooting import slsqp
+
+    def merit(x):
+        return float((x[0] - 1.0) ** 2), 0.0
+
+    def run_from(script):
+        it = iter(script)
+        return lambda x: (lambda p: SimpleNamespace(x=np.array([p[0]]), status=p[1], nit=3))(next(it))
+
+    res, ok, nit = slsqp(run_from([(1.0, 8), (1.0, 0)]), np.array([3.0]), merit)
+    assert ok and res.x[0] == 1.0 and nit == 6
+    res, ok, _ = slsqp(run_from([(1.5, 8), (1.0, 8), (1.0, 8)]), np.array([3.0]), merit)
+    assert ok and res.x[0] == 1.0                 # the first point was not the answer
+    res, ok, _ = slsqp(run_from([(2.0, 8), (1.5, 8), (1.2, 8), (1.1, 8)]), np.array([3.0]), merit)
+    assert not ok                                 # still descending after every restart
+    res, ok, _ = slsqp(run_from([(1.5, 9)]), np.array([3.0]), merit)
+    assert not ok and res.x[0] == 1.5             # the iteration limit is never accepted
+
+
+def test_tightest_exact_holds_when_slsqp_stops_with_mode_8_at_the_brute_force_minimum(k2_scan, monkeypatch):
+    """The failure seen on other machines, made deterministic: SLSQP's epigraph solve ends
+    at the right k2 with exit mode 8. The re-check finds no descent, so the tight end holds
+    (the brute-force scan is the reference); a mode 8 short of the minimum (a 2-iteration
+    solve) is not trusted: the restart carries on to the same minimum."""
+    from qcar.optimizer import frontseed
+
+    prob, k2, m, ok = k2_scan
+    i = int(np.argmin(np.where(ok, m["suspension_defl_max"], np.inf)))
+    best_k2, best = k2[i], m["suspension_defl_max"][i]
+    for maxiter in (None, 2):
+        seen = _stop_with_mode_8(monkeypatch, maxiter=maxiter)
+        value, design, held = frontseed.tightest_exact(prob, prob.limits, "susp_defl", {"k2": 30000.0})
+        assert len(seen) >= 2                     # the re-check ran
+        assert held and abs(design["k2"] - best_k2) < 20.0, (maxiter, design)
+        assert best * (1 - 1e-3) <= value <= best * (1 + 1e-6)
+        again = prob.evaluate(design)
+        for c, v in K2["limits"].items():
+            assert again[c] <= v * (1 + 1e-6), (c, again[c], v)
+
+
+def test_a_polish_that_stops_with_mode_8_at_the_optimum_is_a_held_candidate(k2_scan, monkeypatch):
+    """The global phase's and the fronts' polishes (``local_solve``) judge SLSQP by the
+    same rule: mode 8 at the brute-force optimum is a converged candidate."""
+    from qcar.optimizer.globalsearch import local_solve
+    from qcar.optimizer.shooting import Shooting
+
+    prob, k2, m, ok = k2_scan
+    lim = {**K2["limits"], "susp_defl": 0.0130}
+    sel = ok & (m["suspension_defl_max"] <= lim["susp_defl"])
+    f_best = float(np.min(np.where(sel, m["seat_wrms"], np.inf)))
+    own = dataclasses.replace(prob, limits=lim)
+    _stop_with_mode_8(monkeypatch)
+    cand = local_solve(own, Shooting(own), {"k2": 32000.0}, "sobol")
+    assert cand.solution.code in (0, 8) and cand.solution.success
+    assert cand.excess <= 1e-6 and f_best * (1 - 1e-3) <= cand.objective <= f_best * (1 + 1e-6)
