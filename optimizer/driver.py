@@ -2,8 +2,11 @@
 
 Status rules (never optimistic):
 
-* ``optimal``: the solver converged and the exact re-simulation meets every
-  limit within ``tolerance`` (default 0.1 %);
+* ``optimal``: the solver's status is accepted (:func:`optimizer.solution.converged`:
+  SLSQP 0, or 8 when a restart finds no descent; IPOPT ``Solve_Succeeded`` or
+  ``Solved_To_Acceptable_Level``), the exact re-simulation meets every limit
+  within ``tolerance`` (default 0.1 %), and no verified candidate of the run
+  (the global phase's, the start design) is better: the best one is reported;
 * ``infeasible``: the solver proved or ended in local infeasibility; the
   constraints still violated at its last point are named;
 * ``failed``: any other solver failure, or a converged design that violates
@@ -19,13 +22,14 @@ from qcar.models.simulate import Simulation
 from qcar.models.validity import LIFT_OFF
 
 from . import globalsearch
-from .backoff import over, solve_with_backoff
+from .backoff import margins, over, solve_with_backoff
 from .collocation import Grid
 from .errors import UsageError
 from .methods import make_method
 from .objectives import measure_simulation
 from .problem import MEASURES, DesignProblem
 from .solution import Solution
+from .spec import global_plan
 
 #: Relative excess over a limit accepted on exact re-simulation. The peak limits
 #: are razor-sharp (0.12 % of slack in the tyre-load limit moved the default
@@ -222,11 +226,44 @@ def calibrated_limits(limits: dict[str, float], solver: dict[str, float],
     return out
 
 
+def start_candidate(problem: DesignProblem, start: dict[str, float], evaluate) -> globalsearch.Candidate:
+    """The user's start design as a candidate, as it is (source ``start``): no solver
+    returned it, so it is judged by its exact re-simulation alone.
+
+    ``evaluate(values)`` gives the design's exact measures (the driver's shared
+    simulations).
+    """
+    meas = evaluate(start)
+    sol = Solution(success=True, status="the start design (no solve; verified on the exact simulator)",
+                   values=dict(start), measures=dict(meas), objective=problem.objective_value(meas),
+                   iterations=0, wall_s=0.0, code=None)
+    exc = max((-m for m in margins(meas, problem.limits).values()), default=0.0)
+    return globalsearch.Candidate(sol, dict(start), "start", sol.objective, exc)
+
+
+def best_verified(cands: list[globalsearch.Candidate], tolerance: float = TOLERANCE
+                  ) -> globalsearch.Candidate | None:
+    """The best candidate that converged and holds every limit within ``tolerance`` on
+    exact re-simulation (None: none does); the first of equals."""
+    held = [c for c in cands if c.solution.success and c.excess <= tolerance]
+    return min(held, key=lambda c: c.objective) if held else None
+
+
+#: ``solver.result_from`` of a candidate that wins, by its source.
+RESULT_FROM = {"start": "start"}
+
+
 def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | None = None,
-             tolerance: float = TOLERANCE, starts: int = globalsearch.DEFAULT_STARTS,
-             global_phase: bool = True, validate: int = 0,
+             tolerance: float = TOLERANCE, starts: int | None = None,
+             global_phase: bool | None = None, validate: int = 0,
              start: dict[str, float] | None = None, progress=None) -> OptimizationResult:
     """Solve ``problem`` and verify the optimum with the exact simulator.
+
+    The status rule (README, Status): ``optimal`` when the solver's status is
+    accepted (:func:`optimizer.solution.converged`), every limit holds on exact
+    re-simulation within ``tolerance``, and no verified candidate is better: the
+    local solve's result, the global phase's candidates and the start design are
+    all candidates, and the best verified one is reported (``result_from``).
 
     Parameters
     ----------
@@ -240,22 +277,27 @@ def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | N
         Collocation grid (intervals per second, degree).
     tolerance : float
         Relative excess over a limit accepted on re-simulation.
-    starts : int
-        Local solves of the global phase (:func:`optimizer.globalsearch.search`).
-    global_phase : bool
-        Run the global phase first; without it the local solve starts from the
-        nominal design. The record statistic only: the stationary NLP starts
-        from the nominal design.
+    starts : int, optional
+        Local solves of the global phase (:func:`optimizer.globalsearch.search`;
+        default :data:`optimizer.globalsearch.DEFAULT_STARTS`).
+    global_phase : bool, optional
+        Run the global phase first. Default (None): on for one record scenario,
+        off with a ``start`` (:func:`optimizer.spec.global_plan`, the rule
+        shared with the command line: an option that would be ignored is a
+        :class:`UsageError`).
     validate : int
         Unseen road seeds on which a record optimum is checked
         (:mod:`optimizer.validation`); 0 turns it off.
     start : dict, optional
-        Starting values of the design variables (SI, ``qcar optimize --start``);
-        given, the local solve starts there and the global phase is skipped.
+        Starting values of the design variables (SI, ``qcar optimize --start``):
+        the local solve starts there, and the design itself is a candidate; with
+        the global phase, also one more start of its local solves.
     progress : callable, optional
         ``progress(iteration, objective, infeasibility)`` after every solver
         iteration (:mod:`optimizer.progress`).
     """
+    global_phase, starts = global_plan(global_phase, starts, bool(start), problem.statistic,
+                                       bool(problem.cases))
     if problem.cases:
         from .multicase import optimize_cases
 
@@ -271,9 +313,8 @@ def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | N
     t0 = time.perf_counter()
     extra: dict[str, Any] = {}
     problem = cap_lift_off(problem, tolerance)
-    # a user's start (qcar optimize --start) replaces the global phase
-    gs = (globalsearch.search(problem, starts) if global_phase and method != "lyapunov" and not start
-          else None)
+    gs = (globalsearch.search(problem, globalsearch.DEFAULT_STARTS if starts is None else starts,
+                              extra=start or None) if global_phase else None)
     if gs is not None:
         extra["global"] = {k: v for k, v in gs.describe().items() if k != "wall_s"}  # timings.json
         extra["global_s"] = gs.wall_s
@@ -290,17 +331,24 @@ def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | N
     def evaluate(values):
         return measure_simulation(simulation(values), MEASURES)
 
-    m = make_method(method, problem, grid, progress, started=bool(start) or gs is not None)
+    # the candidates besides the local solve: the global phase's, and the start design as it is
+    cands = list(gs.candidates) if gs is not None else []
+    if start:
+        cands.append(start_candidate(problem, start, evaluate))
+    # the local solve starts from the best verified candidate (else the global phase's best)
+    first = best_verified(cands, tolerance) or (gs.best if gs is not None else None)
+    if first is None and cands:
+        first = cands[0]  # the start design, whatever its limits
+    m = make_method(method, problem, grid, progress, started=first is not None)
+    local = None  # the local solve's result, its exact measures and NLP limits
     if method == "collocation":
         tr = m.transcription
         w_start, nlp0 = None, None
-        if start:
-            w_start = tr.guess(start)  # the user's start (qcar optimize --start); no global phase
-        elif gs is not None:
+        if first is not None:
             # start from the best candidate, with the limits corrected by the
             # collocation's bias measured there; back-off handles what remains
-            w_start = tr.guess(gs.best.solution.values)
-            nlp0 = calibrated_limits(problem.limits, tr.measure(w_start), gs.best.solution.measures)
+            w_start = tr.guess(first.solution.values)
+            nlp0 = calibrated_limits(problem.limits, tr.measure(w_start), first.solution.measures)
 
         def solve(nlp_limits, previous):
             if previous is None:
@@ -308,44 +356,61 @@ def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | N
             return m.solve(nlp_limits, previous)  # warm: primal and dual
 
         bo = solve_with_backoff(solve, evaluate, problem.limits, tolerance, nlp_limits=nlp0)
-        sol, resim, nlp = bo.solution, bo.resim, bo.nlp_limits
+        local = (bo.solution, bo.resim, bo.nlp_limits)
         iterations = sum(h["iterations"] for h in bo.history)
         extra["backoff_rounds"] = bo.rounds
         extra["backoff"] = [{k: h[k] for k in ("nlp_limits", "excess", "iterations")} for h in bo.history]
-        extra["nlp_limits"] = nlp
+        extra["nlp_limits"] = bo.nlp_limits
         extra.update({k: v for k, v in m.record().items() if k != "ipopt_options"})
         extra["solve_s"] = sum(h["wall_s"] for h in bo.history)
         extra["transcription"] = tr
         extra["result_from"] = "collocation"
-        if gs is not None:
-            cand = gs.best
-            col_ok = sol.success and not over(resim, problem.limits, tolerance)
-            cand_ok = cand.solution.success and cand.excess <= tolerance
-            if cand_ok and (not col_ok or cand.objective < problem.objective_value(resim)):
-                # the exact-simulator candidate is verified and better: keep it
-                sol, iterations = cand.solution, cand.solution.iterations
-                nlp = dict(problem.limits)
-                extra["result_from"] = "global phase (shooting)"
     elif method == "lyapunov":
         sol = m.solve(problem.limits)
+        local = (sol, None, dict(problem.limits))
         iterations = sol.iterations
         extra.update({k: v for k, v in m.record().items() if k != "ipopt_options"})
         extra["solve_s"] = sol.wall_s
         extra["transcription"] = m.nlp
         extra["result_from"] = "lyapunov"
-        nlp = dict(problem.limits)
     else:
-        sol = gs.best.solution if gs is not None else m.solve(problem.limits, start)
-        iterations = sol.iterations
-        extra["simulations"] = gs.simulations if gs is not None else m.record()["simulations"]
         extra["backoff_rounds"] = 0  # it solves on the exact simulator itself
-        extra["result_from"] = "global phase (shooting)" if gs is not None else "shooting"
-        nlp = dict(problem.limits)
+        if gs is None:  # without the global phase, SLSQP from the start (or the nominal design)
+            sol = m.solve(problem.limits, start)
+            local = (sol, evaluate(sol.values), dict(problem.limits))
+            iterations = sol.iterations
+            extra["simulations"] = m.record()["simulations"]
+            extra["result_from"] = "shooting"
+        else:  # the global phase's local solves are the shooting method's
+            extra["simulations"] = gs.simulations
+            iterations = 0
+    # the best verified of the local solve's result and the candidates is reported
+    if local is not None:
+        sol, resim, nlp = local
+        local_ok = resim is not None and sol.success and not over(resim, problem.limits, tolerance)
+        f_local = problem.objective_value(resim) if local_ok else None
+    else:
+        local_ok, f_local = False, None
+    win = best_verified(cands, tolerance)
+    if win is not None and (not local_ok or win.objective < f_local * (1 - 1e-9)):
+        # an exact-simulator candidate is verified and better: keep it
+        sol, nlp = win.solution, dict(problem.limits)
+        iterations = win.solution.iterations if win.source != "start" else iterations
+        extra["result_from"] = RESULT_FROM.get(win.source, "global phase (shooting)")
+    elif local is None:  # nothing verified: the global phase's best, judged as it is
+        sol, nlp = gs.best.solution, dict(problem.limits)
+        iterations = sol.iterations
+        extra["result_from"] = "global phase (shooting)"
     # the record counts every solve of the back-off
     sol = replace(sol, iterations=int(iterations))
     extra["solution"] = sol
     res = verify(problem, sol, tolerance, simulation=simulation(sol.values), active_limits=nlp)
     status, msg = res.status, res.message
+    if status == "optimal" and extra["result_from"] == "start":
+        lost = (f" (the local solve's verified objective: {f_local:.6g})" if f_local is not None
+                else " (the local solve's result did not verify)")
+        msg = ("the start design is the best verified candidate: it meets every limit on exact "
+               "re-simulation, and no solve from it found a better verified design" + lost)
     if problem.statistic == "stationary":
         from .statistic import simulation_check
 

@@ -65,7 +65,8 @@ class Candidate:
     start : dict
         The design it started from (SI).
     source : str
-        ``nominal`` or ``sobol``.
+        ``nominal``, ``sobol`` or ``start`` (the user's start design: as it is, or
+        solved from).
     objective : float
         Its (weighted) objective, exact.
     excess : float
@@ -212,7 +213,7 @@ def best_first(cands: list[Candidate]) -> list[Candidate]:
 
 
 def search(problem: DesignProblem, starts: int = DEFAULT_STARTS, screen: int | None = None,
-           seed: int = SEED) -> GlobalSearch:
+           seed: int = SEED, extra: dict[str, float] | None = None) -> GlobalSearch:
     """Global phase of ``problem``: Sobol screen, then multi-start SLSQP.
 
     Parameters
@@ -226,6 +227,9 @@ def search(problem: DesignProblem, starts: int = DEFAULT_STARTS, screen: int | N
         up to a power of two (0 with a single start: nominal only).
     seed : int
         Seed of the scrambled Sobol sample.
+    extra : dict, optional
+        One more start (SI), source ``start``: the user's start design
+        (``qcar optimize --start`` with ``--global on``), solved besides the others.
 
     Returns
     -------
@@ -251,6 +255,8 @@ def search(problem: DesignProblem, starts: int = DEFAULT_STARTS, screen: int | N
                        "max_excess": float(cloud.excess(problem.limits)[i0])}
         for i in cloud.ranked(problem.objective, problem.limits, starts - 1, problem.bounds, [nominal]):
             chosen.append((cloud.designs[i], "sobol"))
+    if extra:
+        chosen.append((np.clip([extra.get(n, problem.base[n]) for n in names], lo, hi), "start"))
     # the local solves side by side, one batched simulation a round (the same
     # candidates as one after another: optimizer.lockstep)
     shs = [Shooting(problem) for _ in chosen]

@@ -348,3 +348,59 @@ def read_toml(path: Path) -> dict:
         raise UsageError(f"{path}: not UTF-8 text") from None
     except tomllib.TOMLDecodeError as exc:
         raise UsageError(f"{path}: invalid TOML: {exc}") from None
+
+
+def global_plan(global_phase: bool | None, starts: int | None, start: bool = False,
+                statistic: str = "record", cases: bool = False) -> tuple[bool, int | None]:
+    """Whether the global phase runs, and its local solves, from the options as given.
+
+    The one rule for ``--global``, ``--starts`` and ``--start``, used by the
+    command line and the driver (:func:`optimizer.driver.optimize`) alike:
+
+    * the global phase runs by default on one record scenario, except with a
+      start design (``--start``: the start is the candidate); ``--start`` with
+      ``--global on`` runs both, the start one more candidate;
+    * ``--starts N`` needs N >= 1 and the global phase: with the phase off it
+      would be ignored, so it is an error, never silent;
+    * the stationary statistic and load cases have no global phase and take no
+      start: ``--global``, ``--starts`` or ``--start`` there is an error.
+
+    Parameters
+    ----------
+    global_phase : bool or None
+        ``--global on/off``; None when not given.
+    starts : int or None
+        ``--starts``; None when not given.
+    start : bool
+        A start design is given (``--start``).
+    statistic : str
+        ``record`` or ``stationary``.
+    cases : bool
+        The problem has load cases (``[[scenarios]]``).
+
+    Returns
+    -------
+    (run, starts)
+        Whether the phase runs, and ``starts`` (None: the phase's default).
+
+    Raises
+    ------
+    UsageError
+        For an option that would be ignored or is out of range.
+    """
+    if starts is not None and starts < 1:
+        raise UsageError(f"--starts must be >= 1, got {starts}")
+    given = [o for o, v in (("--global", global_phase), ("--starts", starts)) if v is not None]
+    if start:
+        given.append("--start")
+    if statistic != "record" or cases:
+        if given:
+            where = "--statistic stationary" if statistic != "record" else "load cases ([[scenarios]])"
+            raise UsageError(f"{', '.join(given)} apply to one record scenario only; {where} is solved "
+                             "by one NLP from the nominal design")
+        return False, None
+    run = (not start) if global_phase is None else bool(global_phase)
+    if starts is not None and not run:
+        why = "--global off" if global_phase is not None else "--start (add --global on to run it too)"
+        raise UsageError(f"--starts sets the global phase, which is off with {why}")
+    return run, starts

@@ -89,6 +89,91 @@ def test_optimize_start_from_the_optimum_converges_at_once(shooting_run, tmp_pat
     assert again["objective"]["optimal"] == pytest.approx(first["objective"]["optimal"], rel=1e-4)
 
 
+#: A 1 s record: collocation from this run's own optimum, under the exact limits, ended in
+#: a worse local optimum before the start was a candidate (0.217053 against 0.216905).
+SHORT = ["--duration", "1", "--lead-in", "0.5", "--validate", "0", "--quiet"]
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    """The default collocation run (global phase on) on a 1 s record, with its design.toml."""
+    out = tmp_path_factory.mktemp("short") / "o"
+    assert main(["optimize", *SHORT, "--out", str(out)]) == 0
+    return out
+
+
+def _verified_objective(run_dir, doc):
+    """The design's a_w, simulated again here from the written design.toml (the exact
+    simulator, not the optimizer's record) over the run's scenario."""
+    from qcar.models.metrics import evaluate
+
+    sc = Scenario(**{k: doc["scenario"][k] for k in ("duration_s", "lead_in_s")})
+    params = tomllib.loads((run_dir / "design.toml").read_text())["parameters"]
+    return float(np.ravel(evaluate(SEAT3, params, sc, stationary=False)["seat_wrms"])[0])
+
+
+def test_a_start_is_never_lost(short_run, tmp_path, cli):
+    """--start from a verified optimum: the result is no worse than that design (it is a
+    candidate, and wins when the solve from it ends worse), and the global phase stays off."""
+    first = json.loads((short_run / "optimum.json").read_text())
+    code, _, err = cli("optimize", *SHORT, "--start", short_run / "design.toml", "--out", tmp_path / "o")
+    assert code == 0, err
+    again = json.loads((tmp_path / "o" / "optimum.json").read_text())
+    assert again["status"] == "optimal"
+    f0, f1 = _verified_objective(short_run, first), _verified_objective(tmp_path / "o", again)
+    assert f0 == pytest.approx(first["objective"]["optimal"], rel=1e-9)
+    assert f1 <= f0 * (1 + 1e-9), (f0, f1)
+    assert again["objective"]["optimal"] == pytest.approx(f1, rel=1e-9)
+    assert "global" not in again["solver"]          # off by default with --start
+    if again["solver"]["result_from"] == "start":
+        assert again["parameters"] == first["parameters"]
+    for c in again["constraints"]:
+        assert c["margin"] >= -1e-3
+
+
+def test_a_start_with_the_global_phase_is_one_more_candidate(short_run, tmp_path, cli):
+    first = json.loads((short_run / "optimum.json").read_text())
+    code, _, err = cli("optimize", *SHORT, "--start", short_run / "design.toml", "--global", "on",
+                       "--out", tmp_path / "o")
+    assert code == 0, err
+    again = json.loads((tmp_path / "o" / "optimum.json").read_text())
+    g = again["solver"]["global"]
+    assert [c["source"] for c in g["candidates"]].count("start") == 1 and g["starts"] == 3
+    assert again["status"] == "optimal"
+    assert _verified_objective(tmp_path / "o", again) <= first["objective"]["optimal"] * (1 + 1e-9)
+
+
+@pytest.mark.parametrize("extra,words", [
+    (["--starts", "3"], ["--starts", "--start", "--global on"]),
+    (["--starts", "3", "--global", "off"], ["--starts", "--global off"]),
+    (["--statistic", "stationary"], ["--start", "stationary"]),
+])
+def test_an_option_that_would_be_ignored_is_an_error(short_run, tmp_path, cli, extra, words):
+    code, out, err = cli("optimize", *SHORT, "--start", short_run / "design.toml", *extra,
+                         "--out", tmp_path / "x")
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert all(w in err for w in words), err
+    assert "Traceback" not in err and not (tmp_path / "x").exists()
+
+
+def test_the_driver_and_the_command_line_share_the_global_rule():
+    from qcar.optimizer.driver import optimize
+    from qcar.optimizer.errors import UsageError
+    from qcar.optimizer.problem import build_problem
+    from qcar.optimizer.spec import global_plan
+
+    assert global_plan(None, None) == (True, None) and global_plan(None, None, start=True) == (False, None)
+    assert global_plan(True, 4, start=True) == (True, 4) and global_plan(False, None) == (False, None)
+    assert global_plan(None, None, statistic="stationary") == (False, None)
+    for kw in ({"starts": 0}, {"starts": 2, "start": True}, {"global_phase": False, "starts": 2},
+               {"global_phase": True, "statistic": "stationary"}, {"start": True, "cases": True}):
+        with pytest.raises(UsageError):
+            global_plan(kw.pop("global_phase", None), kw.pop("starts", None), **kw)
+    prob = build_problem(scenario=Scenario(duration_s=0.2, lead_in_s=0.1))
+    with pytest.raises(UsageError, match="--starts"):   # before any work
+        optimize(prob, global_phase=False, starts=3)
+
+
 @pytest.mark.parametrize("text,extra,word", [
     ('model = "seat3"\n[parameters]\nb9 = 1.0\n', [], "b9"),
     ('model = "qc2"\n[parameters]\nb2 = 1.0\n', ["--model", "seat3"], "qc2"),

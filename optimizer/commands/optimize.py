@@ -69,22 +69,27 @@ def add_global_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--starts", metavar="N", type=int, default=None,
                    help="local SLSQP solves of the global phase, from the nominal design and the best "
                         "of a Sobol screen of the bounds (default 2)")
-    p.add_argument("--global", dest="global_phase", choices=("on", "off"), default="on",
-                   help="on (default): global phase first, the local solve starts from its best "
-                        "candidate; off: the local solve starts from the nominal design")
+    p.add_argument("--global", dest="global_phase", choices=("on", "off"), default=None,
+                   help="on (default without --start): global phase first, the local solve starts from "
+                        "its best candidate; off (default with --start): the local solve starts from the "
+                        "nominal design or the --start design")
 
 
-def global_options(args: argparse.Namespace) -> dict:
-    """``starts`` and ``global_phase`` keyword arguments of the driver, checked."""
-    from ..errors import UsageError
-    from ..globalsearch import DEFAULT_STARTS
+def global_given(args: argparse.Namespace) -> dict:
+    """``--global`` and ``--starts`` as given (None where not): the driver's keyword
+    arguments, which it checks by :func:`optimizer.spec.global_plan` itself."""
+    phase = getattr(args, "global_phase", None)
+    return {"global_phase": None if phase is None else phase == "on", "starts": getattr(args, "starts", None)}
 
-    starts = DEFAULT_STARTS if args.starts is None else args.starts
-    if starts < 1:
-        raise UsageError(f"--starts must be >= 1, got {starts}")
-    if args.starts is not None and args.global_phase == "off":
-        raise UsageError("--starts needs the global phase; drop --global off")
-    return {"starts": starts, "global_phase": args.global_phase == "on"}
+
+def global_options(args: argparse.Namespace, prob=None) -> dict:
+    """``starts`` and ``global_phase``, checked and resolved by :func:`optimizer.spec.global_plan`
+    (with ``--start`` and ``prob``'s statistic and load cases when given), before any work."""
+    from ..spec import global_plan
+
+    kw = {} if prob is None else {"statistic": prob.statistic, "cases": bool(prob.cases)}
+    run, starts = global_plan(**global_given(args), start=bool(getattr(args, "start", None)), **kw)
+    return {"starts": starts, "global_phase": run}
 
 
 def load_config(args: argparse.Namespace, allow_pareto: bool = False) -> dict:
@@ -208,13 +213,12 @@ def run(args: argparse.Namespace) -> int:
     from ..writers import improvement_table, optimum_document, write_optimize_files
 
     prob, method, grid, cfg = resolve(args)
-    gopts = global_options(args)
+    global_options(args, prob)  # the one rule of --global, --starts and --start, checked before any work
     if args.validate is not None and not 0 <= args.validate <= MAX_SEEDS:
         raise UsageError(f"--validate must be a whole number 0..{MAX_SEEDS}, got {args.validate}")
-    if prob.statistic == "stationary" and (args.validate or args.starts is not None
-                                           or args.global_phase == "off"):
-        raise UsageError("--validate, --starts and --global apply to --statistic record only (the "
-                         "stationary optimum is verified by a simulation over a full road period)")
+    if prob.statistic == "stationary" and args.validate:
+        raise UsageError("--validate applies to --statistic record only (the stationary optimum is "
+                         "verified by a simulation over a full road period)")
     rattle = rattle_split(args, cfg)[1]
     start = start_values(args, prob)
     out_dir = args.out if args.out is not None else default_out("optimize")
@@ -225,7 +229,7 @@ def run(args: argparse.Namespace) -> int:
         try:
             res = optimize(prob, method=method, grid=grid,
                            validate=DEFAULT_SEEDS if args.validate is None else args.validate,
-                           start=start, progress=report, **gopts)
+                           start=start, progress=report, **global_given(args))
         finally:
             line.close()
         doc = optimum_document(res, versions())
