@@ -57,7 +57,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="no progress line (iteration, objective, infeasibility) on stderr")
     p.add_argument("--start", metavar="FILE", default=None,
                    help="start from the design in FILE (a design.toml) instead of the nominal design; "
-                        "its other parameters must equal the problem's")
+                        "its other parameters must equal the problem's. The design is a candidate "
+                        "itself (a start is never lost); the global phase is off unless --global on")
     add_global_arguments(p)
     p.add_argument("--validate", metavar="K", type=int, default=None,
                    help="record statistic: simulate nominal and optimum on K unseen road seeds (the "
