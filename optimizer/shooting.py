@@ -17,7 +17,7 @@ import numpy as np
 from . import lockstep
 from .objectives import CONSTRAINTS, OBJECTIVES
 from .problem import DesignProblem
-from .solution import Solution, converged, no_descent
+from .solution import Solution, converged, descended, no_descent
 
 #: Restarts of SLSQP from a point it returned with a re-checked exit mode (8), at most.
 RECHECKS = 2
@@ -29,9 +29,11 @@ def slsqp(run: Callable[[np.ndarray], Any], x0: np.ndarray,
     """SLSQP from ``x0`` judged by the status rule (:func:`optimizer.solution.converged`).
 
     An exit mode of :data:`optimizer.solution.SLSQP_RECHECKED` is re-checked by a
-    restart from the returned point (a fresh quasi-Newton estimate): no descent
-    (:func:`optimizer.solution.no_descent`) accepts the point; a descent carries on
-    from the restart's result, which is judged the same way.
+    restart from the returned point (a fresh quasi-Newton estimate): a feasible
+    point where the restart finds no descent (:func:`optimizer.solution.no_descent`)
+    is accepted; a descent (:func:`optimizer.solution.descended`) carries on from
+    the restart's result, which is judged the same way; anything else (a stop with
+    the constraints violated that the restart cannot improve) is not accepted.
 
     Parameters
     ----------
@@ -62,7 +64,7 @@ def slsqp(run: Callable[[np.ndarray], Any], x0: np.ndarray,
 
         ok = converged("slsqp", int(res.status), recheck if k < rechecks else None)
         iterations += sum(int(a.nit) for a in again)
-        if ok or not again:
+        if ok or not again or not descended(*merit(res.x), *merit(again[0].x)):
             return res, ok, iterations
         res = again[0]  # the restart went further down: judge where it ended
     return res, False, iterations

@@ -39,29 +39,34 @@ NO_DESCENT = 1e-6
 FEASIBILITY = 1e-6
 
 
-def no_descent(objective: float, violation: float, again_objective: float, again_violation: float) -> bool:
-    """True when a restart from a point found nothing better than it.
+def descended(objective: float, violation: float, again_objective: float, again_violation: float) -> bool:
+    """True when a restart from a point went further down: closer to feasibility by
+    more than :data:`FEASIBILITY`, or as feasible and better by more than
+    :data:`NO_DESCENT` of the objective.
 
     Parameters
     ----------
     objective, violation : float
         The point's objective (any unit; compared relatively) and its largest
-        constraint violation (scaled, >= 0).
+        constraint violation (scaled, ``1 - value / limit``; >= 0).
     again_objective, again_violation : float
         The same of the restart's result.
-
-    Returns
-    -------
-    bool
-        False when the restart is closer to feasibility by more than
-        :data:`FEASIBILITY`, or as feasible and better by more than
-        :data:`NO_DESCENT` of the objective.
     """
     if again_violation < violation - FEASIBILITY:
-        return False
+        return True
     as_feasible = again_violation <= max(violation, FEASIBILITY)
-    better = again_objective < objective - NO_DESCENT * max(abs(objective), 1e-300)
-    return not (as_feasible and better)
+    return as_feasible and again_objective < objective - NO_DESCENT * max(abs(objective), 1e-300)
+
+
+def no_descent(objective: float, violation: float, again_objective: float, again_violation: float) -> bool:
+    """True when a point is accepted by its re-check: it is feasible (violation at most
+    :data:`FEASIBILITY`) and a restart from it did not go further down (:func:`descended`).
+
+    A point where SLSQP stops with its limits violated is never accepted, however the
+    restart ends: it is a failure to find a feasible design, judged ``infeasible``.
+    """
+    return violation <= FEASIBILITY and not descended(objective, violation, again_objective,
+                                                        again_violation)
 
 
 def converged(solver: str, code: int | str | None, recheck: Callable[[], bool] | None = None) -> bool:

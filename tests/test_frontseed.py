@@ -247,7 +247,7 @@ def _stop_with_mode_8(monkeypatch, calls: int = 1, maxiter: int | None = None):
 
 
 def test_converged_accepts_the_named_statuses_only():
-    from qcar.optimizer.solution import converged, no_descent
+    from qcar.optimizer.solution import converged, descended, no_descent
 
     assert converged("slsqp", 0) and not converged("slsqp", 9) and not converged("slsqp", 4)
     assert not converged("slsqp", 8)                          # mode 8 needs its re-check
@@ -260,6 +260,9 @@ def test_converged_accepts_the_named_statuses_only():
     assert not no_descent(1.0, 0.0, 1.0 - 1e-4, 0.0) and no_descent(1.0, 0.0, 1.0 - 1e-8, 0.0)
     # better but further from feasibility: no descent; closer to feasibility: a descent
     assert no_descent(1.0, 0.0, 0.9, 0.01) and not no_descent(1.0, 0.02, 1.5, 0.0)
+    assert descended(1.0, 0.02, 1.5, 0.0) and not descended(1.0, 0.0, 0.9, 0.01)
+    # a stop with a limit violated is never accepted, even where the restart stays put
+    assert not no_descent(1.0, 0.02, 1.0, 0.02) and not descended(1.0, 0.02, 1.0, 0.02)
 
 
 def test_slsqp_accepts_mode_8_where_a_restart_finds_no_descent_and_follows_one_that_does():
@@ -285,6 +288,11 @@ def test_slsqp_accepts_mode_8_where_a_restart_finds_no_descent_and_follows_one_t
     assert not ok                                 # still descending after every restart
     res, ok, _ = slsqp(run_from([(1.5, 9)]), np.array([3.0]), merit)
     assert not ok and res.x[0] == 1.5             # the iteration limit is never accepted
+    # a stop at 0.2 with the constraint x >= 0.5 violated by 0.3: the restart stays there,
+    # so the point is not accepted, and no second restart is spent on it
+    res, ok, nit = slsqp(run_from([(0.2, 8), (0.2, 8)]), np.array([3.0]),
+                         lambda x: (float((x[0] - 1.0) ** 2), max(0.0, 0.5 - float(x[0]))))
+    assert not ok and res.x[0] == 0.2 and nit == 6
 
 
 def test_tightest_exact_holds_when_slsqp_stops_with_mode_8_at_the_brute_force_minimum(k2_scan, monkeypatch):
