@@ -170,3 +170,24 @@ def test_backoff_makes_a_coarse_grid_optimum_strictly_feasible(tmp_path, capsys)
     for c in doc["constraints"]:
         assert peaks[c["name"]] <= c["limit"] * (1 + 1e-3), c
         assert s["nlp_limits"][c["name"]] <= c["limit"]
+
+
+def test_best_verified_takes_the_best_converged_candidate_within_the_tolerance():
+    """The driver's candidate choice (the status rule's last part): a candidate counts only
+    when its solve is accepted and it holds every limit within the 0.1 % rule."""
+    from qcar.optimizer.driver import best_verified
+    from qcar.optimizer.globalsearch import Candidate
+    from qcar.optimizer.solution import Solution
+
+    def cand(obj, excess, ok=True, source="sobol"):
+        sol = Solution(success=ok, status="x", values={}, measures={}, objective=obj, iterations=0,
+                       wall_s=0.0)
+        return Candidate(sol, {}, source, obj, excess)
+
+    over = cand(0.300, 2e-3)                 # the best objective, but 0.2 % over a limit
+    within = cand(0.305, 9e-4, source="start")  # 0.09 % over: within the rule
+    lost = cand(0.301, -0.01, ok=False)      # inside the limits, but its solve was not accepted
+    worse = cand(0.310, -0.02)
+    assert best_verified([over, within, lost, worse], 1e-3) is within
+    assert best_verified([over, lost], 1e-3) is None
+    assert best_verified([worse, within], 1e-4) is worse
