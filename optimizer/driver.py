@@ -335,6 +335,8 @@ def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | N
     cands = list(gs.candidates) if gs is not None else []
     if start:
         cands.append(start_candidate(problem, start, evaluate))
+        # what optimum.json's "start" records of it: its exact objective and largest excess
+        extra["start"] = {"objective": cands[-1].objective, "max_excess": cands[-1].excess}
     # the local solve starts from the best verified candidate (else the global phase's best)
     first = best_verified(cands, tolerance) or (gs.best if gs is not None else None)
     if first is None and cands:

@@ -128,6 +128,7 @@ def test_a_start_is_never_lost(short_run, tmp_path, cli):
     assert f1 <= f0 * (1 + 1e-9), (f0, f1)
     assert again["objective"]["optimal"] == pytest.approx(f1, rel=1e-9)
     assert "global" not in again["solver"]          # off by default with --start
+    assert again["start"]["objective"] == pytest.approx(f0, rel=1e-9) and again["start"]["max_excess"] <= 1e-3
     if again["solver"]["result_from"] == "start":
         assert again["parameters"] == first["parameters"]
     for c in again["constraints"]:

@@ -235,7 +235,7 @@ def run(args: argparse.Namespace) -> int:
             line.close()
         doc = optimum_document(res, versions())
         if start:
-            doc["start"] = {"file": str(args.start), "values": start}
+            doc["start"] = {"file": str(args.start), "values": start, **res.extra.get("start", {})}
         shown = res.problem  # with load cases, the worst case
         found = findings(shown, doc, rattle)
         doc["warnings"] = validity.records(found)
