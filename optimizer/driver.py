@@ -409,8 +409,8 @@ def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | N
     res = verify(problem, sol, tolerance, simulation=simulation(sol.values), active_limits=nlp)
     status, msg = res.status, res.message
     if status == "optimal" and extra["result_from"] == "start":
-        lost = (f" (the local solve's verified objective: {f_local:.6g})" if f_local is not None
-                else " (the local solve's result did not verify)")
+        lost = ("" if local is None else f" (the local solve's verified objective: {f_local:.6g})"
+                if f_local is not None else " (the local solve's result did not verify)")
         msg = ("the start design is the best verified candidate: it meets every limit on exact "
                "re-simulation, and no solve from it found a better verified design" + lost)
     if problem.statistic == "stationary":
