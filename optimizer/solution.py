@@ -7,8 +7,9 @@ within the 0.1 % rule, and no verified candidate of the same run is better. This
 module holds the first part, the accepted statuses:
 
 * SLSQP (scipy): exit mode 0, "Optimization terminated successfully"; or exit
-  mode 8, "Positive directional derivative for linesearch", when a restart of
-  SLSQP from the returned point finds no descent (:func:`no_descent`). Mode 8
+  mode 8, "Positive directional derivative for linesearch", at a point within
+  its constraints when a restart of SLSQP from it finds no descent
+  (:func:`no_descent`). Mode 8
   means the line search found no better point along a direction built from a
   BFGS estimate; at a constrained optimum, rounding alone can do that (measured:
   k2 36,078 N/m against the brute-force 36,070, excess 2e-11), so the point is
@@ -34,8 +35,9 @@ SLSQP_RECHECKED = frozenset({8})
 IPOPT_ACCEPTED = frozenset({"Solve_Succeeded", "Solved_To_Acceptable_Level"})
 #: A restart that improves the objective by less than this (relative) finds no descent.
 NO_DESCENT = 1e-6
-#: A restart that lowers the largest constraint violation by less than this (in the
-#: scaled constraints, ``1 - value / limit``) finds no descent towards feasibility.
+#: Largest constraint violation (scaled constraints, ``1 - value / limit``) of a point
+#: within its constraints; a restart that lowers the violation by less than this finds
+#: no descent towards feasibility.
 FEASIBILITY = 1e-6
 
 
