@@ -39,11 +39,10 @@ from .backoff import margins
 from .problem import DesignProblem
 from .shooting import Shooting, ShootingSolution
 from .sobol import scrambled_sobol
+from .spec import MAX_STARTS  # noqa: F401  (the cap on starts, checked by spec.global_plan)
 
 #: Local (SLSQP) solves of the default global phase, the nominal start included.
 DEFAULT_STARTS = 2
-#: At most this many (``--starts``; each screens SCREEN_PER_START designs).
-MAX_STARTS = 1000
 #: Screened Sobol designs per start (rounded up to a power of two).
 SCREEN_PER_START = 32
 #: Seed of the scrambled Sobol sample.
@@ -68,7 +67,8 @@ class Candidate:
     start : dict
         The design it started from (SI).
     source : str
-        ``nominal`` or ``sobol``.
+        ``nominal``, ``sobol`` or ``start`` (the user's start design: as it is, or
+        solved from).
     objective : float
         Its (weighted) objective, exact.
     excess : float
@@ -218,8 +218,8 @@ def best_first(cands: list[Candidate]) -> list[Candidate]:
 
 
 def search(problem: DesignProblem, starts: int = DEFAULT_STARTS, screen: int | None = None,
-           seed: int = SEED, infeasible: Callable[[Cloud], tuple[Any, Candidate] | None] | None = None
-           ) -> GlobalSearch:
+           seed: int = SEED, extra: dict[str, float] | None = None,
+           infeasible: Callable[[Cloud], tuple[Any, Candidate] | None] | None = None) -> GlobalSearch:
     """Global phase of ``problem``: Sobol screen, then multi-start SLSQP.
 
     Parameters
@@ -233,6 +233,9 @@ def search(problem: DesignProblem, starts: int = DEFAULT_STARTS, screen: int | N
         up to a power of two (0 with a single start: nominal only).
     seed : int
         Seed of the scrambled Sobol sample.
+    extra : dict, optional
+        One more start (SI), source ``start``: the user's start design
+        (``qcar optimize --start`` with ``--global on``), solved besides the others.
     infeasible : callable, optional
         ``infeasible(cloud) -> (record, candidate) or None``, called when neither
         the nominal design nor any screened one meets every limit: a cheap
@@ -265,9 +268,10 @@ def search(problem: DesignProblem, starts: int = DEFAULT_STARTS, screen: int | N
                        "max_excess": float(cloud.excess(problem.limits)[i0])}
         nominal_holds = all(problem.nominal[c] / lim - 1.0 <= FEASIBLE_EXCESS
                             for c, lim in problem.limits.items())
-        if infeasible is not None and not nominal_holds and best_screen["max_excess"] > FEASIBLE_EXCESS:
+        if (infeasible is not None and not extra and not nominal_holds
+                and best_screen["max_excess"] > FEASIBLE_EXCESS):
             # nothing screened meets the limits: ask for the tightest reachable values
-            # before the (long) local solves
+            # before the (long) local solves (a user's start is solved, never skipped)
             found = infeasible(cloud)
             if found is not None:
                 record, cand = found
@@ -277,6 +281,8 @@ def search(problem: DesignProblem, starts: int = DEFAULT_STARTS, screen: int | N
                                     cloud=cloud, infeasibility=record)
         for i in cloud.ranked(problem.objective, problem.limits, starts - 1, problem.bounds, [nominal]):
             chosen.append((cloud.designs[i], "sobol"))
+    if extra:
+        chosen.append((np.clip([extra.get(n, problem.base[n]) for n in names], lo, hi), "start"))
     # the local solves side by side, one batched simulation a round (the same
     # candidates as one after another: optimizer.lockstep)
     shs = [Shooting(problem) for _ in chosen]

@@ -58,7 +58,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="no progress line (iteration, objective, infeasibility) on stderr")
     p.add_argument("--start", metavar="FILE", default=None,
                    help="start from the design in FILE (a design.toml) instead of the nominal design; "
-                        "its other parameters must equal the problem's")
+                        "its other parameters must equal the problem's. The design is a candidate "
+                        "itself (a start is never lost); the global phase is off unless --global on")
     add_global_arguments(p)
     p.add_argument("--validate", metavar="K", type=int, default=None,
                    help="record statistic: simulate nominal and optimum on K unseen road seeds (the "
@@ -70,24 +71,27 @@ def add_global_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--starts", metavar="N", type=int, default=None,
                    help="local SLSQP solves of the global phase, from the nominal design and the best "
                         "of a Sobol screen of the bounds (default 2, at most 1000)")
-    p.add_argument("--global", dest="global_phase", choices=("on", "off"), default="on",
-                   help="on (default): global phase first, the local solve starts from its best "
-                        "candidate; off: the local solve starts from the nominal design")
+    p.add_argument("--global", dest="global_phase", choices=("on", "off"), default=None,
+                   help="on (default without --start): global phase first, the local solve starts from "
+                        "its best candidate; off (default with --start): the local solve starts from the "
+                        "nominal design or the --start design")
 
 
-def global_options(args: argparse.Namespace) -> dict:
-    """``starts`` and ``global_phase`` keyword arguments of the driver, checked."""
-    from ..errors import UsageError
-    from ..globalsearch import DEFAULT_STARTS, MAX_STARTS
+def global_given(args: argparse.Namespace) -> dict:
+    """``--global`` and ``--starts`` as given (None where not): the driver's keyword
+    arguments, which it checks by :func:`optimizer.spec.global_plan` itself."""
+    phase = getattr(args, "global_phase", None)
+    return {"global_phase": None if phase is None else phase == "on", "starts": getattr(args, "starts", None)}
 
-    starts = DEFAULT_STARTS if args.starts is None else args.starts
-    if starts < 1:
-        raise UsageError(f"--starts must be >= 1, got {starts}")
-    if starts > MAX_STARTS:
-        raise UsageError(f"--starts must be <= {MAX_STARTS:,} (one local solve each), got {starts}")
-    if args.starts is not None and args.global_phase == "off":
-        raise UsageError("--starts needs the global phase; drop --global off")
-    return {"starts": starts, "global_phase": args.global_phase == "on"}
+
+def global_options(args: argparse.Namespace, prob=None) -> dict:
+    """``starts`` and ``global_phase``, checked and resolved by :func:`optimizer.spec.global_plan`
+    (with ``--start`` and ``prob``'s statistic and load cases when given), before any work."""
+    from ..spec import global_plan
+
+    kw = {} if prob is None else {"statistic": prob.statistic, "cases": bool(prob.cases)}
+    run, starts = global_plan(**global_given(args), start=bool(getattr(args, "start", None)), **kw)
+    return {"starts": starts, "global_phase": run}
 
 
 def record_methods(statistic: Any, given) -> None:
@@ -102,15 +106,14 @@ def record_methods(statistic: Any, given) -> None:
                                  "statistic is solved by its Lyapunov NLP")
 
 
-def record_only(statistic: str, validate: int | None = None, starts: int | None = None,
-                global_phase: bool = True) -> None:
-    """:class:`UsageError` for ``--validate K`` (K > 0), ``--starts`` or ``--global off`` with
-    the stationary statistic, which has no global phase and no unseen records."""
+def record_only(statistic: str, validate: int | None = None) -> None:
+    """:class:`UsageError` for ``--validate K`` (K > 0) with the stationary statistic, which has
+    no unseen records (``--global``, ``--starts`` and ``--start``: :func:`optimizer.spec.global_plan`)."""
     from ..errors import UsageError
 
-    if statistic == "stationary" and (validate or starts is not None or not global_phase):
-        raise UsageError("--validate, --starts and --global apply to --statistic record only (the "
-                         "stationary optimum is verified by a simulation over a full road period)")
+    if statistic == "stationary" and validate:
+        raise UsageError("--validate applies to --statistic record only (the stationary optimum is "
+                         "verified by a simulation over a full road period)")
 
 
 def load_config(args: argparse.Namespace, allow_pareto: bool = False) -> dict:
@@ -228,14 +231,15 @@ def run(args: argparse.Namespace) -> int:
     from ..validation import DEFAULT_SEEDS
     from ..writers import improvement_table, optimum_document, write_optimize_files
 
-    gopts = global_options(args)  # the options' own sizes before any work (resolve simulates)
+    global_options(args)  # the options' own rule and sizes before any work (resolve simulates)
     if args.validate is not None:
         validation.check_count(args.validate)
     cfg = load_config(args)
     if args.start:  # the file's own errors before any work; checked against the problem below
         designfile.read(args.start, model_name(args, cfg))
     prob, method, grid, cfg = resolve(args, cfg=cfg)
-    record_only(prob.statistic, args.validate, args.starts, args.global_phase == "on")
+    global_options(args, prob)  # with the statistic and the load cases, before any solve
+    record_only(prob.statistic, args.validate)
     rattle = rattle_split(args, cfg)[1]
     start = start_values(args, prob)
     out_dir = args.out if args.out is not None else default_out("optimize")
@@ -246,12 +250,12 @@ def run(args: argparse.Namespace) -> int:
         try:
             res = optimize(prob, method=method, grid=grid,
                            validate=DEFAULT_SEEDS if args.validate is None else args.validate,
-                           start=start, progress=report, **gopts)
+                           start=start, progress=report, **global_given(args))
         finally:
             line.close()
         doc = optimum_document(res, versions())
         if start:
-            doc["start"] = {"file": str(args.start), "values": start}
+            doc["start"] = {"file": str(args.start), "values": start, **res.extra.get("start", {})}
         shown = res.problem  # with load cases, the worst case
         found = findings(shown, doc, rattle)
         doc["warnings"] = validity.records(found)
