@@ -237,7 +237,7 @@ CRASHES = [
     ("qcar.optimize(validate=-1)", "--validate must be a whole number 0..1000, got -1"),
     ("qcar.optimize(validate='x')", "--validate must be a whole number 0..1000, got 'x'"),
     ("qcar.optimize(validate=1.5)", "--validate must be a whole number 0..1000, got 1.5"),
-    ("qcar.optimize(validate=3, statistic='stationary')", "--validate, --starts and --global apply to"),
+    ("qcar.optimize(validate=3, statistic='stationary')", "--validate applies to --statistic record only"),
     ("qcar.optimize(method='collocation', statistic='stationary')", "--method applies to --statistic record"),
     ("qcar.simulate(parameters=5)", "[parameters] must be a table"),
     ("qcar.simulate(parameters={'k2': 'stiff'})", "parameter k2 must be a number"),

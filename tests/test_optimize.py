@@ -124,7 +124,9 @@ def test_default_optimum_improves_and_meets_every_limit_on_resimulation(default_
             assert c["solver"] >= c["limit"] * (1 - 2e-3), c
     ver = doc["verification"]
     assert ver["constraints_ok"] is True
-    assert "before" not in run["stderr"] and run["stderr"].strip() == ""
+    # no error on stderr: at most the validation's findings, each a warning line
+    assert "before" not in run["stderr"]
+    assert all(ln.startswith("qcar optimize: warning: ") for ln in run["stderr"].splitlines()), run["stderr"]
     assert "nominal" in run["stdout"] and "optimal" in run["stdout"]  # the before/after table
 
 
