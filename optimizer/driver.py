@@ -20,7 +20,7 @@ from qcar.models.validity import LIFT_OFF
 
 from . import globalsearch
 from .backoff import over, solve_with_backoff
-from .collocation import Grid
+from .collocation import Grid, grid_intervals
 from .errors import UsageError
 from .methods import make_method
 from .objectives import measure_simulation
@@ -268,6 +268,9 @@ def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | N
         method = "lyapunov"
     elif method not in ("collocation", "shooting"):
         raise UsageError(f"unknown method '{method}' (collocation, shooting)")
+    if method == "collocation":
+        # a grid too fine is a usage error before any work (the global phase's simulations)
+        grid_intervals(problem.scenario.duration_s, grid or Grid())
     t0 = time.perf_counter()
     extra: dict[str, Any] = {}
     problem = cap_lift_off(problem, tolerance)

@@ -493,7 +493,13 @@ def test_an_overflowing_start_is_refused_before_optimizing(tmp_path, capsys):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_the_collocation_size_is_checked_before_building(tmp_path, capsys):
+def test_the_collocation_size_is_checked_before_building(tmp_path, capsys, monkeypatch):
+    from qcar.optimizer import globalsearch
+
+    def no_search(*a, **k):
+        raise AssertionError("the global phase ran before the grid size was checked")
+
+    monkeypatch.setattr(globalsearch, "search", no_search)  # checked before any simulation
     assert main(["optimize", "--grid-rate", "2000", "--duration", "100", "--out", str(tmp_path / "o")]) == 2
     one_line_error(capsys, "points", "million NLP variables")
     assert list(tmp_path.iterdir()) == []
