@@ -10,7 +10,8 @@ must keep the README's promise:
   and nothing written unless it is an optimisation's own infeasible record;
 * never a traceback, never an ``internal error``.
 
-``qcar simulate`` and ``qcar comfort`` run for real. For ``qcar optimize``,
+``qcar simulate`` and ``qcar comfort`` run for real (the default profile writes
+no plots of a valid simulation; the ``slow`` profile does). For ``qcar optimize``,
 ``qcar pareto`` and ``qcar study`` the default profile stops at the solver or
 case runner (a sentinel): everything a user can get wrong is checked before
 that point, which is what the contract is about; the ``slow`` profile runs the
@@ -164,7 +165,11 @@ SIM_OPTS = st.lists(st.sampled_from(sorted(OPTION_VALUES)).flatmap(
 
 @FAST
 @given(opts=SIM_OPTS)
-def test_fuzz_simulate_options(capsys, opts):
+def test_fuzz_simulate_options(capsys, monkeypatch, opts):
+    from qcar.optimizer.commands import simulate as simulate_cmd
+
+    # the seven plots of a valid run (about 1 s each) are left to the long profile
+    monkeypatch.setattr(simulate_cmd, "write_plots", lambda *a, **k: None)
     _simulate_case(capsys, opts)
 
 
