@@ -108,8 +108,8 @@ def test_transcription_start_and_solve_are_independent_of_earlier_solves():
     from qcar.optimizer.collocation import Grid, Transcription
 
     prob = _problem(2)
-    tr = Transcription(prob, Grid())
-    assert tr.k_lead == 0 and tr.k == 150
+    tr = Transcription(prob, Grid(intervals_per_s=100))  # coarser than the default: three solves
+    assert tr.k_lead == 0 and tr.k == 100
     lim = {c: v * 1.02 for c, v in prob.limits.items()}
     first = tr.solve(lim)
     tr.solve({c: v * 1.3 for c, v in prob.limits.items()})
