@@ -148,7 +148,7 @@ def test_record_load_cases_hold_every_limit_on_resimulation():
     from qcar.optimizer.collocation import Grid
 
     prob = build_problem(scenario=SHORT_REC, scenarios=REC, aggregate="max")
-    res = optimize(prob, grid=Grid(intervals_per_s=150))
+    res = optimize(prob, grid=Grid(intervals_per_s=100))
     assert res.status == "optimal", res.message
     doc = document(res)
     objs = []
