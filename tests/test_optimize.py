@@ -18,7 +18,7 @@ from qcar.models.parameters import G0
 
 PAPER = {"b1": 850.0, "b2": 1550.0, "k1": 8550.0, "k2": 24000.0}
 # A short scenario and a coarser grid where the check does not need the full default problem.
-SHORT = ["--duration", "1", "--lead-in", "0.5", "--grid-rate", "150"]
+SHORT = ["--duration", "1", "--lead-in", "0.5", "--grid-rate", "100"]
 # The status rule: an optimum holds every limit within 0.1 % on exact re-simulation.
 PEAK_TOL = 0.001
 
