@@ -26,6 +26,12 @@ def problem():
     return build_problem(scenario=SHORT)
 
 
+@pytest.fixture(scope="module")
+def front_from_nominal(problem):
+    """A 3-point susp_defl front without the global phase: two tests read it."""
+    return compute(problem, "susp_defl", points=3, jobs=1, global_phase=False)
+
+
 def test_every_point_holds_every_limit_exactly_on_resimulation(problem):
     """Strict feasibility without the status rule's 0.1 %: SLSQP constrains every sample."""
     fr = compute(problem, "tire_load", points=4, jobs=1)
@@ -48,8 +54,8 @@ def test_a_user_range_below_the_tight_end_gives_infeasible_rows_and_goes_on(prob
     assert fr.points[-1].objective <= fr.nominal_objective * (1 + 1e-9)
 
 
-def test_without_the_global_phase_the_points_start_from_the_nominal_design(problem):
-    fr = compute(problem, "susp_defl", points=3, jobs=1, global_phase=False)
+def test_without_the_global_phase_the_points_start_from_the_nominal_design(problem, front_from_nominal):
+    fr = front_from_nominal
     assert fr.global_search is None and fr.sweep["screened"] == 0
     assert all(p.ok for p in fr.points)
     assert fr.points[0].start.startswith("SLSQP from the nominal design")
@@ -100,12 +106,12 @@ def test_bad_method_options_exit_2_one_line_nothing_written(tmp_path, args, need
     assert list(tmp_path.iterdir()) == []
 
 
-def test_a_shooting_front_is_as_good_as_polishing_each_point_alone(problem):
+def test_a_shooting_front_is_as_good_as_polishing_each_point_alone(problem, front_from_nominal):
     """The lockstep batching changes no number: each point equals SLSQP from the same start
     under the same limits (in the same order: the order of SLSQP's constraints)."""
     import dataclasses
 
-    fr = compute(problem, "susp_defl", points=3, jobs=1, global_phase=False)
+    fr = front_from_nominal
     others = {c: v for c, v in problem.limits.items() if c != "susp_defl"}
     checked = 0
     for p in fr.points:
