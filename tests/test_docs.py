@@ -73,3 +73,16 @@ def test_every_study_example_in_the_studies_readme_loads(tmp_path):
         f.write_text(block)
         kinds.add(load_study(f).kind)
     assert kinds == {"variation", "grid", "sample", "optimize", "pareto"}
+
+
+def test_ci_runs_the_readme_test_command_verbatim():
+    """.ci/run's command is the README's quick-start test command, to the character (it lists the
+    15 slowest tests)."""
+    import re
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    readme = re.search(r"^(pip install \"\.\[test\]\" && .*?)\s+#", (root / "README.md").read_text(), re.M)
+    ci = (root / ".ci" / "run").read_text().split("# --- the README's test command, verbatim ---\n")[1]
+    assert readme is not None and ci.splitlines()[0] == readme.group(1)
+    assert "--durations=15" in readme.group(1)
