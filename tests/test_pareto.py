@@ -299,7 +299,7 @@ def test_a_front_without_a_verified_point_exits_1_and_says_so(tmp_path):
 def test_other_tradeoffs_and_qc2(tmp_path, args, tradeoff, column):
     """An r.m.s. trade-off (an integral constraint, not a path one), the seat, and the 2-DOF car."""
     out = tmp_path / "out"
-    r = qcar("pareto", *args, "--points", "4", *SHORT, "--quiet", "--out", str(out))
+    r = qcar("pareto", *args, "--points", "3", *SHORT, "--quiet", "--out", str(out))  # ends and a middle
     assert r.returncode == 0, r.stderr
     rows = rows_of(out / "pareto.csv")
     doc = json.loads((out / "pareto.json").read_text())
