@@ -58,7 +58,8 @@ def check_figures(p, out):
 
 def test_optimize_report(tmp_path, cli):
     out = tmp_path / "o"
-    code, _, err = cli("optimize", "--method", "shooting", "--quiet", "--out", out)
+    code, _, err = cli("optimize", "--method", "shooting", "--quiet", "--duration", "1", "--lead-in", "0.5",
+                       "--out", out)
     assert code == 0, err
     p = parse(out / "report.html")
     no_external(p)
@@ -115,7 +116,8 @@ def test_optimize_shows_progress_unless_quiet(tmp_path, cli, monkeypatch):
     import sys
 
     monkeypatch.setattr(sys.stderr, "isatty", lambda: True, raising=False)
-    code, _, err = cli("optimize", "--method", "shooting", "--global", "off", "--out", tmp_path / "a")
+    short = ("--duration", "1", "--lead-in", "0.5")
+    code, _, err = cli("optimize", "--method", "shooting", "--global", "off", *short, "--out", tmp_path / "a")
     assert code == 0
     updates = [u for u in err.replace("\r", "\n").splitlines() if "iteration" in u]
     assert updates and "objective" in updates[-1] and "infeasibility" in updates[-1]
@@ -126,6 +128,6 @@ def test_optimize_shows_progress_unless_quiet(tmp_path, cli, monkeypatch):
     ratio = doc["objective"]["optimal"] / doc["objective"]["nominal"]
     shown = float(last.split("objective ")[1].split(",")[0])
     assert shown == pytest.approx(ratio, rel=1e-4)
-    code, _, err = cli("optimize", "--method", "shooting", "--global", "off", "--quiet",
+    code, _, err = cli("optimize", "--method", "shooting", "--global", "off", "--quiet", *short,
                        "--out", tmp_path / "b")
     assert code == 0 and "iteration" not in err
