@@ -23,10 +23,17 @@ from scipy.linalg import eig
 
 @pytest.fixture(scope="module")
 def shooting_run(tmp_path_factory):
-    """One quick optimize (the shooting reference, about 3 s) with its design.toml."""
+    """One quick optimize (the shooting reference, about 3 s) with its design.toml; what it
+    printed is kept beside the folder (stdout.txt)."""
+    import contextlib
+    import io
+
     out = tmp_path_factory.mktemp("opt") / "o"
-    code = main(["optimize", "--method", "shooting", "--out", str(out)])
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        code = main(["optimize", "--method", "shooting", "--out", str(out)])
     assert code == 0
+    (out.parent / "stdout.txt").write_text(printed.getvalue())
     return out
 
 
@@ -53,14 +60,13 @@ def test_simulate_design_file_reproduces_the_optimum(shooting_run, tmp_path, cli
 
 def test_set_line_is_equivalent(shooting_run, tmp_path, cli):
     """The printed --set line gives the same design as the file."""
-    code, out, _ = cli("optimize", "--method", "shooting", "--out", tmp_path / "o")
-    assert code == 0
+    out = (shooting_run.parent / "stdout.txt").read_text()
     line = next(ln for ln in out.splitlines() if ln.startswith("as options: "))
     sets = line.removeprefix("as options: ").split()
     assert sets[0::2] == ["--set"] * 4
     code, _, _ = cli("simulate", *sets, "--out", tmp_path / "s")
     m = json.loads((tmp_path / "s" / "metrics.json").read_text())
-    doc = json.loads((tmp_path / "o" / "optimum.json").read_text())
+    doc = json.loads((shooting_run / "optimum.json").read_text())
     assert m["seat"]["wrms"] == pytest.approx(doc["objective"]["optimal"], rel=1e-12)
 
 
