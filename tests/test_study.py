@@ -95,11 +95,19 @@ def test_paper_study_nominal_row_equals_qcar_simulate(tmp_path):
         assert (out / f"plot_{name}.png").stat().st_size > 1000
 
 
-def test_grid_and_variation_case_counts(tmp_path):
-    out = tmp_path / "g"
-    r = qcar("study", str(write(tmp_path, grid(5))), "--out", str(out), "--quiet")
+@pytest.fixture(scope="module")
+def grid_run(tmp_path_factory):
+    """The 12-case grid study (5 designs a task, the last task short) run once in two
+    processes: ``(study file, result folder)``; two tests read it."""
+    d = tmp_path_factory.mktemp("grid")
+    f, out = write(d, grid(5)), d / "full"
+    r = qcar("study", str(f), "--out", str(out), "--quiet", "--jobs", "2")
     assert r.returncode == 0, r.stderr
-    rows = rows_of(out / "cases.csv")
+    return f, out
+
+
+def test_grid_and_variation_case_counts(tmp_path, grid_run):
+    rows = rows_of(grid_run[1] / "cases.csv")
     assert len(rows) == 3 * 2 * 2
     assert [int(r["case_id"]) for r in rows] == list(range(12))
     combos = {(r["b2"], r["speed_kmh"], r["k1"]) for r in rows}
@@ -127,10 +135,8 @@ values = [20, 60]
     assert [float(r["speed_kmh"]) for r in t] == [20, 40, 60]
 
 
-def test_resume_after_interruption_gives_the_same_bytes(tmp_path):
-    f = write(tmp_path, grid(2))
-    full = tmp_path / "full"
-    assert qcar("study", str(f), "--out", str(full), "--quiet", "--jobs", "2").returncode == 0
+def test_resume_after_interruption_gives_the_same_bytes(tmp_path, grid_run):
+    f, full = grid_run
     expect = (full / "cases.csv").read_bytes()
     # An interrupted run: some finished rows in completion order, then a torn line.
     part = tmp_path / "part"
