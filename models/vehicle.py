@@ -45,9 +45,140 @@ OUTPUT_UNITS: dict[str, str] = {
 }
 
 
-def _seat3_accelerations(p: Params, q, v, xr, vr):
+#: Output signals of the nonlinear elements (only when one is set; see :func:`element_forces`),
+#: and of the lower control arm (only when ``arm_length`` is set; see :func:`arm_kinematics`).
+NONLINEAR_OUTPUTS: tuple[str, ...] = ("damper_force", "spring_force", "stop_force", "tire_contact")
+ARM_OUTPUTS: tuple[str, ...] = ("arm_angle", "arm_rate", "arm_acc")
+
+NONLINEAR_OUTPUT_UNITS: dict[str, str] = {
+    "damper_force": "N", "spring_force": "N", "stop_force": "N", "tire_contact": "-",
+    "arm_angle": "rad", "arm_rate": "rad/s", "arm_acc": "rad/s^2",
+}
+
+
+# ---- nonlinear elements: each force law written once ------------------------------------
+#
+# Every element is piecewise linear. Its force law is plain arithmetic on the state and on
+# *indicators* ``on[name]``, one per switch: the Heaviside step of the switch's value
+# (:func:`element_switches`, affine in the state and the road). The exact stepper
+# (models/nonlinear.py) passes 0/1 numbers, one linear region per pattern, and locates the
+# instants where a switch's value crosses 0; a CasADi transcription passes a smoothed step of
+# the same switch values. Conventions: ``d = x2 - x3`` and ``x1 - x2`` extension positive, a
+# suspension force acts -f on the body and +f on the wheel, ``f_tire`` acts -f on the wheel and
+# the road pushes on the wheel with ``W - f_tire`` (W the static wheel load).
+
+def _curve(p: Params):
+    """Breakpoints, forces and segment slopes of the damper table, or None."""
+    table = p.get("damper_curve")
+    if table is None:
+        return None
+    vs, fs = table
+    slopes = [(fs[j + 1] - fs[j]) / (vs[j + 1] - vs[j]) for j in range(len(vs) - 1)]
+    return vs, fs, slopes
+
+
+def element_switches(p: Params, seat_rate, d, rate, tire_defl, tire_rate, load) -> dict:
+    """Value of every switch the parameters ``p`` set: the element changes law where it crosses 0.
+
+    ``seat_rate`` is the seat deflection velocity ``x1' - x2'`` (None for a car without a
+    seat), ``d``/``rate`` the suspension deflection and its velocity, ``tire_defl``/``tire_rate``
+    ``x3 - xr`` and ``x3' - xr'``, ``load`` the static wheel load W (N).
+    """
+    s = {}
+    if seat_rate is not None and "b1_rebound" in p:
+        s["seat_rebound"] = seat_rate
+    curve = _curve(p)
+    if "b2_rebound" in p or curve is not None:
+        s["rebound"] = rate
+    if curve is not None:
+        for j in range(1, len(curve[0]) - 1):
+            s[f"curve_{j}"] = rate - curve[0][j]
+    if "stop_gap_rebound" in p:
+        s["stop_rebound"] = d - p["stop_gap_rebound"]
+    if "stop_gap_compression" in p:
+        s["stop_compression"] = -(d + p["stop_gap_compression"])
+    if p.get("tire_lift_off", 0):
+        s["lift_off"] = p["kt"] * tire_defl + p["bt"] * tire_rate - load
+    return s
+
+
+def seat_force(p: Params, s, rate, on):
+    """Seat force ``k1 (x1 - x2)`` plus its damper: ``b1`` in compression, ``b1_rebound`` in rebound."""
+    f = p["k1"] * s + p["b1"] * rate
+    if "b1_rebound" in p:
+        f = f + (p["b1_rebound"] - p["b1"]) * rate * on["seat_rebound"]
+    return f
+
+
+def element_forces(p: Params, d, rate, tire_defl, tire_rate, load, on) -> dict:
+    """Forces of the suspension and the tyre, with the nonlinear elements ``p`` sets.
+
+    Returns ``spring`` ``k2 d``; ``damper``: ``b2 v`` in compression and ``b2_rebound v`` in
+    rebound, or the measured table (linear between points, extrapolated beyond, minus
+    ``curve_offset``, times ``curve_rebound_scale``/``curve_compression_scale``); ``stop``:
+    ``stop_k (d - stop_gap_rebound)`` beyond the rebound gap and ``stop_k (d +
+    stop_gap_compression)`` beyond the compression gap; ``susp`` their sum; ``tire``:
+    ``kt (x3 - xr) + bt (x3' - xr')``, capped at W with ``tire_lift_off``; ``contact`` 1 on the
+    road, 0 airborne.
+    """
+    spring = p["k2"] * d
+    curve = _curve(p)
+    if curve is None:
+        damper = p["b2"] * rate
+        if "b2_rebound" in p:
+            damper = damper + (p["b2_rebound"] - p["b2"]) * rate * on["rebound"]
+    else:
+        vs, fs, m = curve
+        base = fs[0] - p.get("curve_offset", 0.0) + m[0] * (rate - vs[0])
+        for j in range(1, len(vs) - 1):
+            base = base + (m[j] - m[j - 1]) * (rate - vs[j]) * on[f"curve_{j}"]
+        comp = p.get("curve_compression_scale", 1.0)
+        damper = (comp + (p.get("curve_rebound_scale", 1.0) - comp) * on["rebound"]) * base
+    stop = 0.0 * d
+    if "stop_gap_rebound" in p:
+        stop = stop + p["stop_k"] * (d - p["stop_gap_rebound"]) * on["stop_rebound"]
+    if "stop_gap_compression" in p:
+        stop = stop + p["stop_k"] * (d + p["stop_gap_compression"]) * on["stop_compression"]
+    tire = p["kt"] * tire_defl + p["bt"] * tire_rate
+    contact = 1.0 + 0.0 * d
+    if p.get("tire_lift_off", 0):
+        tire = tire - (tire - load) * on["lift_off"]
+        contact = 1.0 - on["lift_off"] + 0.0 * d
+    return {"spring": spring, "damper": damper, "stop": stop, "susp": spring + damper + stop,
+            "tire": tire, "contact": contact}
+
+
+def arm_kinematics(length, d, rate, acc) -> dict:
+    """Lower control arm of ``length`` (m): ``theta = asin(d / length)`` from the static position
+    (positive in rebound), its rate and its acceleration, from the suspension deflection ``d``, its
+    velocity and its acceleration."""
+    c2 = length ** 2 - d ** 2
+    root = c2 ** 0.5
+    return {"arm_angle": np.arcsin(d / length), "arm_rate": rate / root,
+            "arm_acc": acc / root + rate ** 2 * d / (c2 * root)}
+
+
+def _nonlinear_outputs(forces: dict) -> dict:
+    return {"damper_force": forces["damper"], "spring_force": forces["spring"],
+            "stop_force": forces["stop"], "tire_contact": forces["contact"]}
+
+
+def _seat3_load(p: Params):
+    return (p["mp"] + p["ms"] + p["mu"]) * G0
+
+
+def _seat3_switches(p: Params, q, v, xr, vr) -> dict:
+    return element_switches(p, v[0] - v[1], q[1] - q[2], v[1] - v[2], q[2] - xr, v[2] - vr, _seat3_load(p))
+
+
+def _seat3_accelerations(p: Params, q, v, xr, vr, on=None):
     x1, x2, x3 = q
     v1, v2, v3 = v
+    if on is not None:  # the nonlinear elements' region ``on`` (see element_forces)
+        f_seat = seat_force(p, x1 - x2, v1 - v2, on)
+        f = element_forces(p, x2 - x3, v2 - v3, x3 - xr, v3 - vr, _seat3_load(p), on)
+        f_susp, f_tire = f["susp"], f["tire"]
+        return [-f_seat / p["mp"], (f_seat - f_susp) / p["ms"], (f_susp - f_tire) / p["mu"]]
     f_seat = p["k1"] * (x1 - x2) + p["b1"] * (v1 - v2)
     f_susp = p["k2"] * (x2 - x3) + p["b2"] * (v2 - v3)
     # The physical sign (paper's eq. 3 has -kt): the tyre pulls the wheel to the road.
@@ -55,33 +186,54 @@ def _seat3_accelerations(p: Params, q, v, xr, vr):
     return [-f_seat / p["mp"], (f_seat - f_susp) / p["ms"], (f_susp - f_tire) / p["mu"]]
 
 
-def _seat3_outputs(p: Params, q, v, a, xr, vr) -> dict:
-    return {
+def _seat3_outputs(p: Params, q, v, a, xr, vr, on=None) -> dict:
+    out = {
         "seat_disp": q[0], "seat_vel": v[0], "seat_acc": a[0],
         "body_disp": q[1], "body_vel": v[1], "body_acc": a[1],
         "wheel_disp": q[2], "wheel_vel": v[2], "wheel_acc": a[2],
         "seat_defl": q[0] - q[1], "susp_defl": q[1] - q[2], "tire_defl": q[2] - xr,
         "tire_force": p["kt"] * (q[2] - xr) + p["bt"] * (v[2] - vr),
     }
+    if on is not None:
+        f = element_forces(p, q[1] - q[2], v[1] - v[2], q[2] - xr, v[2] - vr, _seat3_load(p), on)
+        out["tire_force"] = f["tire"]
+        out.update(_nonlinear_outputs(f))
+    return out
 
 
-def _qc2_accelerations(p: Params, q, v, xr, vr):
+def _qc2_load(p: Params):
+    return (p["ms"] + p["mu"]) * G0
+
+
+def _qc2_switches(p: Params, q, v, xr, vr) -> dict:
+    return element_switches(p, None, q[0] - q[1], v[0] - v[1], q[1] - xr, v[1] - vr, _qc2_load(p))
+
+
+def _qc2_accelerations(p: Params, q, v, xr, vr, on=None):
     x2, x3 = q
     v2, v3 = v
+    if on is not None:
+        f = element_forces(p, x2 - x3, v2 - v3, x3 - xr, v3 - vr, _qc2_load(p), on)
+        return [-f["susp"] / p["ms"], (f["susp"] - f["tire"]) / p["mu"]]
     f_susp = p["k2"] * (x2 - x3) + p["b2"] * (v2 - v3)
     f_tire = p["kt"] * (x3 - xr) + p["bt"] * (v3 - vr)
     return [-f_susp / p["ms"], (f_susp - f_tire) / p["mu"]]
 
 
-def _qc2_outputs(p: Params, q, v, a, xr, vr) -> dict:
+def _qc2_outputs(p: Params, q, v, a, xr, vr, on=None) -> dict:
     # No seat: the occupant rides rigidly on the body, so seat signals are the body's.
-    return {
+    out = {
         "seat_disp": q[0], "seat_vel": v[0], "seat_acc": a[0],
         "body_disp": q[0], "body_vel": v[0], "body_acc": a[0],
         "wheel_disp": q[1], "wheel_vel": v[1], "wheel_acc": a[1],
         "seat_defl": 0.0 * q[0], "susp_defl": q[0] - q[1], "tire_defl": q[1] - xr,
         "tire_force": p["kt"] * (q[1] - xr) + p["bt"] * (v[1] - vr),
     }
+    if on is not None:
+        f = element_forces(p, q[0] - q[1], v[0] - v[1], q[1] - xr, v[1] - vr, _qc2_load(p), on)
+        out["tire_force"] = f["tire"]
+        out.update(_nonlinear_outputs(f))
+    return out
 
 
 @dataclass(frozen=True)
@@ -141,6 +293,8 @@ class VehicleModel:
     tunable: tuple[str, ...] = ()
     masses: tuple[str, ...] = ()
     constraints: tuple[str, ...] = ()
+    switches: Callable | None = field(default=None, repr=False)
+    seat_elements: bool = False
 
     def __post_init__(self) -> None:
         # a declaration that names a parameter the model does not have is a bug
@@ -187,21 +341,33 @@ class VehicleModel:
         """Static tyre load (N): total mass times g."""
         return self.total_mass(p) * G0
 
-    def rhs(self, p: Params, x, xr, vr) -> list:
+    def rhs(self, p: Params, x, xr, vr, on=None) -> list:
         """State derivative ``[velocities, accelerations]`` for any numeric type.
 
-        ``x`` is a sequence of states; works with CasADi symbols.
+        ``x`` is a sequence of states; works with CasADi symbols. ``on`` (nonlinear cars only)
+        maps each switch of :meth:`switch_values` to its indicator (see :func:`element_forces`).
         """
         n = self.ndof
         q, v = list(x[:n]), list(x[n:])
-        return v + list(self.accelerations(p, q, v, xr, vr))
+        if on is None:
+            return v + list(self.accelerations(p, q, v, xr, vr))
+        return v + list(self.accelerations(p, q, v, xr, vr, on))
 
-    def signals(self, p: Params, x, xr, vr) -> dict:
-        """All :data:`OUTPUTS` as expressions of the state and the road."""
+    def signals(self, p: Params, x, xr, vr, on=None) -> dict:
+        """All :data:`OUTPUTS` as expressions of the state and the road (with ``on``, also
+        :data:`NONLINEAR_OUTPUTS`)."""
         n = self.ndof
         q, v = list(x[:n]), list(x[n:])
-        a = self.accelerations(p, q, v, xr, vr)
-        return self.output_map(p, q, v, a, xr, vr)
+        if on is None:
+            a = self.accelerations(p, q, v, xr, vr)
+            return self.output_map(p, q, v, a, xr, vr)
+        a = self.accelerations(p, q, v, xr, vr, on)
+        return self.output_map(p, q, v, a, xr, vr, on)
+
+    def switch_values(self, p: Params, x, xr, vr) -> dict:
+        """Value of every switch of the nonlinear elements ``p`` sets (see :func:`element_switches`)."""
+        n = self.ndof
+        return self.switches(p, list(x[:n]), list(x[n:]), xr, vr)
 
     def matrices(self, p: Params, outputs: tuple[str, ...] = OUTPUTS) -> StateSpace:
         """Numeric state-space matrices for one or many parameter sets.
@@ -285,6 +451,8 @@ SEAT3 = VehicleModel(
     tunable=("b1", "b2", "k1", "k2"),
     masses=("mp", "ms", "mu"),
     constraints=("susp_defl", "seat_defl", "tire_force"),
+    switches=_seat3_switches,
+    seat_elements=True,
 )
 
 QC2 = VehicleModel(
@@ -299,6 +467,7 @@ QC2 = VehicleModel(
     tunable=("b2", "k2"),
     masses=("ms", "mu"),
     constraints=("susp_defl", "tire_force"),
+    switches=_qc2_switches,
 )
 
 MODELS: dict[str, VehicleModel] = {m.name: m for m in (SEAT3, QC2)}

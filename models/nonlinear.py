@@ -1,0 +1,377 @@
+"""One simulator for all cars: the exact stepper, and an event-located exact stepper for the
+piecewise-linear elements (dual-rate dampers, damper tables, bump stops, tyre lift-off).
+
+:func:`simulate` hands a linear car to :func:`models.simulate.simulate` unchanged (today's
+exact stepper, the same results to the bit). A car with a nonlinear element is stepped here.
+
+Method. Every element is piecewise linear (``models/vehicle.py``, :func:`element_forces`):
+between the instants where a switch's value (:func:`element_switches`, affine in the state and
+the road) crosses 0, the car is the affine system ``x' = A_r x + B0_r xr + B1_r xr' + c_r`` of
+its region r (the pattern of switch indicators). Over one sample interval the road is linear
+(first-order hold), so with the augmented state ``z = [x, xr, xr', 1]`` each region is
+``z' = M_r z`` and a full step is ``z(h) = expm(M_r h) z(0)``, exact.
+
+- **Lockstep.** All designs advance together, one sample at a time, each with the cached
+  propagator of its current region. The same product gives every switch's value and rate at
+  both ends of the step, so a design whose switch changes sign (or turns back within one step's
+  travel of 0) is flagged, and only the flagged designs are stepped again, one by one.
+- **Events.** A flagged step is redone in the Taylor form ``z(s) = sum_j K_j s^j`` of the exact
+  solution (``K_j = (M_r w)^j z0 / j!``, summed to machine precision, the width w halved if the
+  series is slow): the switch values are polynomials of s, sampled at 8 points to find the first
+  sign change, whose root is then found by Brent's method to ~1e-16 of the step. The state is
+  advanced to the event, the switch flips, the region's series is rebuilt, and the step goes
+  on; several events per step are allowed. The car's right-hand side is continuous across every
+  switch (each force law is continuous), so a crossing is transversal and sliding cannot occur;
+  a switch that only touches 0 changes nothing.
+- **Signals.** The states at the samples are exact; the outputs are the model's
+  :meth:`VehicleModel.signals` evaluated on them with the indicators of the sample, so that
+  accelerations and forces follow the same equations.
+"""
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from . import weighting
+from .parameters import NONLINEAR_UNITS, validate_nonlinear
+from .scenario import Scenario
+from .simulate import Simulation
+from .simulate import simulate as _linear_simulate
+from .vehicle import NONLINEAR_OUTPUTS, OUTPUTS, VehicleModel, arm_kinematics
+
+#: Names of the nonlinear elements' parameters (see :data:`models.parameters.NONLINEAR_UNITS`).
+NONLINEAR_PARAMETERS: tuple[str, ...] = tuple(NONLINEAR_UNITS)
+
+GRID = 8  # points per (remaining) step at which a flagged step's switch polynomials are sampled
+MAX_TERMS = 40  # Taylor terms before the width is halved
+MAX_EVENTS = 64  # events within one sample interval before it is finished without further switching
+_S = (np.arange(1, GRID + 1) / GRID)[:, None] ** np.arange(MAX_TERMS + 1)  # grid powers
+
+
+@dataclass
+class NonlinearSimulation(Simulation):
+    """A :class:`models.simulate.Simulation` with the nonlinear elements' counts.
+
+    ``counts`` holds, per design (arrays (N,)), over 0 <= t <= duration:
+    ``stops``: ``hits`` (times a stop engages, either side) and ``time_s`` (time engaged);
+    ``tire``: ``lift_offs`` (times the tyre leaves the road) and ``airborne_s``. Also
+    ``events``: every switching event located, lead-in included (all designs).
+    """
+
+    counts: dict = field(default_factory=dict)
+
+
+def split_params(model: VehicleModel, params: Mapping[str, Any] | None) -> tuple[dict, dict]:
+    """``(linear, nonlinear)``: the model's parameters validated (nominal values filled in) and
+    the nonlinear elements' parameters validated (only those given).
+
+    Raises
+    ------
+    models.parameters.ParameterError
+        On an unknown name or a bad value, naming the parameter.
+    """
+    params = dict(params or {})
+    nl = {k: params.pop(k) for k in list(params) if k in NONLINEAR_UNITS}
+    return model.params(params), validate_nonlinear(nl, seat=model.seat_elements)
+
+
+def is_nonlinear(params: Mapping[str, Any] | None) -> bool:
+    """Whether ``params`` names any nonlinear element's parameter."""
+    return any(k in NONLINEAR_UNITS for k in (params or {}))
+
+
+def simulate(model: VehicleModel, params: Mapping[str, Any] | None = None,
+             scenario: Scenario | None = None, outputs: tuple[str, ...] = OUTPUTS,
+             road_samples: np.ndarray | None = None) -> Simulation:
+    """Simulate one or many designs, linear or not.
+
+    Same arguments as :func:`models.simulate.simulate`; ``params`` may also hold the nonlinear
+    elements' parameters (:data:`NONLINEAR_PARAMETERS`). A linear car (none of them) is
+    :func:`models.simulate.simulate` itself. A nonlinear car returns a
+    :class:`NonlinearSimulation` whose signals add :data:`models.vehicle.NONLINEAR_OUTPUTS`
+    (and :data:`models.vehicle.ARM_OUTPUTS` with ``arm_length``) to ``outputs``.
+    """
+    if not is_nonlinear(params):
+        return _linear_simulate(model, params, scenario, outputs, road_samples)
+    scenario = scenario or Scenario()
+    lin, nl = split_params(model, params)
+    u = scenario.road_samples() if road_samples is None else np.asarray(road_samples, float)
+    z0, v0 = scenario.start_road()
+    return _simulate(model, {**lin, **nl}, scenario, u, z0, v0, outputs)
+
+
+class _Regions:
+    """The affine matrices of each design's regions, built when first visited and cached."""
+
+    def __init__(self, model: VehicleModel, p: dict, nd: int, names: tuple[str, ...], h: float):
+        self.model, self.names, self.h, self.nd = model, names, h, nd
+        self.n2 = model.nstates
+        self.m = self.n2 + 3
+        # one parameter set per design (scalars), for the per-design region matrices
+        self.per = [{k: (v if _shared(k, v) else v[i]) for k, v in p.items()} for i in range(nd)]
+        self.W = np.stack([self._switch_matrix(self.per[i]) for i in range(nd)])  # (N, ns, m)
+        self.cache: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+
+    def _columns(self, fn) -> np.ndarray:
+        """Columns of an affine function of ``(x, xr, xr', 1)``: unit vectors minus the constant."""
+        n2 = self.n2
+        zero = [0.0] * n2
+        c = np.asarray(fn(zero, 0.0, 0.0), float)
+        cols = []
+        for j in range(n2):
+            e = [1.0 if i == j else 0.0 for i in range(n2)]
+            cols.append(np.asarray(fn(e, 0.0, 0.0), float) - c)
+        cols.append(np.asarray(fn(zero, 1.0, 0.0), float) - c)
+        cols.append(np.asarray(fn(zero, 0.0, 1.0), float) - c)
+        cols.append(c)
+        return np.stack(cols, -1)
+
+    def _switch_matrix(self, p: dict) -> np.ndarray:
+        def fn(x, xr, vr):
+            s = self.model.switch_values(p, x, xr, vr)
+            return [0.0 + s[k] for k in self.names]
+        return self._columns(fn)
+
+    def augmented(self, i: int, bits: tuple) -> np.ndarray:
+        """``M_r`` (m, m) of design i in the region ``bits`` (one bool per switch)."""
+        on = {k: float(b) for k, b in zip(self.names, bits)}
+        p = self.per[i]
+        m = np.zeros((self.m, self.m))
+        m[:self.n2] = self._columns(lambda x, xr, vr: [0.0 + d for d in self.model.rhs(p, x, xr, vr, on)])
+        m[self.n2, self.n2 + 1] = 1.0  # xr' = slope; the slope and the 1 are constant
+        return m
+
+    def get(self, i: int, bits: tuple) -> tuple[np.ndarray, np.ndarray]:
+        """``(M_r, P_r)``: the region's matrix and its step rows ``[Phi_x; W Phi; W M Phi; W; W M]``."""
+        key = (i, bits)
+        hit = self.cache.get(key)
+        if hit is None:
+            from scipy.linalg import expm  # deferred: the linear path never needs it
+
+            m = self.augmented(i, bits)
+            phi = expm(m * self.h)
+            w = self.W[i]
+            wm = w @ m
+            hit = (m, np.vstack([phi[:self.n2], w @ phi, wm @ phi, w, wm]))
+            self.cache[key] = hit
+        return hit
+
+
+def _shared(name: str, value) -> bool:
+    """A value all designs share: the damper table and the lift-off switch (what elements exist)."""
+    return name in ("damper_curve", "tire_lift_off")
+
+
+def _taylor(m: np.ndarray, z: np.ndarray, width: float) -> tuple[np.ndarray, float]:
+    """``(K, w)``: ``z(s w) = sum_j K[j] s^j`` for 0 <= s <= 1, the exact solution of
+    ``z' = m z`` from ``z``, with ``w <= width`` (halved until the series converges)."""
+    scale = np.abs(z).max()
+    while True:
+        terms = [z]
+        k = z
+        for j in range(1, MAX_TERMS + 1):
+            k = m @ k * (width / j)
+            terms.append(k)
+            if np.abs(k).max() <= 1e-18 * scale and j >= 3:
+                return np.array(terms), width
+        width /= 2
+
+
+def _horner(c, s: float) -> float:
+    out = 0.0
+    for a in reversed(c):
+        out = out * s + a
+    return out
+
+
+def _root(c, a: float, b: float) -> float:
+    """Root of the polynomial ``c`` (ascending) in [a, b], where it changes sign (Brent)."""
+    from scipy.optimize import brentq
+
+    return brentq(lambda s: _horner(c, s), a, b, xtol=1e-17, rtol=4 * np.finfo(float).eps, maxiter=200)
+
+
+class _Stepper:
+    """The event-located exact stepper over one road, all designs in lockstep."""
+
+    def __init__(self, regions: _Regions, h: float, track: list[int]):
+        self.r, self.h, self.track = regions, h, track
+        self.flips: list[tuple[int, int, float, bool]] = []  # (design, switch, time, on), tracked switches
+        self.events = 0
+
+    def event_step(self, i: int, z: np.ndarray, bits: np.ndarray, t0: float) -> np.ndarray:
+        """Redo design i's step from ``z`` in region ``bits`` (changed in place), locating events."""
+        reg, h = self.r, self.h
+        w_sw = reg.W[i]
+        tau, nev = 0.0, 0
+        while h - tau > 1e-15 * h:
+            m, _ = reg.get(i, tuple(bits))
+            k, width = _taylor(m, z, h - tau)
+            c = k @ w_sw.T  # (J+1, ns): the switch values' polynomials in s
+            sgn = np.where(bits, 1.0, -1.0)
+            g = (_S[:, :c.shape[0]] @ c) * sgn  # signed margins at the grid
+            bad = g < 0
+            if nev >= MAX_EVENTS or not bad.any():
+                z = k.sum(axis=0)
+                tau += width
+                continue
+            row = int(np.argmax(bad.any(axis=1)))
+            sa, sb = (row / GRID), (row + 1) / GRID
+            roots = {}
+            for j in np.flatnonzero(bad[row]):
+                cj = c[:, j]
+                if _horner(cj, sa) * sgn[j] < 0:  # already on the wrong side: switch at sa
+                    roots[j] = sa
+                else:
+                    roots[j] = _root(cj, sa, sb)
+            s = min(roots.values())
+            z = np.power(s, np.arange(k.shape[0])) @ k
+            tau += s * width
+            for j, sj in roots.items():
+                if sj <= s + 1e-14:
+                    bits[j] = not bits[j]
+                    nev += 1
+                    self.events += 1
+                    if j in self.track:
+                        self.flips.append((i, j, t0 + tau, bool(bits[j])))
+        return z
+
+
+def _simulate(model: VehicleModel, p: dict, scenario: Scenario, u: np.ndarray, z0: float, v0: float,
+              outputs: tuple[str, ...]) -> NonlinearSimulation:
+    h = scenario.dt
+    nd = max([np.size(v) for k, v in p.items() if not _shared(k, v)] + [1])
+    p = {k: (v if _shared(k, v) else np.broadcast_to(np.asarray(v, float), (nd,)).copy())
+         for k, v in p.items()}
+    n, n2 = model.ndof, model.nstates
+    probe = model.switch_values({k: (v if _shared(k, v) else v[0]) for k, v in p.items()},
+                                [0.0] * n2, 0.0, 0.0)
+    names = tuple(probe)
+    ns = len(names)
+    regions = _Regions(model, p, nd, names, h)
+    track = [j for j, k in enumerate(names) if k.startswith("stop_") or k == "lift_off"]
+    stepper = _Stepper(regions, h, track)
+    lead = scenario.lead_steps
+    t0 = -lead * h
+
+    nt = u.size
+    slope = np.diff(u) / h
+    zin = np.zeros((nd, n2 + 3))
+    zin[:, :n] = z0  # every mass at the road height, moving with the road
+    zin[:, n:n2] = v0
+    zin[:, n2 + 2] = 1.0
+    hist = np.empty((nt, nd, n2))
+    hist[0] = zin[:, :n2]
+    # the region at the start: each switch's sign (0 counts as off)
+    zin[:, n2] = u[0]
+    zin[:, n2 + 1] = slope[0] if nt > 1 else 0.0
+    bits = np.einsum("nsm,nm->ns", regions.W, zin) > 0
+    pcur = np.stack([regions.get(i, tuple(bits[i]))[1] for i in range(nd)])
+    sgn = np.where(bits, 1.0, -1.0)
+    sgn2 = np.concatenate([sgn, sgn], axis=1)
+    lo_g, lo_d = n2, n2 + ns  # rows: [x(h) | g(h) | g'(h) | g(0) | g'(0)]
+    out = np.empty((nd, n2 + 4 * ns, 1))
+    gsel = np.r_[lo_g:lo_g + ns, n2 + 2 * ns:n2 + 3 * ns]
+    dsel = np.r_[lo_d:lo_d + ns, n2 + 3 * ns:n2 + 4 * ns]
+    for k in range(nt - 1):
+        zin[:, n2] = u[k]
+        zin[:, n2 + 1] = slope[k]
+        np.matmul(pcur, zin[:, :, None], out=out)
+        o = out[:, :, 0]
+        g = o[:, gsel] * sgn2  # signed margins at both ends
+        near = g < np.abs(o[:, dsel]) * h
+        if near.any():
+            flag = _flagged(o, g, near, sgn2, ns, lo_g, lo_d, n2, h)
+            for i in np.flatnonzero(flag):
+                b = bits[i].copy()
+                z = stepper.event_step(i, zin[i].copy(), b, t0 + k * h)
+                o[i, :n2] = z[:n2]
+                if (b != bits[i]).any():
+                    bits[i] = b
+                    pcur[i] = regions.get(i, tuple(b))[1]
+                    sgn[i] = np.where(b, 1.0, -1.0)
+                    sgn2[i] = np.concatenate([sgn[i], sgn[i]])
+        zin[:, :n2] = o[:, :n2]
+        hist[k + 1] = o[:, :n2]
+
+    return _finish(model, p, scenario, u, hist, regions, names, stepper, outputs)
+
+
+def _flagged(o, g, near, sgn2, ns, lo_g, lo_d, n2, h) -> np.ndarray:
+    """Designs whose step must be redone with events: a switch changed sign across the step (or
+    its region disagrees with its sign at the start), or turned back within the step near 0."""
+    crossed = (g < 0).any(axis=1)
+    g1, g0 = g[:, :ns], g[:, ns:]
+    d1 = o[:, lo_d:lo_d + ns] * sgn2[:, :ns]
+    d0 = o[:, n2 + 3 * ns:n2 + 4 * ns] * sgn2[:, :ns]
+    # moving towards 0 at the start and away at the end, with a margin the step could cover
+    turned = (d0 < 0) & (d1 > 0) & (np.minimum(g0, g1) < np.maximum(-d0, d1) * h)
+    return crossed | turned.any(axis=1)
+
+
+def _finish(model, p, scenario, u, hist, regions, names, stepper, outputs) -> NonlinearSimulation:
+    h, lead = scenario.dt, scenario.lead_steps
+    nd = hist.shape[1]
+    n2 = model.nstates
+    x = hist.transpose(1, 0, 2)  # (N, T, n2)
+    vr = np.gradient(u, h)  # as the linear stepper's road-velocity feedthrough
+    w = regions.W
+    gs = np.einsum("nsm,ntm->nst", w[:, :, :n2], x) + (
+        w[:, :, n2, None] * u + w[:, :, n2 + 1, None] * vr + w[:, :, n2 + 2, None])
+    on = {k: (gs[:, j] > 0).astype(float) for j, k in enumerate(names)}
+    pb = {k: (v if _shared(k, v) else v[:, None]) for k, v in p.items()}
+    xs = [x[:, :, j] for j in range(n2)]
+    sig_all = model.signals(pb, xs, u, vr, on)
+    want = tuple(dict.fromkeys(outputs + NONLINEAR_OUTPUTS))
+    sig = {name: np.broadcast_to(sig_all[name], (nd, u.size))[:, lead:].copy() for name in want}
+    if "arm_length" in p:
+        d = sig_all["susp_defl"]
+        length = p["arm_length"] if np.ndim(p["arm_length"]) == 0 else p["arm_length"][:, None]
+        arm = arm_kinematics(length, d, sig_all["body_vel"] - sig_all["wheel_vel"],
+                             sig_all["body_acc"] - sig_all["wheel_acc"])
+        sig.update({k: v[:, lead:].copy() for k, v in arm.items()})
+    hist_s = lead * h
+    sig["seat_wacc"] = weighting.apply(sig_all["seat_acc"], h, "wk", hist_s)[:, lead:]
+    if "body_acc" in outputs:
+        sig["body_wacc"] = weighting.apply(sig_all["body_acc"], h, "wk", hist_s)[:, lead:]
+    counts = _counts(names, stepper, gs[:, :, lead] > 0, nd, scenario)
+    t = scenario.grid()[lead:]
+    lin = {k: v for k, v in p.items() if k in model.parameters}
+    return NonlinearSimulation(t=t, road=u[lead:], signals=sig, params=p, model=model, scenario=scenario,
+                               static_load=np.broadcast_to(model.static_wheel_load(lin), (nd,)).astype(float),
+                               counts=counts)
+
+
+def _counts(names, stepper: _Stepper, on0: np.ndarray, nd: int, scenario: Scenario) -> dict:
+    """Stop hits and engaged time, lift-offs and airborne time, over 0 <= t <= duration."""
+    end = scenario.steps * scenario.dt
+    out: dict[str, Any] = {"events": stepper.events}
+    groups = {"stops": [j for j, k in enumerate(names) if k.startswith("stop_")],
+              "tire": [j for j, k in enumerate(names) if k == "lift_off"]}
+    for group, js in groups.items():
+        if not js:
+            continue
+        rises = np.zeros(nd, int)
+        time = np.zeros(nd)
+        for j in js:
+            for i in range(nd):
+                state, since = bool(on0[i, j]), 0.0
+                for (di, dj, t, now) in stepper.flips:
+                    if di != i or dj != j or t < 0 or t > end:
+                        continue
+                    if now and not state:
+                        rises[i] += 1
+                        since = t
+                    elif state and not now:
+                        time[i] += t - since
+                    state = now
+                if state:
+                    time[i] += end - since
+        if group == "stops":
+            out["stops"] = {"hits": rises, "time_s": time}
+        else:
+            out["tire"] = {"lift_offs": rises, "airborne_s": time}
+    return out
