@@ -144,20 +144,41 @@ class _Regions:
         m[self.n2, self.n2 + 1] = 1.0  # xr' = slope; the slope and the 1 are constant
         return m
 
-    def get(self, i: int, bits: tuple) -> tuple[np.ndarray, np.ndarray]:
-        """``(M_r, P_r)``: the region's matrix and its step rows ``[Phi_x; W Phi; W M Phi; W; W M]``."""
+    def get(self, i: int, bits: tuple) -> _Region:
+        """Design i's region ``bits`` (one bool per switch), built on first use."""
         key = (i, bits)
         hit = self.cache.get(key)
         if hit is None:
-            from scipy.linalg import expm  # deferred: the linear path never needs it
-
-            m = self.augmented(i, bits)
-            phi = expm(m * self.h)
-            w = self.W[i]
-            wm = w @ m
-            hit = (m, np.vstack([phi[:self.n2], w @ phi, wm @ phi, w, wm]))
-            self.cache[key] = hit
+            hit = self.cache[key] = _Region(self.augmented(i, bits), self.W[i], self.h, self.n2)
         return hit
+
+
+class _Region:
+    """One region of one design: ``M``, the exact step ``phi = expm(M h)``, the lockstep rows
+    ``P = [Phi_x; W Phi; W; h W M Phi; h W M]`` (the state, the switch values at both ends and
+    their changes over one step at both ends) and the Taylor stack ``T[j] = (M h)^j / j!`` of
+    partial steps (None if it converges too slowly: then the width is halved), with ``TW = W T``."""
+
+    __slots__ = ("M", "phi", "P", "T", "TW", "J")
+
+    def __init__(self, m: np.ndarray, w: np.ndarray, h: float, n2: int):
+        from scipy.linalg import expm  # deferred: the linear path never needs it
+
+        self.M = m
+        self.phi = expm(m * h)
+        wm = w @ m
+        self.P = np.vstack([self.phi[:n2], w @ self.phi, w, h * (wm @ self.phi), h * wm])
+        mh = m * h
+        terms = [np.eye(m.shape[0])]
+        for j in range(1, MAX_TERMS + 1):
+            terms.append(terms[-1] @ mh / j)
+            if np.abs(terms[-1]).max() < 1e-17:
+                break
+        else:
+            terms = None
+        self.T = None if terms is None else np.array(terms)
+        self.TW = None if terms is None else np.einsum("sm,jmk->jsk", w, self.T)
+        self.J = 0 if terms is None else len(terms) - 1
 
 
 def _shared(name: str, value) -> bool:
@@ -187,11 +208,30 @@ def _horner(c, s: float) -> float:
     return out
 
 
-def _root(c, a: float, b: float) -> float:
-    """Root of the polynomial ``c`` (ascending) in [a, b], where it changes sign (Brent)."""
-    from scipy.optimize import brentq
-
-    return brentq(lambda s: _horner(c, s), a, b, xtol=1e-17, rtol=4 * np.finfo(float).eps, maxiter=200)
+def _root(c: list, a: float, b: float) -> float:
+    """Root of the polynomial ``c`` (ascending coefficients) in [a, b], where it changes sign:
+    Newton's method from the secant, kept inside the shrinking bracket (bisection otherwise)."""
+    fa, fb = _horner(c, a), _horner(c, b)
+    if fa == 0:
+        return a
+    dc = [j * c[j] for j in range(1, len(c))]
+    x = a - fa * (b - a) / (fb - fa)
+    for _ in range(100):
+        fx = _horner(c, x)
+        if fx == 0:
+            return x
+        if (fx > 0) == (fa > 0):
+            a, fa = x, fx
+        else:
+            b = x
+        d = _horner(dc, x)
+        xn = x - fx / d if d != 0 else 0.5 * (a + b)
+        if not a <= xn <= b:
+            xn = 0.5 * (a + b)
+        if abs(xn - x) <= 1e-16 or b - a <= 1e-16:
+            return xn
+        x = xn
+    return x
 
 
 class _Stepper:
@@ -201,34 +241,49 @@ class _Stepper:
         self.r, self.h, self.track = regions, h, track
         self.flips: list[tuple[int, int, float, bool]] = []  # (design, switch, time, on), tracked switches
         self.events = 0
+        self.powers = np.arange(MAX_TERMS + 1)
 
     def event_step(self, i: int, z: np.ndarray, bits: np.ndarray, t0: float) -> np.ndarray:
         """Redo design i's step from ``z`` in region ``bits`` (changed in place), locating events."""
         reg, h = self.r, self.h
-        w_sw = reg.W[i]
         tau, nev = 0.0, 0
         while h - tau > 1e-15 * h:
-            m, _ = reg.get(i, tuple(bits))
-            k, width = _taylor(m, z, h - tau)
-            c = k @ w_sw.T  # (J+1, ns): the switch values' polynomials in s
+            region = reg.get(i, tuple(bits))
+            if region.T is None:  # a stiff region: the series of the remaining width, halved as needed
+                k, width = _taylor(region.M, z, h - tau)
+                c = k @ reg.W[i].T
+                pw_state = None
+            else:
+                width = h - tau
+                pw = (width / h) ** self.powers[:region.J + 1]
+                c = (region.TW @ z) * pw[:, None]  # (J+1, ns): the switch values' polynomials in s
             sgn = np.where(bits, 1.0, -1.0)
             g = (_S[:, :c.shape[0]] @ c) * sgn  # signed margins at the grid
             bad = g < 0
             if nev >= MAX_EVENTS or not bad.any():
-                z = k.sum(axis=0)
+                if region.T is None:
+                    z = k.sum(axis=0)
+                elif tau == 0.0:
+                    z = region.phi @ z
+                else:
+                    z = np.tensordot(pw, region.T, 1) @ z
                 tau += width
                 continue
             row = int(np.argmax(bad.any(axis=1)))
             sa, sb = (row / GRID), (row + 1) / GRID
             roots = {}
             for j in np.flatnonzero(bad[row]):
-                cj = c[:, j]
+                cj = c[:, j].tolist()
                 if _horner(cj, sa) * sgn[j] < 0:  # already on the wrong side: switch at sa
                     roots[j] = sa
                 else:
                     roots[j] = _root(cj, sa, sb)
             s = min(roots.values())
-            z = np.power(s, np.arange(k.shape[0])) @ k
+            if region.T is None:
+                z = np.power(s, np.arange(k.shape[0])) @ k
+            else:
+                pw_state = (s * width / h) ** self.powers[:region.J + 1]
+                z = np.tensordot(pw_state, region.T, 1) @ z
             tau += s * width
             for j, sj in roots.items():
                 if sj <= s + 1e-14:
@@ -258,7 +313,9 @@ def _simulate(model: VehicleModel, p: dict, scenario: Scenario, u: np.ndarray, z
     t0 = -lead * h
 
     nt = u.size
-    slope = np.diff(u) / h
+    road = np.empty((max(nt - 1, 1), 2))
+    road[:, 0] = u[:road.shape[0]]
+    road[:, 1] = np.diff(u) / h if nt > 1 else 0.0
     zin = np.zeros((nd, n2 + 3))
     zin[:, :n] = z0  # every mass at the road height, moving with the road
     zin[:, n:n2] = v0
@@ -266,49 +323,44 @@ def _simulate(model: VehicleModel, p: dict, scenario: Scenario, u: np.ndarray, z
     hist = np.empty((nt, nd, n2))
     hist[0] = zin[:, :n2]
     # the region at the start: each switch's sign (0 counts as off)
-    zin[:, n2] = u[0]
-    zin[:, n2 + 1] = slope[0] if nt > 1 else 0.0
+    zin[:, n2:n2 + 2] = road[0]
     bits = np.einsum("nsm,nm->ns", regions.W, zin) > 0
-    pcur = np.stack([regions.get(i, tuple(bits[i]))[1] for i in range(nd)])
+    pcur = np.stack([regions.get(i, tuple(bits[i])).P for i in range(nd)])
     sgn = np.where(bits, 1.0, -1.0)
     sgn2 = np.concatenate([sgn, sgn], axis=1)
-    lo_g, lo_d = n2, n2 + ns  # rows: [x(h) | g(h) | g'(h) | g(0) | g'(0)]
     out = np.empty((nd, n2 + 4 * ns, 1))
-    gsel = np.r_[lo_g:lo_g + ns, n2 + 2 * ns:n2 + 3 * ns]
-    dsel = np.r_[lo_d:lo_d + ns, n2 + 3 * ns:n2 + 4 * ns]
+    o = out[:, :, 0]
+    og, od = o[:, n2:n2 + 2 * ns], o[:, n2 + 2 * ns:]  # rows: [x(h) | g(h) | g(0) | h g'(h) | h g'(0)]
+    ox = o[:, :n2]
     for k in range(nt - 1):
-        zin[:, n2] = u[k]
-        zin[:, n2 + 1] = slope[k]
+        zin[:, n2:n2 + 2] = road[k]
         np.matmul(pcur, zin[:, :, None], out=out)
-        o = out[:, :, 0]
-        g = o[:, gsel] * sgn2  # signed margins at both ends
-        near = g < np.abs(o[:, dsel]) * h
-        if near.any():
-            flag = _flagged(o, g, near, sgn2, ns, lo_g, lo_d, n2, h)
-            for i in np.flatnonzero(flag):
+        g = og * sgn2  # signed margins at both ends
+        if (g < np.abs(od)).any():
+            for i in np.flatnonzero(_flagged(g, od, sgn, ns)):
                 b = bits[i].copy()
                 z = stepper.event_step(i, zin[i].copy(), b, t0 + k * h)
-                o[i, :n2] = z[:n2]
+                ox[i] = z[:n2]
                 if (b != bits[i]).any():
                     bits[i] = b
-                    pcur[i] = regions.get(i, tuple(b))[1]
+                    pcur[i] = regions.get(i, tuple(b)).P
                     sgn[i] = np.where(b, 1.0, -1.0)
                     sgn2[i] = np.concatenate([sgn[i], sgn[i]])
-        zin[:, :n2] = o[:, :n2]
-        hist[k + 1] = o[:, :n2]
+        zin[:, :n2] = ox
+        hist[k + 1] = ox
 
     return _finish(model, p, scenario, u, hist, regions, names, stepper, outputs)
 
 
-def _flagged(o, g, near, sgn2, ns, lo_g, lo_d, n2, h) -> np.ndarray:
+def _flagged(g: np.ndarray, d: np.ndarray, sgn: np.ndarray, ns: int) -> np.ndarray:
     """Designs whose step must be redone with events: a switch changed sign across the step (or
-    its region disagrees with its sign at the start), or turned back within the step near 0."""
+    its region disagrees with its sign at the start), or turned back within the step near 0.
+    ``g`` holds the signed margins at the end and the start, ``d`` the changes over one step."""
     crossed = (g < 0).any(axis=1)
     g1, g0 = g[:, :ns], g[:, ns:]
-    d1 = o[:, lo_d:lo_d + ns] * sgn2[:, :ns]
-    d0 = o[:, n2 + 3 * ns:n2 + 4 * ns] * sgn2[:, :ns]
+    d1, d0 = d[:, :ns] * sgn, d[:, ns:] * sgn
     # moving towards 0 at the start and away at the end, with a margin the step could cover
-    turned = (d0 < 0) & (d1 > 0) & (np.minimum(g0, g1) < np.maximum(-d0, d1) * h)
+    turned = (d0 < 0) & (d1 > 0) & (np.minimum(g0, g1) < np.maximum(-d0, d1))
     return crossed | turned.any(axis=1)
 
 
