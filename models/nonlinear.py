@@ -157,17 +157,12 @@ class _Region:
     """One region of one design: ``M``, the exact step ``phi = expm(M h)``, the lockstep rows
     ``P = [Phi_x; W Phi; W; h W M Phi; h W M]`` (the state, the switch values at both ends and
     their changes over one step at both ends) and the Taylor stack ``T[j] = (M h)^j / j!`` of
-    partial steps (None if it converges too slowly: then the width is halved), with ``TW = W T``."""
+    partial steps (None if it converges too slowly: then the width is halved)."""
 
-    __slots__ = ("M", "phi", "P", "T", "TW", "J")
+    __slots__ = ("M", "phi", "P", "T", "J")
 
     def __init__(self, m: np.ndarray, w: np.ndarray, h: float, n2: int):
-        from scipy.linalg import expm  # deferred: the linear path never needs it
-
         self.M = m
-        self.phi = expm(m * h)
-        wm = w @ m
-        self.P = np.vstack([self.phi[:n2], w @ self.phi, w, h * (wm @ self.phi), h * wm])
         mh = m * h
         terms = [np.eye(m.shape[0])]
         for j in range(1, MAX_TERMS + 1):
@@ -177,8 +172,29 @@ class _Region:
         else:
             terms = None
         self.T = None if terms is None else np.array(terms)
-        self.TW = None if terms is None else np.einsum("sm,jmk->jsk", w, self.T)
         self.J = 0 if terms is None else len(terms) - 1
+        # the full step: the converged series itself (smallest terms first), else scaling and squaring
+        self.phi = _expm(mh) if terms is None else self.T[::-1].sum(axis=0)
+        wm = w @ m
+        self.P = np.vstack([self.phi[:n2], w @ self.phi, w, h * (wm @ self.phi), h * wm])
+
+
+def _expm(a: np.ndarray) -> np.ndarray:
+    """Matrix exponential by scaling and squaring of the Taylor series, for a region whose series
+    converges slowly (scipy's Pade expm costs ~100 times more on these small matrices)."""
+    norm = np.abs(a).sum(axis=1).max()
+    sq = max(0, int(np.ceil(np.log2(norm / 0.25)))) if norm > 0.25 else 0
+    b = a / 2.0 ** sq
+    term = np.eye(a.shape[0])
+    out = term.copy()
+    for j in range(1, 40):
+        term = term @ b / j
+        out += term
+        if np.abs(term).max() < 1e-18 * np.abs(out).max():
+            break
+    for _ in range(sq):
+        out = out @ out
+    return out
 
 
 def _shared(name: str, value) -> bool:
@@ -252,11 +268,11 @@ class _Stepper:
             if region.T is None:  # a stiff region: the series of the remaining width, halved as needed
                 k, width = _taylor(region.M, z, h - tau)
                 c = k @ reg.W[i].T
-                pw_state = None
             else:
                 width = h - tau
                 pw = (width / h) ** self.powers[:region.J + 1]
-                c = (region.TW @ z) * pw[:, None]  # (J+1, ns): the switch values' polynomials in s
+                tz = region.T @ z  # (J+1, m): z(s width) = sum_j pw[j] tz[j] s^j
+                c = (tz @ reg.W[i].T) * pw[:, None]  # (J+1, ns): the switch values' polynomials in s
             sgn = np.where(bits, 1.0, -1.0)
             g = (_S[:, :c.shape[0]] @ c) * sgn  # signed margins at the grid
             bad = g < 0
@@ -266,7 +282,7 @@ class _Stepper:
                 elif tau == 0.0:
                     z = region.phi @ z
                 else:
-                    z = np.tensordot(pw, region.T, 1) @ z
+                    z = pw @ tz
                 tau += width
                 continue
             row = int(np.argmax(bad.any(axis=1)))
@@ -282,8 +298,7 @@ class _Stepper:
             if region.T is None:
                 z = np.power(s, np.arange(k.shape[0])) @ k
             else:
-                pw_state = (s * width / h) ** self.powers[:region.J + 1]
-                z = np.tensordot(pw_state, region.T, 1) @ z
+                z = (s * width / h) ** self.powers[:region.J + 1] @ tz
             tau += s * width
             for j, sj in roots.items():
                 if sj <= s + 1e-14:
