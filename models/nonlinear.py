@@ -45,6 +45,8 @@ from .vehicle import NONLINEAR_OUTPUTS, OUTPUTS, VehicleModel, arm_kinematics
 #: Names of the nonlinear elements' parameters (see :data:`models.parameters.NONLINEAR_UNITS`).
 NONLINEAR_PARAMETERS: tuple[str, ...] = tuple(NONLINEAR_UNITS)
 
+USE_KERNEL = True  # the compiled kernel when numba is installed (tests compare both)
+MAX_KERNEL_SWITCHES = 16  # more switches than this: the NumPy stepper (the kernel's region index is 2^ns)
 GRID = 8  # points per (remaining) step at which a flagged step's switch polynomials are sampled
 MAX_TERMS = 40  # Taylor terms before the width is halved
 MAX_EVENTS = 64  # events within one sample interval before it is finished without further switching
@@ -341,6 +343,11 @@ def _simulate(model: VehicleModel, p: dict, scenario: Scenario, u: np.ndarray, z
     zin[:, n2:n2 + 2] = road[0]
     bits = np.einsum("nsm,nm->ns", regions.W, zin) > 0
     pcur = np.stack([regions.get(i, tuple(bits[i])).P for i in range(nd)])
+    if USE_KERNEL and ns <= MAX_KERNEL_SWITCHES and _kernel() is not None:
+        if _run_kernel(regions, bits, hist, road, h, stepper, t0, ns, n2):
+            return _finish(model, p, scenario, u, hist, regions, names, stepper, outputs)
+        stepper.flips.clear()
+        stepper.events = 0
     sgn = np.where(bits, 1.0, -1.0)
     sgn2 = np.concatenate([sgn, sgn], axis=1)
     out = np.empty((nd, n2 + 4 * ns, 1))
@@ -365,6 +372,70 @@ def _simulate(model: VehicleModel, p: dict, scenario: Scenario, u: np.ndarray, z
         hist[k + 1] = ox
 
     return _finish(model, p, scenario, u, hist, regions, names, stepper, outputs)
+
+
+def _kernel():
+    """The compiled kernel's entry (models/_nlkernel.py), or None without numba; imported on first
+    use, so that a linear car never loads numba."""
+    from . import _nlkernel
+
+    return _nlkernel.run
+
+
+def _run_kernel(regions: _Regions, bits: np.ndarray, hist: np.ndarray, road: np.ndarray, h: float,
+                stepper: _Stepper, t0: float, ns: int, n2: int, flip_cap: int = 4096) -> bool:
+    """The same stepping by the compiled kernel (models/_nlkernel.py); fills ``hist`` and the
+    stepper's flips and event count. False if a region is too stiff for it (the caller then
+    steps with NumPy)."""
+    nd = hist.shape[1]
+    m = n2 + 3
+    idx = np.full((nd, 2 ** ns), -1, np.int64)
+    cap = 4 * nd
+    P = np.zeros((cap, n2 + 4 * ns, m))
+    T = np.zeros((cap, MAX_TERMS + 1, m, m))
+    J = np.zeros(cap, np.int64)
+    count = 0
+    weights = 1 << np.arange(ns)
+
+    def add(i: int, code: int) -> None:
+        nonlocal P, T, J, count, cap
+        if count == cap:
+            cap *= 2
+            P = np.concatenate([P, np.zeros_like(P)])
+            T = np.concatenate([T, np.zeros_like(T)])
+            J = np.concatenate([J, np.zeros_like(J)])
+        region = regions.get(i, tuple(bool(code >> j & 1) for j in range(ns)))
+        P[count] = region.P
+        if region.T is None:
+            J[count] = -1
+        else:
+            J[count] = region.J
+            T[count, :region.J + 1] = region.T
+        idx[i, code] = count
+        count += 1
+
+    code0 = (bits * weights).sum(axis=1).astype(np.int64)
+    for i in range(nd):
+        add(i, int(code0[i]))
+    k0 = np.zeros(nd, np.int64)
+    flips = np.zeros((flip_cap, 4))
+    nfl = np.zeros(1, np.int64)
+    counters = np.zeros(1, np.int64)
+    track = np.zeros(ns, np.int64)
+    track[stepper.track] = 1
+    while True:
+        status, i, code = _kernel()(P, T, J, regions.W, idx, hist, road, h, k0, code0, flips, nfl,
+                                    counters, track, ns, n2, GRID, MAX_EVENTS)
+        if status == 0:
+            break
+        if status == 2:
+            return False
+        add(int(i), int(code))
+    if nfl[0] == flip_cap:  # more tracked events than room: again with more
+        return _run_kernel(regions, bits, hist, road, h, stepper, t0, ns, n2, 4 * flip_cap)
+    stepper.events = int(counters[0])
+    stepper.flips.extend((int(f[0]), int(f[1]), float(f[2]) + t0, bool(f[3])) for f in flips[:nfl[0]])
+    return True
 
 
 def _flagged(g: np.ndarray, d: np.ndarray, sgn: np.ndarray, ns: int) -> np.ndarray:

@@ -164,8 +164,23 @@ CASES = {
 }
 
 
+try:
+    import numba  # noqa: F401
+
+    STEPPERS = ["kernel", "numpy"]
+except ImportError:
+    STEPPERS = ["numpy"]
+
+
+@pytest.fixture(params=STEPPERS)
+def stepper(request, monkeypatch):
+    """Both steppers: the compiled kernel (with numba) and the NumPy one."""
+    monkeypatch.setattr(nl, "USE_KERNEL", request.param == "kernel")
+    return request.param
+
+
 @pytest.mark.parametrize("case", list(CASES))
-def test_against_an_independent_integrator(case):
+def test_against_an_independent_integrator(case, stepper):
     model, P, bump = CASES[case]
     P = {k: v for k, v in P.items() if v is not None and (model is SEAT3 or not k.startswith("b1"))}
     sc = _scenario(bump)
@@ -173,12 +188,12 @@ def test_against_an_independent_integrator(case):
     ref, W = reference(model, P, sc)
     worst = _compare(sim, ref)
     top = max(worst, key=worst.get)
-    print(f"{case}: worst {top} {worst[top]:.2e}, events {sim.counts['events']}")
+    print(f"{case} ({stepper}): worst {top} {worst[top]:.2e}, events {sim.counts['events']}")
     assert worst[top] < TOL, (top, worst[top])
     assert sim.counts["events"] > 0
 
 
-def test_each_element_acts():
+def test_each_element_acts(stepper):
     sim = nl.simulate(SEAT3, STOPS, _scenario(0.02))
     assert sim.counts["stops"]["hits"][0] >= 1 and sim.counts["stops"]["time_s"][0] > 0
     assert np.abs(sim.signals["stop_force"]).max() > 0
@@ -192,15 +207,19 @@ def test_each_element_acts():
     assert (lin.static_load[0] - lin.signals["tire_force"][0]).min() < 0
 
 
-def test_linear_limit_is_todays_stepper():
+def test_linear_limit_is_todays_stepper(stepper):
     """b2_rebound = b2, b1_rebound = b1 (no stop, no lift-off) is today's linear car to 1e-12."""
     sc = Scenario(duration_s=1.0)  # the default random road
     p = {"b2": np.array([1550.0, 3000.0]), "k2": np.array([24000.0, 40000.0]), "bt": 100.0}
     lin = simulate(SEAT3, p, sc)
     non = nl.simulate(SEAT3, {**p, "b2_rebound": p["b2"], "b1_rebound": 850.0}, sc)
+    assert non.counts["events"] > 0  # the event stepper ran (the regions are all alike)
+    worst = 0.0
     for name, y in lin.signals.items():
         err = np.abs(non.signals[name] - y).max() / np.abs(y).max()
         assert err < 1e-12, (name, err)
+        worst = max(worst, err)
+    print(f"linear limit ({stepper}): {worst:.1e}")
 
 
 def test_a_linear_car_is_handed_to_todays_stepper_unchanged():
@@ -211,7 +230,7 @@ def test_a_linear_car_is_handed_to_todays_stepper_unchanged():
         assert np.array_equal(a.signals[name], b.signals[name])
 
 
-def test_vectorised_designs_match_one_at_a_time():
+def test_vectorised_designs_match_one_at_a_time(stepper):
     sc = _scenario(0.05)
     p = {"b2": np.array([1000.0, 3000.0, 3000.0]), "b2_rebound": np.array([3000.0, 3000.0, 1200.0]),
          "k2": np.array([24000.0, 1.2e5, 1.2e5]), "tire_lift_off": 1, **{k: STOPS[k] for k in STOPS}}
@@ -242,14 +261,24 @@ def _energy(P, sim, sc):
     dv = s["body_vel"][0] - s["wheel_vel"][0]
     b1 = np.where(sv > 0, P.get("b1_rebound", P["b1"]), P["b1"])
     p_diss = b1 * sv ** 2 + s["damper_force"][0] * dv
+    # its rate (dual-rate dampers: d/dt b v^2 = 2 b v v'), for the trapezoids' end corrections
+    sa = s["seat_acc"][0] - s["body_acc"][0]
+    da = s["body_acc"][0] - s["wheel_acc"][0]
+    p_rate = 2 * b1 * sv * sa + 2 * s["damper_force"][0] * da
     slope = np.diff(sim.road) / sc.dt  # the FOH road's velocity, constant over each step
     f = s["tire_force"][0]
-    work_in = -np.sum(slope * 0.5 * (f[1:] + f[:-1]) * sc.dt)
-    dissipated = np.sum(0.5 * (p_diss[1:] + p_diss[:-1]) * sc.dt)
+    on = s["tire_contact"][0]
+    h = sc.dt
+    # the tyre force's rate over each step: kt (x3' - xr') in contact, 0 airborne
+    f_rate0 = on[:-1] * P["kt"] * (s["wheel_vel"][0][:-1] - slope)
+    f_rate1 = on[1:] * P["kt"] * (s["wheel_vel"][0][1:] - slope)
+    # trapezoids with the Euler-Maclaurin end correction: O(h^4)
+    work_in = -np.sum(slope * (0.5 * h * (f[1:] + f[:-1]) - h ** 2 / 12 * (f_rate1 - f_rate0)))
+    dissipated = np.sum(0.5 * h * (p_diss[1:] + p_diss[:-1]) - h ** 2 / 12 * np.diff(p_rate))
     return stored, p_diss, dissipated, work_in
 
 
-def test_dual_rate_dampers_never_add_energy_and_the_balance_closes():
+def test_dual_rate_dampers_never_add_energy_and_the_balance_closes(stepper):
     P = {**DUAL, **STOPS, "tire_lift_off": 1, "k2": 6e4}
     sc = _scenario(0.05, dt=2e-5, duration=0.4)
     sim = nl.simulate(SEAT3, P, sc)
