@@ -59,8 +59,20 @@ def _root(c, n, a, b):
     return x
 
 
-def _run(P, T, J, W, idx, hist, road, h, k0, code0, flips, nfl, counters, track, ns, n2, grid, max_events):
+def _find(rcode, rindex, rcount, i, code):
+    """The index of design i's region ``code`` in the region arrays, or -1 (not built yet)."""
+    for j in range(rcount[i]):
+        if rcode[i, j] == code:
+            return rindex[i, j]
+    return -1
+
+
+def _run(P, T, J, W, rcode, rindex, rcount, hist, road, h, k0, code0, flips, nfl, counters, track, ns, n2,
+         grid, max_events):
     """Step every design from ``k0[i]`` in region ``code0[i]`` to the end of ``hist``.
+
+    Design i's regions are ``rcode[i, :rcount[i]]`` (bit j: switch j on), at ``rindex`` in the
+    region arrays ``P`` (lockstep rows), ``T`` (Taylor stacks) and ``J`` (their last terms).
 
     Returns ``(0, -1, 0)`` when done, ``(1, i, code)`` when design i needs region ``code``
     (``k0``/``code0`` then hold where to resume), ``(2, i, code)`` for a region whose Taylor
@@ -82,17 +94,15 @@ def _run(P, T, J, W, idx, hist, road, h, k0, code0, flips, nfl, counters, track,
     for i in range(nd):
         k = k0[i]
         code = code0[i]
+        r = _find(rcode, rindex, rcount, i, code)
+        if r < 0:
+            return 1, i, code
         while k < nt - 1:
             for a in range(n2):
                 zin[a] = hist[k, i, a]
             zin[n2] = road[k, 0]
             zin[n2 + 1] = road[k, 1]
             zin[n2 + 2] = 1.0
-            r = idx[i, code]
-            if r < 0:
-                k0[i] = k
-                code0[i] = code
-                return 1, i, code
             pr = P[r]
             for a in range(pr.shape[0]):
                 acc = 0.0
@@ -125,7 +135,7 @@ def _run(P, T, J, W, idx, hist, road, h, k0, code0, flips, nfl, counters, track,
             nloc = 0
             need = -1
             while h - tau > 1e-15 * h:
-                r = idx[i, cur]
+                r = _find(rcode, rindex, rcount, i, cur)
                 if r < 0:
                     need = cur
                     break
@@ -221,7 +231,9 @@ def _run(P, T, J, W, idx, hist, road, h, k0, code0, flips, nfl, counters, track,
             counters[0] += nev
             for a in range(n2):
                 hist[k + 1, i, a] = z[a]
-            code = cur
+            if cur != code:
+                code = cur
+                r = _find(rcode, rindex, rcount, i, code)
             k += 1
         k0[i] = nt - 1
         code0[i] = code
@@ -232,6 +244,7 @@ if AVAILABLE:
     _horner = njit(cache=True)(_horner)
     _dhorner = njit(cache=True)(_dhorner)
     _root = njit(cache=True)(_root)
+    _find = njit(cache=True)(_find)
     run = njit(cache=True)(_run)
 else:  # pragma: no cover
     run = None

@@ -46,7 +46,7 @@ from .vehicle import NONLINEAR_OUTPUTS, OUTPUTS, VehicleModel, arm_kinematics
 NONLINEAR_PARAMETERS: tuple[str, ...] = tuple(NONLINEAR_UNITS)
 
 USE_KERNEL = True  # the compiled kernel when numba is installed (tests compare both)
-MAX_KERNEL_SWITCHES = 16  # more switches than this: the NumPy stepper (the kernel's region index is 2^ns)
+MAX_KERNEL_SWITCHES = 62  # the kernel codes a region as the bits of one int64
 GRID = 8  # points per (remaining) step at which a flagged step's switch polynomials are sampled
 MAX_TERMS = 40  # Taylor terms before the width is halved
 MAX_EVENTS = 64  # events within one sample interval before it is finished without further switching
@@ -389,21 +389,26 @@ def _run_kernel(regions: _Regions, bits: np.ndarray, hist: np.ndarray, road: np.
     steps with NumPy)."""
     nd = hist.shape[1]
     m = n2 + 3
-    idx = np.full((nd, 2 ** ns), -1, np.int64)
     cap = 4 * nd
     P = np.zeros((cap, n2 + 4 * ns, m))
     T = np.zeros((cap, MAX_TERMS + 1, m, m))
     J = np.zeros(cap, np.int64)
+    rcode = np.full((nd, 4), -1, np.int64)  # design i's regions: codes and indices into P, T, J
+    rindex = np.zeros((nd, 4), np.int64)
+    rcount = np.zeros(nd, np.int64)
     count = 0
     weights = 1 << np.arange(ns)
 
     def add(i: int, code: int) -> None:
-        nonlocal P, T, J, count, cap
+        nonlocal P, T, J, count, cap, rcode, rindex
         if count == cap:
             cap *= 2
             P = np.concatenate([P, np.zeros_like(P)])
             T = np.concatenate([T, np.zeros_like(T)])
             J = np.concatenate([J, np.zeros_like(J)])
+        if rcount[i] == rcode.shape[1]:
+            rcode = np.concatenate([rcode, np.full_like(rcode, -1)], axis=1)
+            rindex = np.concatenate([rindex, np.zeros_like(rindex)], axis=1)
         region = regions.get(i, tuple(bool(code >> j & 1) for j in range(ns)))
         P[count] = region.P
         if region.T is None:
@@ -411,7 +416,9 @@ def _run_kernel(regions: _Regions, bits: np.ndarray, hist: np.ndarray, road: np.
         else:
             J[count] = region.J
             T[count, :region.J + 1] = region.T
-        idx[i, code] = count
+        rcode[i, rcount[i]] = code
+        rindex[i, rcount[i]] = count
+        rcount[i] += 1
         count += 1
 
     code0 = (bits * weights).sum(axis=1).astype(np.int64)
@@ -424,8 +431,8 @@ def _run_kernel(regions: _Regions, bits: np.ndarray, hist: np.ndarray, road: np.
     track = np.zeros(ns, np.int64)
     track[stepper.track] = 1
     while True:
-        status, i, code = _kernel()(P, T, J, regions.W, idx, hist, road, h, k0, code0, flips, nfl,
-                                    counters, track, ns, n2, GRID, MAX_EVENTS)
+        status, i, code = _kernel()(P, T, J, regions.W, rcode, rindex, rcount, hist, road, h, k0, code0,
+                                    flips, nfl, counters, track, ns, n2, GRID, MAX_EVENTS)
         if status == 0:
             break
         if status == 2:
