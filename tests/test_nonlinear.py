@@ -156,6 +156,8 @@ CASES = {
     "dual_rate_bt": (SEAT3, {**DUAL, "bt": 300.0}, 0.02),
     "curve": (SEAT3, CURVE, 0.02),
     "stops": (SEAT3, STOPS, 0.02),
+    # a stop so stiff (omega h = 3.3) that its Taylor series is summed over halved widths
+    "stiff_stop": (SEAT3, {**STOPS, "stop_k": 5e8}, 0.02),
     "lift_off": (SEAT3, LIFT, 0.05),
     "arm": (SEAT3, {"b2_rebound": 2500.0, "arm_length": 0.35}, 0.02),
     "all": (SEAT3, {**CURVE, "b1": 500.0, "b1_rebound": 1500.0, **STOPS, **LIFT, "b2": 3000.0,
