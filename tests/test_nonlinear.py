@@ -305,3 +305,28 @@ def test_bad_nonlinear_parameters_are_usage_errors():
             nl.simulate(SEAT3, p, sc)
     with pytest.raises(ParameterError, match="b1_rebound"):
         nl.simulate(QC2, {"b1_rebound": 900.0}, sc)
+
+
+def test_the_force_laws_are_one_definition_that_casadi_evaluates_smoothed():
+    """The stepper's regions and a CasADi right-hand side come from the same functions: with a
+    smoothed step of the same switch values, CasADi's rhs equals the region's affine rhs away from
+    the switching surfaces."""
+    ca = pytest.importorskip("casadi")
+    P = SEAT3.params({"b2": 1000.0})
+    P.update(nl.split_params(SEAT3, {**CURVE, "b1_rebound": 1500.0, **STOPS, "tire_lift_off": 1})[1])
+    x = ca.SX.sym("x", 6)
+    xr, vr = ca.SX.sym("xr"), ca.SX.sym("vr")
+    xs = [x[i] for i in range(6)]
+    sw = SEAT3.switch_values(P, xs, xr, vr)
+    on = {k: 0.5 * (1 + ca.tanh(s / 1e-9)) for k, s in sw.items()}
+    f = ca.Function("f", [x, xr, vr], [ca.vertcat(*SEAT3.rhs(P, xs, xr, vr, on))])
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        state = rng.normal(scale=[0.01, 0.01, 0.01, 0.3, 0.3, 0.3])
+        state[1] += rng.choice([-0.02, 0.0, 0.02])  # into either stop, or neither
+        road = rng.normal(scale=0.005)
+        sv = SEAT3.switch_values(P, list(state), road, 0.0)
+        region = {k: float(v > 0) for k, v in sv.items()}
+        exact = SEAT3.rhs(P, list(state), road, 0.0, region)
+        smooth = np.array(f(state, road, 0.0)).ravel()
+        assert np.allclose(smooth, exact, rtol=1e-12, atol=1e-9)
