@@ -330,3 +330,20 @@ def test_the_force_laws_are_one_definition_that_casadi_evaluates_smoothed():
         exact = SEAT3.rhs(P, list(state), road, 0.0, region)
         smooth = np.array(f(state, road, 0.0)).ravel()
         assert np.allclose(smooth, exact, rtol=1e-12, atol=1e-9)
+
+
+@pytest.mark.parametrize("road", ["random", "coarse"])
+def test_random_road_and_coarse_steps(road, stepper):
+    """The default random road (a new FOH slope every sample, dozens of damper reversals), and
+    10 ms steps on the bump, where one step holds several events."""
+    if road == "random":
+        model, P, sc = SEAT3, DUAL, Scenario(duration_s=1.0, lead_in_s=0.5)
+    else:
+        model, P, bump = CASES["all"]
+        sc = _scenario(bump, dt=0.01)
+    sim = nl.simulate(model, P, sc)
+    ref, _ = reference(model, P, sc)
+    worst = _compare(sim, ref)
+    top = max(worst, key=worst.get)
+    print(f"{road} ({stepper}): worst {top} {worst[top]:.2e}, events {sim.counts['events']}")
+    assert worst[top] < TOL, (top, worst[top])
