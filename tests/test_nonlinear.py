@@ -159,6 +159,7 @@ CASES = {
     # a stop so stiff (omega h = 3.3) that its Taylor series is summed over halved widths
     "stiff_stop": (SEAT3, {**STOPS, "stop_k": 5e8}, 0.02),
     "lift_off": (SEAT3, LIFT, 0.05),
+    "lift_off_bt": (SEAT3, {**LIFT, "bt": 300.0}, 0.05),
     "arm": (SEAT3, {"b2_rebound": 2500.0, "arm_length": 0.35}, 0.02),
     "all": (SEAT3, {**CURVE, "b1": 500.0, "b1_rebound": 1500.0, **STOPS, **LIFT, "b2": 3000.0,
                     "arm_length": 0.35}, 0.05),
