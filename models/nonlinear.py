@@ -45,7 +45,11 @@ from .vehicle import NONLINEAR_OUTPUTS, OUTPUTS, VehicleModel, arm_kinematics
 #: Names of the nonlinear elements' parameters (see :data:`models.parameters.NONLINEAR_UNITS`).
 NONLINEAR_PARAMETERS: tuple[str, ...] = tuple(NONLINEAR_UNITS)
 
-USE_KERNEL = True  # the compiled kernel when numba is installed (tests compare both)
+#: The compiled kernel (needs numba): True, False, or None for automatic: when numba is already
+#: loaded, or the work (designs x samples) is at least :data:`KERNEL_MIN_WORK`; importing numba
+#: and loading the compiled kernel costs ~0.5 s once per process, 10 times one NumPy-stepped design.
+USE_KERNEL: bool | None = None
+KERNEL_MIN_WORK = 50_000
 MAX_KERNEL_SWITCHES = 62  # the kernel codes a region as the bits of one int64
 GRID = 8  # points per (remaining) step at which a flagged step's switch polynomials are sampled
 MAX_TERMS = 40  # Taylor terms before the width is halved
@@ -343,7 +347,7 @@ def _simulate(model: VehicleModel, p: dict, scenario: Scenario, u: np.ndarray, z
     zin[:, n2:n2 + 2] = road[0]
     bits = np.einsum("nsm,nm->ns", regions.W, zin) > 0
     pcur = np.stack([regions.get(i, tuple(bits[i])).P for i in range(nd)])
-    if USE_KERNEL and ns <= MAX_KERNEL_SWITCHES and _kernel() is not None:
+    if _want_kernel(nd * nt) and ns <= MAX_KERNEL_SWITCHES and _kernel() is not None:
         if _run_kernel(regions, bits, hist, road, h, stepper, t0, ns, n2):
             return _finish(model, p, scenario, u, hist, regions, names, stepper, outputs)
         stepper.flips.clear()
@@ -372,6 +376,15 @@ def _simulate(model: VehicleModel, p: dict, scenario: Scenario, u: np.ndarray, z
         hist[k + 1] = ox
 
     return _finish(model, p, scenario, u, hist, regions, names, stepper, outputs)
+
+
+def _want_kernel(work: int) -> bool:
+    """Whether to step with the compiled kernel (see :data:`USE_KERNEL`)."""
+    if USE_KERNEL is not None:
+        return USE_KERNEL
+    import sys
+
+    return "numba" in sys.modules or work >= KERNEL_MIN_WORK
 
 
 def _kernel():
