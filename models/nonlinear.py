@@ -102,8 +102,12 @@ def simulate(model: VehicleModel, params: Mapping[str, Any] | None = None,
     """
     if not is_nonlinear(params):
         return _linear_simulate(model, params, scenario, outputs, road_samples)
-    scenario = scenario or Scenario()
     lin, nl = split_params(model, params)
+    if nl.get("tire_lift_off") == 0.0:
+        del nl["tire_lift_off"]  # the default: no element
+    if not nl:
+        return _linear_simulate(model, lin, scenario, outputs, road_samples)
+    scenario = scenario or Scenario()
     u = scenario.road_samples() if road_samples is None else np.asarray(road_samples, float)
     z0, v0 = scenario.start_road()
     return _simulate(model, {**lin, **nl}, scenario, u, z0, v0, outputs)

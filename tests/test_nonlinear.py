@@ -227,10 +227,12 @@ def test_linear_limit_is_todays_stepper(stepper):
 
 def test_a_linear_car_is_handed_to_todays_stepper_unchanged():
     sc = Scenario(duration_s=0.5)
-    a, b = simulate(SEAT3, {"b2": 2000.0}, sc), nl.simulate(SEAT3, {"b2": 2000.0}, sc)
-    assert type(b) is type(a)
-    for name in a.signals:
-        assert np.array_equal(a.signals[name], b.signals[name])
+    a = simulate(SEAT3, {"b2": 2000.0}, sc)
+    for p in ({"b2": 2000.0}, {"b2": 2000.0, "tire_lift_off": 0}):  # lift-off 0 is the default
+        b = nl.simulate(SEAT3, p, sc)
+        assert type(b) is type(a)
+        for name in a.signals:
+            assert np.array_equal(a.signals[name], b.signals[name])
 
 
 def test_vectorised_designs_match_one_at_a_time(stepper):
