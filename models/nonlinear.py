@@ -9,23 +9,29 @@ between the instants where a switch's value (:func:`element_switches`, affine in
 the road) crosses 0, the car is the affine system ``x' = A_r x + B0_r xr + B1_r xr' + c_r`` of
 its region r (the pattern of switch indicators). Over one sample interval the road is linear
 (first-order hold), so with the augmented state ``z = [x, xr, xr', 1]`` each region is
-``z' = M_r z`` and a full step is ``z(h) = expm(M_r h) z(0)``, exact.
+``z' = M_r z`` and a full step is ``z(h) = expm(M_r h) z(0)``, exact. Each design's regions are
+built from the model's equations when first visited, and cached: ``M_r``, the Taylor stack
+``T_j = (M_r h)^j / j!`` summed to 1e-17 (its sum is the step; scaling and squaring when the
+series is slow) and the lockstep rows.
 
-- **Lockstep.** All designs advance together, one sample at a time, each with the cached
-  propagator of its current region. The same product gives every switch's value and rate at
-  both ends of the step, so a design whose switch changes sign (or turns back within one step's
-  travel of 0) is flagged, and only the flagged designs are stepped again, one by one.
-- **Events.** A flagged step is redone in the Taylor form ``z(s) = sum_j K_j s^j`` of the exact
-  solution (``K_j = (M_r w)^j z0 / j!``, summed to machine precision, the width w halved if the
-  series is slow): the switch values are polynomials of s, sampled at 8 points to find the first
-  sign change, whose root is then found by Brent's method to ~1e-16 of the step. The state is
-  advanced to the event, the switch flips, the region's series is rebuilt, and the step goes
-  on; several events per step are allowed. The car's right-hand side is continuous across every
+- **Lockstep.** All designs advance together, one sample at a time, each with the rows of its
+  current region. One product gives the state and every switch's value and change over a step
+  at both ends, so a design whose switch changes sign (or turns back within one step's travel
+  of 0) is flagged, and only the flagged designs are stepped again, one by one.
+- **Events.** A flagged step is redone in the Taylor form of the exact solution,
+  ``z(s w) = sum_j (s w / h)^j T_j z0`` over the remaining width w (halved if the series is
+  slow): the switch values are polynomials of s, sampled at 8 points to find the first sign
+  change, whose root is then found by Newton's method inside its bracket, to ~1e-16 of the step.
+  The state is advanced to the event, the switch flips, the new region's series is taken, and the
+  step goes on; up to 64 events per step. The car's right-hand side is continuous across every
   switch (each force law is continuous), so a crossing is transversal and sliding cannot occur;
-  a switch that only touches 0 changes nothing.
+  a switch that only touches 0 changes nothing (a touch shorter than 1/8 of a step may go unseen).
+- **Compiled.** With numba, ``models/_nlkernel.py`` runs the same loop in machine code (see
+  :data:`USE_KERNEL`); the regions are still built here.
 - **Signals.** The states at the samples are exact; the outputs are the model's
   :meth:`VehicleModel.signals` evaluated on them with the indicators of the sample, so that
-  accelerations and forces follow the same equations.
+  accelerations and forces follow the same equations (the road velocity of the outputs is the
+  sampled road's gradient, as the linear stepper's).
 """
 from __future__ import annotations
 
