@@ -484,23 +484,28 @@ def _finish(model, p, scenario, u, hist, regions, names, stepper, outputs) -> No
     h, lead = scenario.dt, scenario.lead_steps
     nd = hist.shape[1]
     n2 = model.nstates
-    x = hist.transpose(1, 0, 2)  # (N, T, n2)
+    nt = u.size
+    x = np.ascontiguousarray(hist.transpose(1, 2, 0))  # (N, n2, T)
     vr = np.gradient(u, h)  # as the linear stepper's road-velocity feedthrough
     w = regions.W
-    gs = np.einsum("nsm,ntm->nst", w[:, :, :n2], x) + (
-        w[:, :, n2, None] * u + w[:, :, n2 + 1, None] * vr + w[:, :, n2 + 2, None])
+    gs = np.matmul(w[:, :, :n2], x) + (w[:, :, n2, None] * u + w[:, :, n2 + 1, None] * vr
+                                       + w[:, :, n2 + 2, None])  # (N, ns, T)
     on = {k: (gs[:, j] > 0).astype(float) for j, k in enumerate(names)}
     pb = {k: (v if _shared(k, v) else v[:, None]) for k, v in p.items()}
-    xs = [x[:, :, j] for j in range(n2)]
-    sig_all = model.signals(pb, xs, u, vr, on)
+    sig_all = model.signals(pb, [x[:, j] for j in range(n2)], u, vr, on)
+
+    def full(a):
+        a = np.asarray(a, float)
+        return a if a.shape == (nd, nt) else np.broadcast_to(a, (nd, nt)).copy()
+
     want = tuple(dict.fromkeys(outputs + NONLINEAR_OUTPUTS))
-    sig = {name: np.broadcast_to(sig_all[name], (nd, u.size))[:, lead:].copy() for name in want}
+    sig = {name: full(sig_all[name])[:, lead:] for name in want}
     if "arm_length" in p:
         d = sig_all["susp_defl"]
         length = p["arm_length"] if np.ndim(p["arm_length"]) == 0 else p["arm_length"][:, None]
         arm = arm_kinematics(length, d, sig_all["body_vel"] - sig_all["wheel_vel"],
                              sig_all["body_acc"] - sig_all["wheel_acc"])
-        sig.update({k: v[:, lead:].copy() for k, v in arm.items()})
+        sig.update({k: full(v)[:, lead:] for k, v in arm.items()})
     hist_s = lead * h
     sig["seat_wacc"] = weighting.apply(sig_all["seat_acc"], h, "wk", hist_s)[:, lead:]
     if "body_acc" in outputs:
