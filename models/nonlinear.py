@@ -57,6 +57,7 @@ NONLINEAR_PARAMETERS: tuple[str, ...] = tuple(NONLINEAR_UNITS)
 USE_KERNEL: bool | None = None
 KERNEL_MIN_WORK = 50_000
 MAX_KERNEL_SWITCHES = 62  # the kernel codes a region as the bits of one int64
+PREBUILD_REGIONS = 16  # at most this many regions per design: all built at once, vectorised
 GRID = 8  # points per (remaining) step at which a flagged step's switch polynomials are sampled
 MAX_TERMS = 40  # Taylor terms before the width is halved
 MAX_EVENTS = 64  # events within one sample interval before it is finished without further switching
@@ -160,6 +161,39 @@ class _Regions:
         m[self.n2, self.n2 + 1] = 1.0  # xr' = slope; the slope and the 1 are constant
         return m
 
+    def prebuild(self, p: dict) -> None:
+        """Build every region of every design at once, vectorised over designs, when there are at
+        most :data:`PREBUILD_REGIONS` (a dual-rate car has 4); the rest are built on first use."""
+        ns, nd, n2, m, h = len(self.names), self.nd, self.n2, self.m, self.h
+        if 2 ** ns > PREBUILD_REGIONS:
+            return
+        for code in range(2 ** ns):
+            bits = tuple(bool(code >> j & 1) for j in range(ns))
+            on = {k: float(b) for k, b in zip(self.names, bits)}
+
+            def fn(x, xr, vr, on=on):
+                dx = self.model.rhs(p, x, xr, vr, on)
+                return [np.broadcast_to(np.asarray(d, float), (nd,)) for d in dx]
+
+            a = np.zeros((nd, m, m))
+            a[:, :n2] = self._columns(fn).transpose(1, 0, 2)
+            a[:, n2, n2 + 1] = 1.0
+            mh = a * h
+            terms = [np.broadcast_to(np.eye(m), (nd, m, m))]
+            for j in range(1, MAX_TERMS + 1):
+                terms.append(terms[-1] @ mh / j)
+                if np.abs(terms[-1]).max() < 1e-17:
+                    break
+            else:
+                continue  # a stiff region: built per design on first use
+            t = np.stack(terms, axis=1)  # (N, J+1, m, m)
+            phi = t[:, ::-1].sum(axis=1)
+            w = self.W
+            wm = w @ a
+            rows = np.concatenate([phi[:, :n2], w @ phi, w, h * (wm @ phi), h * wm], axis=1)
+            for i in range(nd):
+                self.cache[(i, bits)] = _Region.made(a[i], phi[i], rows[i], t[i])
+
     def get(self, i: int, bits: tuple) -> _Region:
         """Design i's region ``bits`` (one bool per switch), built on first use."""
         key = (i, bits)
@@ -193,6 +227,14 @@ class _Region:
         self.phi = _expm(mh) if terms is None else self.T[::-1].sum(axis=0)
         wm = w @ m
         self.P = np.vstack([self.phi[:n2], w @ self.phi, w, h * (wm @ self.phi), h * wm])
+
+
+    @classmethod
+    def made(cls, m: np.ndarray, phi: np.ndarray, rows: np.ndarray, t: np.ndarray) -> _Region:
+        """A region from its parts, built elsewhere (:meth:`_Regions.prebuild`)."""
+        r = cls.__new__(cls)
+        r.M, r.phi, r.P, r.T, r.J = m, phi, rows, t, t.shape[0] - 1
+        return r
 
 
 def _expm(a: np.ndarray) -> np.ndarray:
@@ -338,6 +380,7 @@ def _simulate(model: VehicleModel, p: dict, scenario: Scenario, u: np.ndarray, z
     names = tuple(probe)
     ns = len(names)
     regions = _Regions(model, p, nd, names, h)
+    regions.prebuild(p)
     track = [j for j, k in enumerate(names) if k.startswith("stop_") or k == "lift_off"]
     stepper = _Stepper(regions, h, track)
     lead = scenario.lead_steps
