@@ -8,6 +8,7 @@ import numpy as np
 
 from .errors import ScenarioError
 from .road import Road, RoadError, parse
+from .weighting import pad_seconds
 
 #: Most samples (lead-in and evaluated window, ``(lead_in_s + duration_s) / dt``)
 #: one simulation may have: 5 million, e.g. 83 minutes at the default 1 ms.
@@ -63,11 +64,15 @@ class Scenario:
         if not (math.isfinite(self.lead_in_s) and self.lead_in_s >= 0):
             raise ScenarioError(f"lead_in_s must be >= 0, got {self.lead_in_s!r}")
         samples = (self.lead_in_s + self.duration_s) / self.dt + 1
-        if samples > MAX_SAMPLES:
+        # the ISO weighting pads the record with zeros (its impulse response's decay, less the
+        # lead-in it discards): those samples are allocated too, so they count against the cap
+        pad = pad_seconds("wk", self.lead_in_s) / self.dt
+        if samples + pad > MAX_SAMPLES:
             raise ScenarioError(
                 f"(lead_in_s + duration_s) / dt = ({self.lead_in_s:g} + {self.duration_s:g}) / "
-                f"{self.dt:g} is {samples:.3g} samples, about {samples * BYTES_PER_SAMPLE / 1e9:.3g} GB "
-                f"per design; at most {MAX_SAMPLES:,} samples: raise dt or shorten the drive")
+                f"{self.dt:g} is {samples:.3g} samples (with the weighting's {pad * self.dt:.3g} s of zero "
+                f"padding {samples + pad:.3g}), about {samples * BYTES_PER_SAMPLE / 1e9:.3g} GB per design; "
+                f"at most {MAX_SAMPLES:,} samples: raise dt or shorten the drive")
         if self.dt > self.duration_s / 10:
             raise ScenarioError(f"dt={self.dt:g} s is too coarse for duration_s={self.duration_s:g} s")
         if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:

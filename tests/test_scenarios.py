@@ -170,3 +170,20 @@ def test_record_load_cases_hold_every_limit_on_resimulation():
         objs.append(aw)
     assert doc["objective"]["optimal"] == pytest.approx(max(o[1] for o in objs), rel=1e-9)
     assert doc["objective"]["optimal"] < max(o[0] for o in objs)  # the worst case improves
+
+
+def test_the_sample_cap_counts_the_weighting_padding():
+    """The Wk weighting pads a record with about 7.8 s of zeros (less the lead-in), allocated with
+    it: a drive that fits the 5,000,000-sample cap alone but not with its padding is refused
+    before any work. Figures from ISO 2631-1's Wk impulse response, not from the scenario code."""
+    from qcar.models.scenario import MAX_SAMPLES, Scenario, ScenarioError
+    from qcar.models.weighting import pad_seconds
+
+    dt = 1e-4
+    pad = pad_seconds("wk", 0.0)
+    assert 7.0 < pad < 9.0  # the Wk impulse response decays over seconds, not milliseconds
+    fits_alone = (MAX_SAMPLES - 1) * dt - 1.0  # duration whose record alone fits, with 1 s to spare
+    with pytest.raises(ScenarioError, match="padding"):
+        Scenario(duration_s=fits_alone, lead_in_s=0.0, dt=dt)
+    # the same drive with room for its padding is accepted
+    Scenario(duration_s=fits_alone - pad - 1.0, lead_in_s=0.0, dt=dt)
