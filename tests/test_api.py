@@ -1,4 +1,4 @@
-"""The Python API: the README's "Python" examples run as written, and the result objects
+"""The Python API: the examples of docs/api.md run as written, and the result objects
 agree with independent recomputations from their own data and files."""
 import json
 import math
@@ -15,19 +15,19 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 def python_examples() -> list[str]:
-    text = (ROOT / "README.md").read_text()
-    section = text.split("\n## Python\n", 1)[1].split("\n## ", 1)[0]
+    text = (ROOT / "docs" / "api.md").read_text()
+    section = text.split("\n## Examples\n", 1)[1].split("\n## ", 1)[0]
     return re.findall(r"```python\n(.*?)```", section, flags=re.S)
 
 
-def test_the_readme_has_python_examples():
+def test_the_api_docs_have_python_examples():
     blocks = python_examples()
     assert len(blocks) >= 6 and all("import qcar" in b for b in blocks)
 
 
 @pytest.fixture(scope="module")
 def ran(tmp_path_factory):
-    """Every README example, run as printed in one namespace, in an empty folder."""
+    """Every docs/api.md example, run as printed in one namespace, in an empty folder."""
     work = tmp_path_factory.mktemp("api")
     ns = {}
     old = os.getcwd()
@@ -36,7 +36,7 @@ def ran(tmp_path_factory):
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             for block in python_examples():
-                exec(compile(block, "README.md", "exec"), ns)  # noqa: S102 - the README's own code
+                exec(compile(block, "docs/api.md", "exec"), ns)  # noqa: S102 - the docs' own code
     finally:
         os.chdir(old)
     ns["work"], ns["caught"] = work, caught
