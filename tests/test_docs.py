@@ -251,3 +251,31 @@ def test_the_readme_model_output_is_what_qcar_model_prints():
     run = subprocess.run([sys.executable, "-m", "qcar", "model"], capture_output=True, text=True, env=env,
                          check=True)
     assert run.stdout.rstrip("\n") == shown
+
+
+def slug(heading: str) -> str:
+    """GitHub's anchor of a Markdown heading."""
+    text = re.sub(r"[^\w\- ]", "", heading.strip().lower())
+    return text.replace(" ", "-")
+
+
+def anchors(path: Path) -> set[str]:
+    text = FENCE.sub("", path.read_text())
+    return {slug(m.group(1)) for m in re.finditer(r"^#{1,6} +(.*?) *$", text, re.M)}
+
+
+def test_the_docs_links_resolve():
+    """Every relative link of the user docs names a file that exists, and a heading in it."""
+    broken = []
+    for path in [*USER_DOCS, ROOT / "studies" / "README.md"]:
+        text = FENCE.sub("", path.read_text())
+        for target in re.findall(r"\]\(([^)\s]+)\)", text):
+            if re.match(r"[a-z]+:", target):
+                continue
+            file, _, anchor = target.partition("#")
+            dest = (path.parent / file).resolve() if file else path
+            if not dest.exists():
+                broken.append(f"{path.relative_to(ROOT)}: {target}")
+            elif anchor and dest.suffix == ".md" and anchor not in anchors(dest):
+                broken.append(f"{path.relative_to(ROOT)}: {target} (no such heading)")
+    assert broken == []
