@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 #: Repository folder -> the import name it is installed as (pyproject.toml's package-dir).
 FOLDERS = {"src/qcar": "qcar", "models": "qcar.models", "optimizer": "qcar.optimizer"}
 

@@ -11,7 +11,7 @@ import pytest
 from conftest import grid_study
 from qcar.models.metrics import flatten
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[3]
 STUDIES = ROOT / "studies"
 
 

@@ -65,7 +65,7 @@ def test_every_study_example_in_the_studies_readme_loads(tmp_path):
 
     from qcar.optimizer.study import load_study
 
-    text = (Path(__file__).resolve().parents[1] / "studies" / "README.md").read_text()
+    text = (Path(__file__).resolve().parents[2] / "studies" / "README.md").read_text()
     blocks = re.findall(r"```toml\n(.*?)```", text, flags=re.S)
     kinds = set()
     for i, block in enumerate(blocks):
@@ -81,7 +81,7 @@ def test_ci_runs_the_readme_test_command_verbatim():
     import re
     from pathlib import Path
 
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     readme = re.search(r"^(pip install \"\.\[test\]\" && .*?)\s+#", (root / "README.md").read_text(), re.M)
     ci = (root / ".ci" / "run").read_text().split("# --- the README's test command, verbatim ---\n")[1]
     assert readme is not None and ci.splitlines()[0] == readme.group(1)

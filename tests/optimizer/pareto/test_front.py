@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[3]
 SHORT = ("--duration", "1", "--lead-in", "1")
 
 #: The contract of issue 5, to the letter (metrics in between).
