@@ -1,13 +1,23 @@
-"""Shared test helpers."""
+"""Shared test helpers: the qcar command line run in this process or as its own process.
+
+The tests mirror the package (``tests/models``, ``tests/optimizer/<layer>``, ``tests/commands``,
+``tests/api``, ``tests/system``); the folders have no ``__init__.py``, so pytest puts each on
+``sys.path`` and a test file's basename must be unique across all of them. Test files import
+these helpers with ``from conftest import ...``.
+"""
 import functools
+import subprocess
+import sys
 
 import pytest
 
 
 def run_cli(capsys, *args):
-    """``(exit status, stdout, stderr)`` of the qcar command line run in-process on ``args``."""
+    """``(exit status, stdout, stderr)`` of the qcar command line run in-process on ``args``: what
+    this run printed (anything ``capsys`` held before is dropped)."""
     from qcar.optimizer.cli import main
 
+    capsys.readouterr()
     try:
         code = main([str(a) for a in args])
     except SystemExit as exc:  # argparse errors
@@ -20,6 +30,14 @@ def run_cli(capsys, *args):
 def cli(capsys):
     """``cli(*args) -> (exit status, stdout, stderr)`` of the qcar command line, in-process."""
     return functools.partial(run_cli, capsys)
+
+
+def qcar(*args, cwd=None, **kw):
+    """``python -m qcar *args`` as its own process (the exit status is the process's own, start-up
+    included): the ``subprocess.CompletedProcess``, stdout and stderr captured as text. ``kw``
+    goes to :func:`subprocess.run` (``env``, ``timeout``...)."""
+    return subprocess.run([sys.executable, "-m", "qcar", *map(str, args)], capture_output=True, text=True,
+                          cwd=cwd, **kw)
 
 
 def grid_study(extra: str = "", batch: int | None = None) -> str:

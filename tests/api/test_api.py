@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import run_cli
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -102,12 +103,6 @@ def test_import_qcar_is_cheap():
 
 
 # --------------------------------------------------------------------------- what the CLI tells
-def run_cli(args):
-    from qcar.optimizer.cli import main
-
-    return main([str(a) for a in args])
-
-
 LIFT_OFF = {"parameters": {"k2": 30000.0}, "road": "bump:h=0.05,l=0.5", "duration_s": 1.0}
 
 
@@ -158,7 +153,7 @@ def test_simulation_save_writes_the_cli_files(tmp_path, capsys, kwargs, args, co
     with pytest.warns(qcar.ValidityWarning):
         sim = qcar.simulate(**kwargs)
     api = sim.save(tmp_path / "api")
-    assert run_cli(["simulate", *args, "--out", tmp_path / "cli"]) == 0
+    assert run_cli(capsys, "simulate", *args, "--out", tmp_path / "cli")[0] == 0
     cli = tmp_path / "cli"
     assert sorted(p.name for p in Path(api).iterdir()) == sorted(p.name for p in cli.iterdir())
     for name in ("metrics.json", "timeseries.csv"):
@@ -173,8 +168,8 @@ TIMING_FIELDS: tuple[str, ...] = ()
 
 
 def test_optimize_save_writes_the_cli_optimum(ran, tmp_path, capsys):
-    assert run_cli(["optimize", "--method", "shooting", "--duration", "1", "--lead-in", "1", "--quiet",
-                    "--out", tmp_path / "cli"]) == 0
+    assert run_cli(capsys, "optimize", "--method", "shooting", "--duration", "1", "--lead-in", "1", "--quiet",
+                   "--out", tmp_path / "cli")[0] == 0
     api_dir, cli_dir = ran["work"] / ran["folder"], tmp_path / "cli"
     api_doc = json.loads((api_dir / "optimum.json").read_text())
     cli_doc = json.loads((cli_dir / "optimum.json").read_text())
@@ -267,8 +262,10 @@ def test_bad_arguments_raise_the_cli_message_before_any_work(no_work, call, mess
 
 def test_pareto_jobs_match_the_cli(tmp_path, capsys):
     for jobs in ("0", "-1"):
-        assert run_cli(["pareto", "--tradeoff", "susp_defl", "--jobs", jobs, "--out", tmp_path / "o"]) == 2
-        assert capsys.readouterr().err.strip().endswith(f"--jobs must be >= 1, got {jobs}")
+        code, _, err = run_cli(capsys, "pareto", "--tradeoff", "susp_defl", "--jobs", jobs,
+                               "--out", tmp_path / "o")
+        assert code == 2
+        assert err.strip().endswith(f"--jobs must be >= 1, got {jobs}")
     assert not (tmp_path / "o").exists()
 
 
@@ -297,8 +294,8 @@ def test_plot_rejects_unknown_signals(short_sim, signals, needle):
 
 def test_front_save_writes_the_cli_files(ran, tmp_path, capsys):
     api_dir = Path(ran["front"].save(tmp_path / "api"))
-    assert run_cli(["pareto", "--tradeoff", "susp_defl_rms", "--points", "3", "--duration", "0.5",
-                    "--lead-in", "0.2", "--jobs", "1", "--quiet", "--out", tmp_path / "cli"]) == 0
+    assert run_cli(capsys, "pareto", "--tradeoff", "susp_defl_rms", "--points", "3", "--duration", "0.5",
+                   "--lead-in", "0.2", "--jobs", "1", "--quiet", "--out", tmp_path / "cli")[0] == 0
     cli_dir = tmp_path / "cli"
     assert sorted(p.name for p in api_dir.iterdir()) == sorted(p.name for p in cli_dir.iterdir())
     for name in ("pareto.json", "pareto.csv"):

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import qcar, run_cli
 from qcar.models.parameters import G0
 
 PAPER = {"b1": 850.0, "b2": 1550.0, "k1": 8550.0, "k2": 24000.0}
@@ -21,23 +22,6 @@ PAPER = {"b1": 850.0, "b2": 1550.0, "k1": 8550.0, "k2": 24000.0}
 SHORT = ["--duration", "1", "--lead-in", "0.5", "--grid-rate", "100"]
 # The status rule: an optimum holds every limit within 0.1 % on exact re-simulation.
 PEAK_TOL = 0.001
-
-
-def qcar(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "qcar", *args], capture_output=True,
-                          text=True, cwd=cwd)
-
-
-def qcar_inproc(args, capsys):
-    """``qcar`` in this process (no interpreter start-up): (exit code, stdout, stderr)."""
-    from qcar.optimizer.cli import main
-
-    try:
-        code = main(list(args))
-    except SystemExit as exc:  # argparse errors
-        code = exc.code
-    cap = capsys.readouterr()
-    return code, cap.out, cap.err
 
 
 def read_csv(path):
@@ -258,7 +242,7 @@ def test_tighter_limits_give_a_worse_or_equal_objective(tmp_path, capsys):
 @pytest.mark.parametrize("objective", ["vdv", "rms", "tire-load", "weighted:wrms=1,tire-load=0.001"])
 def test_each_objective_solves_and_improves(tmp_path, capsys, objective):
     out = tmp_path / "o"
-    code, so, se = qcar_inproc(["optimize", "--objective", objective, *SHORT, "--out", str(out)], capsys)
+    code, so, se = run_cli(capsys, "optimize", "--objective", objective, *SHORT, "--out", str(out))
     assert code == 0, se
     doc = json.loads((out / "optimum.json").read_text())
     assert doc["status"] == "optimal"
@@ -283,7 +267,7 @@ def test_each_objective_solves_and_improves(tmp_path, capsys, objective):
 
 def test_design_subset_keeps_the_others_at_nominal(tmp_path, capsys):
     out = tmp_path / "o"
-    code, _, se = qcar_inproc(["optimize", "--design", "b2,k2", *SHORT, "--out", str(out)], capsys)
+    code, _, se = run_cli(capsys, "optimize", "--design", "b2,k2", *SHORT, "--out", str(out))
     assert code == 0, se
     doc = json.loads((out / "optimum.json").read_text())
     assert doc["status"] == "optimal"
@@ -295,8 +279,8 @@ def test_design_subset_keeps_the_others_at_nominal(tmp_path, capsys):
 
 def test_qc2_model(tmp_path, capsys):
     out = tmp_path / "o"
-    code, _, se = qcar_inproc(["optimize", "--model", "qc2", "--objective", "rms", *SHORT,
-                               "--out", str(out)], capsys)
+    code, _, se = run_cli(capsys, "optimize", "--model", "qc2", "--objective", "rms", *SHORT,
+                          "--out", str(out))
     assert code == 0, se
     doc = json.loads((out / "optimum.json").read_text())
     assert doc["status"] == "optimal"
@@ -324,7 +308,7 @@ BAD = [
 def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, monkeypatch, args, needles):
     monkeypatch.chdir(tmp_path)
     out = tmp_path / "out"
-    code, so, se = qcar_inproc(["optimize", *args, "--out", str(out)], capsys)
+    code, so, se = run_cli(capsys, "optimize", *args, "--out", str(out))
     assert code == 2
     lines = se.strip().splitlines()
     assert len(lines) == 1, se
@@ -342,7 +326,7 @@ def test_bad_config_key_names_the_nearest_key(tmp_path, capsys, monkeypatch, tex
     monkeypatch.chdir(tmp_path)
     cfg = tmp_path / "opt.toml"
     cfg.write_text(text)
-    code, _, se = qcar_inproc(["optimize", "--config", str(cfg), "--out", str(tmp_path / "out")], capsys)
+    code, _, se = run_cli(capsys, "optimize", "--config", str(cfg), "--out", str(tmp_path / "out"))
     assert code == 2
     lines = se.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in se, se

@@ -1,14 +1,8 @@
 """The CLI's happy path for simulate, and its one-line errors."""
 import json
-import subprocess
-import sys
 
 import pytest
-
-
-def qcar(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "qcar", *args], capture_output=True,
-                          text=True, cwd=cwd)
+from conftest import qcar
 
 
 def test_simulate_writes_contract_files(tmp_path):

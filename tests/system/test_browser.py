@@ -7,11 +7,10 @@ table scrolls inside its own box), no Python repr in the text. Not pixels.
 Debian's ``chromium`` package provides the browser (``.ci/run`` installs it when it
 is missing); without it these tests skip and say why.
 """
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from conftest import qcar
 
 CHROMIUM = Path("/usr/bin/chromium")
 ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
@@ -23,9 +22,9 @@ pytestmark = pytest.mark.skipif(not CHROMIUM.is_file(),
                                 reason=f"no browser at {CHROMIUM} (apt-get install chromium; .ci/run does)")
 
 
-def qcar(*args):
-    r = subprocess.run([sys.executable, "-m", "qcar", *map(str, args)], capture_output=True, text=True,
-                       cwd=ROOT)
+def made(*args):
+    """Run qcar for its report, which an infeasible run (exit 1) writes too."""
+    r = qcar(*args, cwd=ROOT)
     assert r.returncode in (0, 1), r.stderr
     return r
 
@@ -44,16 +43,16 @@ def reports(tmp_path_factory):
     """Small runs of every report kind: optimize (with its validation table), a front, the
     paper's variation study and an optimize study with an infeasible case."""
     tmp = tmp_path_factory.mktemp("reports")
-    qcar("optimize", "--method", "shooting", "--duration", "1", "--lead-in", "0.5", "--quiet",
+    made("optimize", "--method", "shooting", "--duration", "1", "--lead-in", "0.5", "--quiet",
          "--out", tmp / "optimize")
-    qcar("pareto", "--tradeoff", "seat_defl", "--points", "2", "--statistic", "stationary", "--quiet",
+    made("pareto", "--tradeoff", "seat_defl", "--points", "2", "--statistic", "stationary", "--quiet",
          "--out", tmp / "pareto")
-    qcar("study", ROOT / "studies" / "paper_variation.toml", "--quiet", "--out", tmp / "paper")
+    made("study", ROOT / "studies" / "paper_variation.toml", "--quiet", "--out", tmp / "paper")
     study = tmp / "classes.toml"
     study.write_text('name = "classes"\nkind = "optimize"\n[[vary]]\nname = "road"\n'
                      'values = ["iso8608:A", "iso8608:E"]\n[optimize]\nstatistic = "stationary"\n'
                      '[optimize.limits]\nsusp_defl = 0.04\nseat_defl = 0.03\ntire_load = 0.8\n')
-    qcar("study", study, "--quiet", "--jobs", "1", "--out", tmp / "classes")
+    made("study", study, "--quiet", "--jobs", "1", "--out", tmp / "classes")
     return {d.name: d / "report.html" for d in sorted(tmp.iterdir()) if (d / "report.html").is_file()}
 
 

@@ -27,13 +27,13 @@ import tempfile
 from pathlib import Path
 
 import pytest
+from conftest import run_cli
 
 hypothesis = pytest.importorskip("hypothesis")
 tomli_w = pytest.importorskip("tomli_w")
 
 from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
-from qcar.optimizer.cli import main  # noqa: E402
 
 FAST = settings(max_examples=25, deadline=None, derandomize=True, database=None,
                 suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
@@ -129,15 +129,6 @@ def check_contract(rc: int, err: str, work: Path, out: Path, before: set[str], a
         assert all(n == out.name or n.startswith(out.name + "/") for n in new), sorted(new)
 
 
-def _run(capsys, argv):
-    capsys.readouterr()
-    try:
-        rc = main(argv)
-    except SystemExit as exc:  # argparse's own usage errors (exit 2, one line)
-        rc = exc.code
-    return rc, capsys.readouterr().err
-
-
 def _simulate_case(capsys, opts):
     with tempfile.TemporaryDirectory() as d:
         work = Path(d)
@@ -153,7 +144,7 @@ def _simulate_case(capsys, opts):
             argv += ["--lead-in", "0.2"]
         argv += ["--out", str(out)]
         before = {str(p.relative_to(work)) for p in work.rglob("*")}
-        rc, err = _run(capsys, argv)
+        rc, _, err = run_cli(capsys, *argv)
         check_contract(rc, err, work, out, before)
         if rc == 0:
             assert (out / "metrics.json").is_file() and (out / "timeseries.csv").is_file()
@@ -183,7 +174,7 @@ def test_fuzz_comfort_records(capsys, text, column, as_json):
         argv = ["comfort", str(f)] + ([] if column is None else ["--column", column])
         argv += ["--json"] if as_json else []
         before = {str(p.relative_to(work)) for p in work.rglob("*")}
-        rc, err = _run(capsys, argv)
+        rc, _, err = run_cli(capsys, *argv)
         check_contract(rc, err, work, work / "none", before)
 
 
@@ -195,8 +186,8 @@ def test_fuzz_csv_roads(capsys, text):
         (work / "p.csv").write_text(text)
         out = work / "o"
         before = {str(p.relative_to(work)) for p in work.rglob("*")}
-        rc, err = _run(capsys, ["simulate", "--road", f"csv:{work / 'p.csv'}", "--speed", "1",
-                                "--duration", "0.5", "--lead-in", "0", "--out", str(out)])
+        rc, _, err = run_cli(capsys, "simulate", "--road", f"csv:{work / 'p.csv'}", "--speed", "1",
+                             "--duration", "0.5", "--lead-in", "0", "--out", str(out))
         check_contract(rc, err, work, out, before)
 
 
@@ -285,7 +276,7 @@ def _toml_case(capsys, doc, argv_of, clean_at_reached=True):
         out = work / "o"
         before = {str(p.relative_to(work)) for p in work.rglob("*")}
         try:
-            rc, err = _run(capsys, argv_of(f, out))
+            rc, _, err = run_cli(capsys, *argv_of(f, out))
         except Reached:
             if clean_at_reached:
                 assert {str(p.relative_to(work)) for p in work.rglob("*")} == before
@@ -413,7 +404,7 @@ def test_the_number_fuzz_bases_are_valid(capsys, monkeypatch, kind, name):
         f = Path(d) / "doc.toml"
         f.write_text(tomli_w.dumps(doc))
         with pytest.raises(Reached):
-            _run(capsys, _argv(kind, f, Path(d) / "o"))
+            run_cli(capsys, *_argv(kind, f, Path(d) / "o"))
 
 
 @st.composite
@@ -443,7 +434,7 @@ def test_fuzz_a_quoted_number_or_boolean_is_exit_2_naming_the_key(capsys, monkey
         f.write_text(tomli_w.dumps(doc))
         out = work / "o"
         before = {str(p.relative_to(work)) for p in work.rglob("*")}
-        rc, err = _run(capsys, _argv(kind, f, out))  # Reached (the work) fails the test
+        rc, _, err = run_cli(capsys, *_argv(kind, f, out))  # Reached (the work) fails the test
         assert rc == 2, (doc, err)
         check_contract(rc, err, work, out, before)
         assert key in err, (key, value, err)
@@ -483,7 +474,7 @@ def test_fuzz_deep_nesting_is_exit_2(capsys, monkeypatch, text, kind):
         argv = {"design": ["simulate", "--design", str(f), "--out", str(out)],
                 "start": ["optimize", "--start", str(f), "--out", str(out)]}.get(kind) or _argv(kind, f, out)
         before = {str(p.relative_to(work)) for p in work.rglob("*")}
-        rc, err = _run(capsys, argv)
+        rc, _, err = run_cli(capsys, *argv)
         check_contract(rc, err, work, out, before)
         assert rc == 2 and "nested deeper than 100 levels" in err, err
 
@@ -523,7 +514,7 @@ def test_fuzz_an_empty_option_value_is_exit_2(capsys, monkeypatch, opt, blank, j
         given_ = [f"{option}={blank}"] if joined else [option, blank]
         out = work / "o"
         before = {str(p.relative_to(work)) for p in work.rglob("*")}
-        rc, err = _run(capsys, [cmd, *head, *given_])
+        rc, _, err = run_cli(capsys, cmd, *head, *given_)
         check_contract(rc, err, work, out, before)
         assert rc == 2 and f"argument {option}" in err and "empty" in err, err
 

@@ -16,15 +16,10 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import grid_study
+from conftest import grid_study, qcar
 from qcar.optimizer.cli import main
 
 QUICK = ["--duration", "1", "--lead-in", "0.5"]
-
-
-def qcar(*args, cwd=None, **kw):
-    return subprocess.run([sys.executable, "-m", "qcar", *args], capture_output=True, text=True,
-                          cwd=cwd, **kw)
 
 
 def snapshot(folder: Path) -> dict[str, bytes]:

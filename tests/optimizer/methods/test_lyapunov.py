@@ -13,11 +13,10 @@
 """
 import json
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+from conftest import qcar
 from qcar.models import QC2, SEAT3, Scenario, comfort, simulate, stationary_rms
 from qcar.models.parameters import G0
 from qcar.optimizer.driver import optimize
@@ -28,10 +27,6 @@ V = 40 / 3.6
 # q of ISO 8608 class C at 40 km/h from the standard's definition: 1/2 of 4 pi^2 n0^2 Gd(n0) V
 Q_C40 = 0.5 * 4 * math.pi ** 2 * 0.1 ** 2 * 256e-6 * V
 LOOSE = {"susp_defl": 1.0, "tire_load": 10.0}
-
-
-def qcar(*args):
-    return subprocess.run([sys.executable, "-m", "qcar", *args], capture_output=True, text=True)
 
 
 @pytest.mark.parametrize("over", [{}, {"k2": 15000.0}, {"ms": 250.0, "mu": 35.0, "k2": 40000.0,

@@ -7,12 +7,11 @@ a few seconds while every point still passes the exact re-simulation check (0.1 
 import csv
 import io
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import qcar
 
 ROOT = Path(__file__).resolve().parents[3]
 SHORT = ("--duration", "1", "--lead-in", "1")
@@ -21,11 +20,6 @@ SHORT = ("--duration", "1", "--lead-in", "1")
 HEAD = ["point", "tradeoff_limit", "objective", "seat_wrms", "suspension_defl_max",
         "seat_suspension_defl_max", "tire_load_ratio_max"]
 TAIL = ["b1", "b2", "k1", "k2", "status", "dominated"]
-
-
-def qcar(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "qcar", *args], capture_output=True,
-                          text=True, cwd=cwd)
 
 
 def rows_of(path):

@@ -7,22 +7,12 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from conftest import run_cli
 from qcar.models import road as road_mod
 from qcar.models.scenario import Scenario
 from qcar.optimizer.errors import UsageError
 
 SHORT_SC = {"duration_s": 0.5, "lead_in_s": 0.2}
-
-
-def run_cli(args, capsys):
-    from qcar.optimizer.cli import main
-
-    try:
-        code = main(list(args))
-    except SystemExit as exc:
-        code = exc.code
-    cap = capsys.readouterr()
-    return code, cap.out, cap.err
 
 
 def study_text(optimize_table: str) -> str:
@@ -77,12 +67,12 @@ def test_every_front_end_rejects_the_same_input(tmp_path, capsys, monkeypatch, k
     monkeypatch.chdir(tmp_path)
     messages = {}
     if key != "method":  # argparse's own choices reject a bad --method (exit 2, one line)
-        code, _, err = run_cli(["optimize", *_cli_args(key, value), "--out", "o"], capsys)
+        code, _, err = run_cli(capsys, "optimize", *_cli_args(key, value), "--out", "o")
         assert code == 2
         messages["cli"] = err
     cfg = tmp_path / "c.toml"
     cfg.write_text(_toml(key, value))
-    code, _, err = run_cli(["optimize", "--config", str(cfg), "--out", "o"], capsys)
+    code, _, err = run_cli(capsys, "optimize", "--config", str(cfg), "--out", "o")
     assert code == 2
     messages["config"] = err
     st = tmp_path / "s.toml"
@@ -201,23 +191,23 @@ def count_reads(monkeypatch):
 
 def test_a_csv_road_is_read_once_per_simulate(tmp_path, capsys, count_reads):
     f = _profile(tmp_path)
-    code, _, err = run_cli(["simulate", "--road", f"csv:{f}", "--duration", "1", "--lead-in", "0",
-                            "--out", str(tmp_path / "o")], capsys)
+    code, _, err = run_cli(capsys, "simulate", "--road", f"csv:{f}", "--duration", "1", "--lead-in", "0",
+                           "--out", str(tmp_path / "o"))
     assert code == 0, err
     assert count_reads["csv"] == 1
 
 
 def test_a_csv_road_is_read_once_per_shooting_optimize(tmp_path, capsys, count_reads):
     f = _profile(tmp_path)
-    code, _, err = run_cli(["optimize", "--method", "shooting", "--road", f"csv:{f}", "--duration", "1",
-                            "--lead-in", "0", "--out", str(tmp_path / "o")], capsys)
+    code, _, err = run_cli(capsys, "optimize", "--method", "shooting", "--road", f"csv:{f}",
+                           "--duration", "1", "--lead-in", "0", "--out", str(tmp_path / "o"))
     assert code in (0, 1), err
     assert count_reads["csv"] == 1
 
 
 def test_iso_harmonics_are_built_once_per_simulate(tmp_path, capsys, count_reads):
-    code, _, err = run_cli(["simulate", "--duration", "1", "--lead-in", "0.5",
-                            "--out", str(tmp_path / "o")], capsys)
+    code, _, err = run_cli(capsys, "simulate", "--duration", "1", "--lead-in", "0.5",
+                           "--out", str(tmp_path / "o"))
     assert code == 0, err
     assert count_reads["harmonics"] == 1
 

@@ -7,6 +7,7 @@ import json
 
 import numpy as np
 import pytest
+from conftest import run_cli
 
 # the module: the name qcar.models.simulate is also the function
 sim_mod = importlib.import_module("qcar.models.simulate")
@@ -37,14 +38,6 @@ def simulations(monkeypatch):
     return calls
 
 
-def _run(args, capsys):
-    from qcar.optimizer.cli import main
-
-    code = main(list(args))
-    cap = capsys.readouterr()
-    return code, cap.out, cap.err
-
-
 @pytest.mark.parametrize("global_phase", ["off", "on"])
 def test_optimize_simulates_each_design_once(tmp_path, capsys, simulations, global_phase):
     """State scales, back-off checks, verification and the CSVs share one simulation per
@@ -54,8 +47,8 @@ def test_optimize_simulates_each_design_once(tmp_path, capsys, simulations, glob
     out = tmp_path / "o"
     # --validate 0: the check on unseen seeds simulates other roads, a purpose of its own
     # (tests/test_validation.py)
-    code, _, err = _run(["optimize", *SHORT, "--global", global_phase, "--validate", "0",
-                         "--out", str(out)], capsys)
+    code, _, err = run_cli(capsys, "optimize", *SHORT, "--global", global_phase, "--validate", "0",
+                           "--out", str(out))
     assert code == 0, err
     doc = json.loads((out / "optimum.json").read_text())
     nominal = tuple(doc["nominal_parameters"][n] for n in doc["design"])

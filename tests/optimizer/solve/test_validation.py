@@ -6,11 +6,10 @@ trapezoid rule, peaks as max |y|).
 """
 import json
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+from conftest import qcar
 from qcar.models import SEAT3, Scenario, simulate
 from qcar.models.parameters import G0
 from qcar.optimizer.driver import optimize
@@ -65,10 +64,6 @@ def test_warning_when_the_unseen_gain_is_much_smaller():
     assert v["improvement_pct"]["mean"] == pytest.approx(0.0, abs=1e-12)
     assert v["warning"] and "10.0%" in v["warning"]
     assert validate(prob, {}, 2, 0.0)["warning"] is None
-
-
-def qcar(*args):
-    return subprocess.run([sys.executable, "-m", "qcar", *args], capture_output=True, text=True)
 
 
 def test_cli_validate_line_and_off(tmp_path):

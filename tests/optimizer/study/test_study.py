@@ -8,16 +8,11 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import grid_study
+from conftest import grid_study, qcar
 from qcar.models.metrics import flatten
 
 ROOT = Path(__file__).resolve().parents[3]
 STUDIES = ROOT / "studies"
-
-
-def qcar(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "qcar", *args], capture_output=True,
-                          text=True, cwd=cwd)
 
 
 def rows_of(path):
