@@ -38,7 +38,7 @@ def __dir__() -> list[str]:
 
 
 class _Package(types.ModuleType):
-    """This package's module type: ``simulate`` is always the function.
+    """The package's module type: ``simulate`` is always the function.
 
     The submodule ``qcar.models.simulate`` shares the function's name, and the
     import system binds a loaded submodule as an attribute of its package.

@@ -128,6 +128,7 @@ class ISO8608Road(Road):
 
     @property
     def random(self) -> bool:
+        """True: an ISO 8608 road is stationary random."""
         return True
 
     def harmonics(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -151,6 +152,7 @@ class ISO8608Road(Road):
         return n, amp, phase
 
     def height(self, x: np.ndarray) -> np.ndarray:
+        """Road height (m) at distances ``x`` (m): the sum of the harmonics."""
         n, amp, phase = self.harmonics()
         x = np.asarray(x, dtype=float)
         out = np.empty(x.shape)
@@ -205,6 +207,7 @@ class BumpRoad(Road):
     l: float = 0.5
 
     def height(self, x):
+        """Road height (m) at distances ``x`` (m): the arc on the chord, zero off it."""
         x = np.asarray(x, dtype=float)
         r = (self.l ** 2 / 4 + self.h ** 2) / (2 * self.h)
         inside = (x >= 0) & (x <= self.l)
@@ -219,6 +222,7 @@ class StepRoad(Road):
     h: float = 0.05
 
     def height(self, x):
+        """Road height (m) at distances ``x`` (m): ``h`` from x = 0 on, zero before."""
         return np.where(np.asarray(x, dtype=float) >= 0, self.h, 0.0)
 
 
@@ -230,6 +234,7 @@ class SineRoad(Road):
     wl: float = 5.0
 
     def height(self, x):
+        """Road height (m) at distances ``x`` (m): the sine from x = 0 on, zero before."""
         x = np.asarray(x, dtype=float)
         return np.where(x >= 0, self.a * np.sin(2 * math.pi * x / self.wl), 0.0)
 
@@ -243,9 +248,11 @@ class ProfileRoad(Road):
 
     @property
     def length(self) -> float:
+        """Usable length (m): the profile's span of distances."""
         return float(self.x[-1] - self.x[0])
 
     def height(self, x):
+        """Road height (m) at distances ``x`` (m) from the profile's start, linearly interpolated."""
         xs = np.asarray(self.x)
         return np.interp(np.asarray(x, dtype=float) + xs[0], xs, np.asarray(self.z))
 

@@ -161,7 +161,7 @@ def _main(argv: list[str] | None, prog: str) -> int:
 
 
 def _broken_pipe() -> int:
-    """stdout was closed by the reader: no message, and no second error when Python
+    """The reader closed stdout: no message, and no second error when Python
     flushes stdout at exit."""
     try:
         devnull = os.open(os.devnull, os.O_WRONLY)

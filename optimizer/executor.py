@@ -69,9 +69,9 @@ class Executor:
     def run(self, fn: Callable[[Any], Any], tasks: Sequence[Any],
             done: Callable[[Any, Any, BaseException | None], None],
             progress: Callable[[str], None] | None = None) -> None:
-        """Run ``fn(task)`` for every task; call ``done(task, result, error)`` as each
+        r"""Run ``fn(task)`` for every task; call ``done(task, result, error)`` as each
         finishes (``error`` is set, and ``result`` None, when a worker was lost), and
-        ``progress(label)`` for every label a task :func:`report`\\ s."""
+        ``progress(label)`` for every label a task :func:`report`\ s."""
         if not tasks:
             return
         if self.client is not None:

@@ -153,7 +153,7 @@ class ProblemSpec:
         return cls(**{k: (dict(v) if isinstance(v, Mapping) else v) for k, v in data.items()})
 
     def merged(self, **changes: Any) -> ProblemSpec:
-        """This spec with ``changes`` applied: a value replaces, a mapping updates
+        """The spec with ``changes`` applied: a value replaces, a mapping updates
         the table key by key (an explicit command line wins over a file); None
         changes nothing."""
         out = {}

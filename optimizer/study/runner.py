@@ -203,7 +203,7 @@ class CaseFile:
 
     @staticmethod
     def text(rows: Iterable[list[str]]) -> str:
-        """CSV text of ``rows`` (``\\n`` line ends)."""
+        r"""CSV text of ``rows`` (``\n`` line ends)."""
         buf = io.StringIO()
         csv.writer(buf, lineterminator="\n").writerows(rows)
         return buf.getvalue()

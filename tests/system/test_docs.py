@@ -1,61 +1,29 @@
-"""Every public module, function, class and method of the packages has a docstring."""
-import importlib
-import inspect
-import pkgutil
+"""Docs that must hold: the studies README's examples load, CI runs the README's test command.
 
-import pytest
+That every public module, class, function and method has a docstring is ruff's to check
+(the ``D`` rules, numpy convention, in ``pyproject.toml``; ``ruff check .`` runs before pytest).
+"""
+import sys
+from pathlib import Path
 
-PACKAGES = ("qcar", "qcar.models", "qcar.optimizer")
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # Python 3.10
+    import tomli as tomllib
 
-
-def modules():
-    out = []
-    for pkg_name in PACKAGES:
-        pkg = importlib.import_module(pkg_name)
-        out.append(pkg_name)
-        if pkg_name == "qcar":
-            continue  # its subpackages live in other folders (package-dir) and are walked on their own
-        for info in pkgutil.walk_packages(pkg.__path__, prefix=f"{pkg_name}."):
-            if not any(part.startswith("_") for part in info.name.split(".")):
-                out.append(info.name)
-    return sorted(out)
+ROOT = Path(__file__).resolve().parents[2]
 
 
-def undocumented(mod):
-    missing = []
-    if not (mod.__doc__ or "").strip():
-        missing.append(mod.__name__)
-    for name, obj in vars(mod).items():
-        if name.startswith("_") or getattr(obj, "__module__", None) != mod.__name__:
-            continue
-        if not (inspect.isfunction(obj) or inspect.isclass(obj)):
-            continue
-        if not (inspect.getdoc(obj) or "").strip():
-            missing.append(f"{mod.__name__}.{name}")
-        if inspect.isclass(obj):
-            for attr, member in vars(obj).items():
-                if attr.startswith("_"):
-                    continue
-                if isinstance(member, (staticmethod, classmethod)):
-                    member = member.__func__
-                if not (inspect.isfunction(member) or isinstance(member, property)):
-                    continue
-                # an override may inherit the documented base method's docstring
-                if not (inspect.getdoc(getattr(obj, attr, member)) or "").strip():
-                    missing.append(f"{mod.__name__}.{name}.{attr}")
-    return missing
-
-
-def test_the_walk_finds_the_modules():
-    found = modules()
-    for name in ("qcar.models.weighting", "qcar.models.simulate", "qcar.optimizer.cli",
-                 "qcar.optimizer.commands.simulate"):
-        assert name in found
-
-
-@pytest.mark.parametrize("module", modules())
-def test_public_api_has_docstrings(module):
-    assert undocumented(importlib.import_module(module)) == []
+def test_ruff_checks_the_package_docstrings():
+    """The docstring rules stay on for the package: D selected with the numpy convention, no
+    presence rule (D100-D104, D106) ignored, and only tests and benchmarks exempt."""
+    lint = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["ruff"]["lint"]
+    assert "D" in lint["select"]
+    assert lint["pydocstyle"]["convention"] == "numpy"
+    assert not {"D", "D1", "D10", "D100", "D101", "D102", "D103", "D104", "D106"} & set(lint["ignore"])
+    exempt = {pattern for pattern, rules in lint.get("per-file-ignores", {}).items()
+              if any(r.startswith("D") for r in rules)}
+    assert exempt <= {"tests/**", "benchmarks/**"}, exempt
 
 
 def test_every_study_example_in_the_studies_readme_loads(tmp_path):
