@@ -13,7 +13,7 @@ each evaluation); they never compute at the same time.
 
 The results do not depend on which solves share a round: every solve sees
 the same numbers as alone, because the simulator treats the designs of a
-batch independently (checked bit for bit in ``tests/test_lockstep.py``), and
+batch independently (checked bit for bit in ``tests/optimizer/methods/test_lockstep.py``), and
 the rounds are formed in the order of the solves, whatever the threads'
 timing. So the same inputs give the same bytes, and a front is the same for
 any split of its solves into processes.

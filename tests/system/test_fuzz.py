@@ -18,7 +18,7 @@ that point, which is what the contract is about; the ``slow`` profile runs the
 study cases for real too, with many more examples.
 
 The default run takes well under a minute; ``python -m pytest -m slow
-tests/test_fuzz.py`` runs the long profile.
+tests/system/test_fuzz.py`` runs the long profile.
 """
 from __future__ import annotations
 

@@ -2,7 +2,7 @@
 
 * The closed form. For the 2-DOF car with road velocity white (intensity q)
   and the tyre undamped, the body-acceleration variance from the I4 integral
-  (tests/test_closed_form_qc2.py, with B = (0, kt c, kt k, 0) and
+  (tests/models/test_stationary_closed_form.py, with B = (0, kt c, kt k, 0) and
   A = (M m, (M+m) c, (M+m) k + M kt, c kt, k kt)) simplifies by hand to
   ``q (kt c / (2 M^2) + k^2 (M + m) / (2 c M^2))``: the optimal damping is
   ``c* = k sqrt((M + m) / kt)``, the minimum ``q k sqrt(kt (M + m)) / M^2``.

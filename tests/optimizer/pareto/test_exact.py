@@ -3,7 +3,7 @@
 The contract tests every front must pass (files, columns, monotone objective, no
 random design or independent local solve beating a point, the loose end against
 ``qcar optimize``, same bytes for any ``--jobs``) run for both methods in
-``tests/test_pareto.py``; here are the exact front's own rules.
+``tests/optimizer/pareto/test_front.py``; here are the exact front's own rules.
 """
 from __future__ import annotations
 

@@ -46,7 +46,7 @@ def test_optimize_simulates_each_design_once(tmp_path, capsys, simulations, glob
     few signals."""
     out = tmp_path / "o"
     # --validate 0: the check on unseen seeds simulates other roads, a purpose of its own
-    # (tests/test_validation.py)
+    # (tests/optimizer/solve/test_validation.py)
     code, _, err = run_cli(capsys, "optimize", *SHORT, "--global", global_phase, "--validate", "0",
                            "--out", str(out))
     assert code == 0, err
