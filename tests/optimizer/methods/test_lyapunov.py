@@ -2,7 +2,7 @@
 
 * The closed form. For the 2-DOF car with road velocity white (intensity q)
   and the tyre undamped, the body-acceleration variance from the I4 integral
-  (tests/test_closed_form_qc2.py, with B = (0, kt c, kt k, 0) and
+  (tests/models/test_stationary_closed_form.py, with B = (0, kt c, kt k, 0) and
   A = (M m, (M+m) c, (M+m) k + M kt, c kt, k kt)) simplifies by hand to
   ``q (kt c / (2 M^2) + k^2 (M + m) / (2 c M^2))``: the optimal damping is
   ``c* = k sqrt((M + m) / kt)``, the minimum ``q k sqrt(kt (M + m)) / M^2``.
@@ -13,11 +13,10 @@
 """
 import json
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+from conftest import qcar
 from qcar.models import QC2, SEAT3, Scenario, comfort, simulate, stationary_rms
 from qcar.models.parameters import G0
 from qcar.optimizer.driver import optimize
@@ -28,10 +27,6 @@ V = 40 / 3.6
 # q of ISO 8608 class C at 40 km/h from the standard's definition: 1/2 of 4 pi^2 n0^2 Gd(n0) V
 Q_C40 = 0.5 * 4 * math.pi ** 2 * 0.1 ** 2 * 256e-6 * V
 LOOSE = {"susp_defl": 1.0, "tire_load": 10.0}
-
-
-def qcar(*args):
-    return subprocess.run([sys.executable, "-m", "qcar", *args], capture_output=True, text=True)
 
 
 @pytest.mark.parametrize("over", [{}, {"k2": 15000.0}, {"ms": 250.0, "mu": 35.0, "k2": 40000.0,

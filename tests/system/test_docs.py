@@ -1,61 +1,37 @@
-"""Every public module, function, class and method of the packages has a docstring."""
-import importlib
-import inspect
-import pkgutil
+"""Docs that must hold: the studies README's examples load, CI runs the README's test command.
+
+That every public module, class, function and method has a docstring is ruff's to check
+(the ``D`` rules, numpy convention, in ``pyproject.toml``; ``ruff check .`` runs before pytest).
+"""
+import argparse
+import importlib.metadata
+import os
+import re
+import shlex
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 
-PACKAGES = ("qcar", "qcar.models", "qcar.optimizer")
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # Python 3.10
+    import tomli as tomllib
+
+ROOT = Path(__file__).resolve().parents[2]
 
 
-def modules():
-    out = []
-    for pkg_name in PACKAGES:
-        pkg = importlib.import_module(pkg_name)
-        out.append(pkg_name)
-        if pkg_name == "qcar":
-            continue  # its subpackages live in other folders (package-dir) and are walked on their own
-        for info in pkgutil.walk_packages(pkg.__path__, prefix=f"{pkg_name}."):
-            if not any(part.startswith("_") for part in info.name.split(".")):
-                out.append(info.name)
-    return sorted(out)
-
-
-def undocumented(mod):
-    missing = []
-    if not (mod.__doc__ or "").strip():
-        missing.append(mod.__name__)
-    for name, obj in vars(mod).items():
-        if name.startswith("_") or getattr(obj, "__module__", None) != mod.__name__:
-            continue
-        if not (inspect.isfunction(obj) or inspect.isclass(obj)):
-            continue
-        if not (inspect.getdoc(obj) or "").strip():
-            missing.append(f"{mod.__name__}.{name}")
-        if inspect.isclass(obj):
-            for attr, member in vars(obj).items():
-                if attr.startswith("_"):
-                    continue
-                if isinstance(member, (staticmethod, classmethod)):
-                    member = member.__func__
-                if not (inspect.isfunction(member) or isinstance(member, property)):
-                    continue
-                # an override may inherit the documented base method's docstring
-                if not (inspect.getdoc(getattr(obj, attr, member)) or "").strip():
-                    missing.append(f"{mod.__name__}.{name}.{attr}")
-    return missing
-
-
-def test_the_walk_finds_the_modules():
-    found = modules()
-    for name in ("qcar.models.weighting", "qcar.models.simulate", "qcar.optimizer.cli",
-                 "qcar.optimizer.commands.simulate"):
-        assert name in found
-
-
-@pytest.mark.parametrize("module", modules())
-def test_public_api_has_docstrings(module):
-    assert undocumented(importlib.import_module(module)) == []
+def test_ruff_checks_the_package_docstrings():
+    """The docstring rules stay on for the package: D selected with the numpy convention, no
+    presence rule (D100-D104, D106) ignored, and only tests and benchmarks exempt."""
+    lint = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["ruff"]["lint"]
+    assert "D" in lint["select"]
+    assert lint["pydocstyle"]["convention"] == "numpy"
+    assert not {"D", "D1", "D10", "D100", "D101", "D102", "D103", "D104", "D106"} & set(lint["ignore"])
+    exempt = {pattern for pattern, rules in lint.get("per-file-ignores", {}).items()
+              if any(r.startswith("D") for r in rules)}
+    assert exempt <= {"tests/**", "benchmarks/**"}, exempt
 
 
 def test_every_study_example_in_the_studies_readme_loads(tmp_path):
@@ -65,7 +41,7 @@ def test_every_study_example_in_the_studies_readme_loads(tmp_path):
 
     from qcar.optimizer.study import load_study
 
-    text = (Path(__file__).resolve().parents[1] / "studies" / "README.md").read_text()
+    text = (Path(__file__).resolve().parents[2] / "studies" / "README.md").read_text()
     blocks = re.findall(r"```toml\n(.*?)```", text, flags=re.S)
     kinds = set()
     for i, block in enumerate(blocks):
@@ -81,7 +57,7 @@ def test_ci_runs_the_readme_test_command_verbatim():
     import re
     from pathlib import Path
 
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     readme = re.search(r"^(pip install \"\.\[test\]\" && .*?)\s+#", (root / "README.md").read_text(), re.M)
     ci = (root / ".ci" / "run").read_text().split("# --- the README's test command, verbatim ---\n")[1]
     assert readme is not None and ci.splitlines()[0] == readme.group(1)
@@ -90,16 +66,7 @@ def test_ci_runs_the_readme_test_command_verbatim():
 
 # --- the user docs: README.md, docs/, CHANGELOG.md, benchmarks/README.md -------------------------
 
-import argparse  # noqa: E402
-import importlib.metadata  # noqa: E402
-import os  # noqa: E402
-import re  # noqa: E402
-import shlex  # noqa: E402
-import subprocess  # noqa: E402
-import sys  # noqa: E402
-from pathlib import Path  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
 #: the reference docs beside the code; their code blocks are checked here
 REFERENCE = ["model.md", "optimizer.md", "files.md", "cli.md", "api.md", "glossary.md",
              "design-notes.md", "architecture.md", "README.md"]
@@ -107,7 +74,7 @@ REFERENCE = ["model.md", "optimizer.md", "files.md", "cli.md", "api.md", "glossa
 USER_DOCS = [ROOT / "README.md", ROOT / "CHANGELOG.md", ROOT / "benchmarks" / "README.md",
              *sorted((ROOT / "docs").glob("*.md"))]
 USER_DOCS = [p for p in USER_DOCS if p.is_file()]  # test_the_reference_docs_and_changelog_exist checks them
-#: the examples of docs/api.md run in tests/test_api.py (which checks their results too)
+#: the examples of docs/api.md run in tests/api/test_api.py (which checks their results too)
 RUN_ELSEWHERE = {ROOT / "docs" / "api.md"}
 #: a fenced block preceded by this comment is not run
 NO_TEST = "<!-- no-test -->"
@@ -211,7 +178,7 @@ def test_the_docs_have_python_and_command_blocks():
     assert python_blocks() and len(command_lines()) >= 6
     readme = {lang for lang, *_ in blocks(ROOT / "README.md")}
     assert {"python", "console"} <= readme
-    assert '"api.md"' in Path(__file__).with_name("test_api.py").read_text()  # runs docs/api.md
+    assert '"api.md"' in (ROOT / "tests" / "api" / "test_api.py").read_text()  # runs docs/api.md
 
 
 @pytest.mark.parametrize("line", command_lines())
