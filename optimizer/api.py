@@ -39,19 +39,19 @@ from qcar.models.simulate import Simulation as _Simulation
 from qcar.models.simulate import simulate as _simulate
 from qcar.models.vehicle import DEFAULT_MODEL
 
-from .collocation import Grid
 from .commands.optimize import findings as optimize_findings
 from .commands.optimize import record_methods, record_only
 from .commands.simulate import document as simulation_document
-from .driver import optimize as run_driver
-from .errors import UsageError, suggest
-from .methods import grid_of
-from .options import check_jobs, split_parameters
-from .output import versions
-from .problem import DesignProblem, resolve
-from .spec import SCENARIO_FIELDS, ProblemSpec
-from .validation import DEFAULT_SEEDS, check_count
-from .writers import optimum_document, timeseries_columns, write_optimize_files
+from .formulation.errors import UsageError, suggest
+from .formulation.options import check_jobs, split_parameters
+from .formulation.problem import DesignProblem, resolve
+from .formulation.spec import SCENARIO_FIELDS, ProblemSpec
+from .optimization.driver import optimize as run_driver
+from .optimization.validation import DEFAULT_SEEDS, check_count
+from .outputs.output import versions
+from .outputs.writers import optimum_document, timeseries_columns, write_optimize_files
+from .solvers.collocation import Grid
+from .solvers.methods import grid_of
 
 __all__ = ["Front", "OptimizationResult", "Simulation", "StudyResult", "optimize", "pareto",
            "run_study", "simulate"]
@@ -154,7 +154,7 @@ class Simulation:
         """
         from qcar.models.vehicle import OUTPUT_UNITS
 
-        from . import plots
+        from .outputs import plots
 
         names = (signals,) if isinstance(signals, str) else signals
         try:
@@ -184,7 +184,7 @@ class Simulation:
         """Write the files ``qcar simulate`` writes (``timeseries.csv``, ``metrics.json``,
         the plots) into ``out_dir``; returns the folder."""
         from .commands.simulate import write_files
-        from .output import OutputDir
+        from .outputs.output import OutputDir
 
         _check_out(out_dir, overwrite)
         if self.index != 0:
@@ -313,7 +313,7 @@ class OptimizationResult(dict):
         """Write the files ``qcar optimize`` writes into ``out_dir``; returns the folder."""
         if self._result is None:
             raise ValueError("this result holds no simulations to write (it was loaded, not computed)")
-        from .output import OutputDir
+        from .outputs.output import OutputDir
 
         _check_out(out_dir, overwrite)
         with OutputDir(out_dir, overwrite) as out:
@@ -462,7 +462,7 @@ class Front:
     def save(self, out_dir: str | Path, overwrite: bool = False) -> Path:
         """Write the files ``qcar pareto`` writes (``pareto.csv``, ``pareto.json``,
         ``pareto.png``, the report) into ``out_dir``; returns the folder."""
-        from .output import OutputDir
+        from .outputs.output import OutputDir
         from .pareto.writers import write
 
         _check_out(out_dir, overwrite)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import os
 import sys
 
-from . import process
+from .execution import process
 
 process.install()  # before any heavy import: Ctrl-C during them is "interrupted" too
 
@@ -127,7 +127,7 @@ def _main(argv: list[str] | None, prog: str) -> int:
         prog = f"qcar {args.command}"
         process.arm(prog)
         # after parsing: the error types come with the models (numpy), which --help does not need
-        from .errors import INPUT_ERRORS, SolverFailure
+        from .formulation.errors import INPUT_ERRORS, SolverFailure
     except KeyboardInterrupt:
         return _interrupted()
     except SystemExit as exc:  # argparse: --help and --version (0), a usage error (2, its line written)

@@ -184,17 +184,17 @@ def test_models_declare_tunables_masses_and_constraints():
 
 
 #: The layers, bottom up (README "Architecture"): a module may import its own layer and
-#: the layers below, never one above. The package roots hold the version only.
+#: the layers below, never one above. Each layer of the optimizer is a folder (two face
+#: modules aside); the package roots hold the version only (and the old paths' aliases).
 LAYERS = [
     ("roots", ["qcar", "qcar.optimizer"]),
     ("models", ["qcar.models"]),
-    ("problem and objectives", ["errors", "process", "solution", "objectives", "statistic", "scenarios",
-                                "bounds", "spec", "problem", "config", "options"]),
-    ("methods", ["progress", "sobol", "collocation", "start_state", "shooting", "lockstep", "lyapunov",
-                 "multirecord", "methods"]),
-    ("driver and sweeps", ["driver", "executor", "backoff", "globalsearch", "frontseed", "multicase",
-                           "validation", "pareto"]),
-    ("outputs", ["writers", "output", "plots", "figures", "designfile", "runreport", "pareto.writers"]),
+    ("formulation", ["formulation"]),
+    ("execution", ["execution"]),
+    ("solvers", ["solvers"]),
+    ("optimization", ["optimization"]),
+    ("outputs", ["outputs"]),
+    ("pareto", ["pareto"]),
     ("study, commands and the Python API", ["study", "commands", "api"]),
     ("command line", ["cli", "qcar.__main__"]),
 ]
@@ -220,5 +220,14 @@ def test_layers_point_one_way():
 
 
 def test_layer_check_sees_an_upward_import():
-    assert _layer("qcar.optimizer.writers") > _layer("qcar.optimizer.driver")
-    assert _layer("qcar.optimizer.pareto.writers") > _layer("qcar.optimizer.pareto.sweep")
+    assert _layer("qcar.optimizer.outputs.writers") > _layer("qcar.optimizer.optimization.driver")
+    assert _layer("qcar.optimizer.pareto.writers") > _layer("qcar.optimizer.outputs.writers")
+    assert _layer("qcar.optimizer.solvers.collocation") > _layer("qcar.optimizer.execution.progress")
+
+
+def test_every_optimizer_module_sits_in_its_layers_folder():
+    """A newcomer places a module from its folder's name: only the face (``api``, ``cli``)
+    sits loose in ``optimizer/``."""
+    loose = [n for n, p in MODULES.items() if n.startswith("qcar.optimizer.") and n.count(".") == 2
+             and p.name != "__init__.py" and n.rpartition(".")[2] not in ("api", "cli")]
+    assert loose == []

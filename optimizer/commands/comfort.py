@@ -4,7 +4,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from ..errors import UsageError
+from ..formulation.errors import UsageError
 
 DESCRIPTION = (
     "ISO 2631-1 metrics of a measured acceleration record: a CSV (fields separated by ',', ';' or "
@@ -198,7 +198,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"qcar comfort: {line}", file=sys.stderr)
     if args.json:
         print(f"qcar comfort: column {column} (m/s^2) of {args.file}", file=sys.stderr)
-        from ..output import clean
+        from ..outputs.output import clean
 
         print(json.dumps(clean(res), indent=2))
         return 0

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..options import add_model
+from ..formulation.options import add_model
 
 DESCRIPTION = (
     "Print a model's parameters with their units, nominal values (the paper's) and the default "
@@ -27,7 +27,7 @@ def modes(model, params) -> list[tuple[float, float, float]]:
     """
     import numpy as np
 
-    from ..errors import NonFiniteResult
+    from ..formulation.errors import NonFiniteResult
 
     a = model.matrices(params, ("seat_acc",)).A[0]
     if not np.all(np.isfinite(a)):  # a valid but extreme value, e.g. mu = 1e-320: 1/mu is inf
@@ -43,8 +43,8 @@ def run(args: argparse.Namespace) -> int:
     """Run ``qcar model``."""
     from qcar.models.parameters import DESCRIPTIONS, UNITS
 
-    from ..options import model_and_params
-    from ..spec import default_bounds
+    from ..formulation.options import model_and_params
+    from ..formulation.spec import default_bounds
     from .simulate import design_params
 
     model, params = model_and_params(args, *design_params(args))

@@ -4,7 +4,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from ..options import add_model, add_out, add_scenario
+from ..formulation.options import add_model, add_out, add_scenario
 
 DESCRIPTION = (
     "Minimise an ISO 2631-1 ride-comfort objective over b1, b2 (N s/m) and k1, k2 (N/m) by direct "
@@ -87,7 +87,7 @@ def global_given(args: argparse.Namespace) -> dict:
 def global_options(args: argparse.Namespace, prob=None) -> dict:
     """``starts`` and ``global_phase``, checked and resolved by :func:`optimizer.spec.global_plan`
     (with ``--start`` and ``prob``'s statistic and load cases when given), before any work."""
-    from ..spec import global_plan
+    from ..formulation.spec import global_plan
 
     kw = {} if prob is None else {"statistic": prob.statistic, "cases": bool(prob.cases)}
     run, starts = global_plan(**global_given(args), start=bool(getattr(args, "start", None)), **kw)
@@ -97,7 +97,7 @@ def global_options(args: argparse.Namespace, prob=None) -> dict:
 def record_methods(statistic: Any, given) -> None:
     """:class:`UsageError` for a method or grid option among ``given`` ((value or None,
     option name) pairs) with the stationary statistic, which its Lyapunov NLP solves."""
-    from ..errors import UsageError
+    from ..formulation.errors import UsageError
 
     if statistic == "stationary":
         for value, what in given:
@@ -109,7 +109,7 @@ def record_methods(statistic: Any, given) -> None:
 def record_only(statistic: str, validate: int | None = None) -> None:
     """:class:`UsageError` for ``--validate K`` (K > 0) with the stationary statistic, which has
     no unseen records (``--global``, ``--starts`` and ``--start``: :func:`optimizer.spec.global_plan`)."""
-    from ..errors import UsageError
+    from ..formulation.errors import UsageError
 
     if statistic == "stationary" and validate:
         raise UsageError("--validate applies to --statistic record only (the stationary optimum is "
@@ -118,7 +118,7 @@ def record_only(statistic: str, validate: int | None = None) -> None:
 
 def load_config(args: argparse.Namespace, allow_pareto: bool = False) -> dict:
     """The ``--config`` file's content ({} without one)."""
-    from ..config import load
+    from ..formulation.config import load
 
     return load(args.config, allow_pareto) if args.config else {}
 
@@ -136,8 +136,8 @@ def spec_from_args(args: argparse.Namespace, cfg: dict | None = None):
     ``cfg``: every option given on the command line wins over the file."""
     from dataclasses import replace
 
-    from ..config import spec_of
-    from ..options import parse_assignments, parse_float, parse_float_pair, scenario_fields
+    from ..formulation.config import spec_of
+    from ..formulation.options import parse_assignments, parse_float, parse_float_pair, scenario_fields
 
     cfg = cfg or {}
     spec = spec_of(cfg, str(getattr(args, "config", "") or ""))
@@ -162,7 +162,7 @@ def spec_from_args(args: argparse.Namespace, cfg: dict | None = None):
 
 def rattle_split(args: argparse.Namespace, cfg: dict) -> tuple[dict[str, float], dict[str, float]]:
     """``[parameters]`` and ``--set`` as (vehicle parameters, travel limits in m)."""
-    from ..options import split_sets
+    from ..formulation.options import split_sets
 
     return split_sets(args, cfg.get("parameters"))
 
@@ -176,8 +176,8 @@ def start_values(args: argparse.Namespace, prob) -> dict[str, float] | None:
     """
     if not getattr(args, "start", None):
         return None
-    from .. import designfile
-    from ..errors import UsageError
+    from ..formulation import designfile
+    from ..formulation.errors import UsageError
 
     _, params = designfile.read(args.start, prob.model.name)
     missing = [n for n in prob.design if n not in params]
@@ -208,8 +208,8 @@ def findings(prob, doc: dict, rattle: dict[str, float]) -> list:
 def resolve(args: argparse.Namespace, allow_pareto: bool = False, cfg: dict | None = None):
     """Merge ``--config`` (or its already loaded ``cfg``) and the options into
     (problem, method, grid, config)."""
-    from ..methods import grid_of
-    from ..problem import resolve as resolve_spec
+    from ..formulation.problem import resolve as resolve_spec
+    from ..solvers.methods import grid_of
 
     if cfg is None:
         cfg = load_config(args, allow_pareto)
@@ -225,11 +225,12 @@ def run(args: argparse.Namespace) -> int:
 
     from qcar.models import validity
 
-    from .. import designfile, validation
-    from ..driver import optimize
-    from ..output import OutputDir, default_out, versions
-    from ..validation import DEFAULT_SEEDS
-    from ..writers import improvement_table, optimum_document, write_optimize_files
+    from ..formulation import designfile
+    from ..optimization import validation
+    from ..optimization.driver import optimize
+    from ..optimization.validation import DEFAULT_SEEDS
+    from ..outputs.output import OutputDir, default_out, versions
+    from ..outputs.writers import improvement_table, optimum_document, write_optimize_files
 
     global_options(args)  # the options' own rule and sizes before any work (resolve simulates)
     if args.validate is not None:
@@ -243,7 +244,7 @@ def run(args: argparse.Namespace) -> int:
     rattle = rattle_split(args, cfg)[1]
     start = start_values(args, prob)
     out_dir = args.out if args.out is not None else default_out("optimize")
-    from .. import progress
+    from ..execution import progress
 
     with OutputDir(out_dir, args.overwrite) as out:  # checked and locked before the solve
         line, report = progress.bar(f"qcar optimize ({method})", args.quiet)

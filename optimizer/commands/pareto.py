@@ -50,7 +50,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def settings(args: argparse.Namespace, cfg: dict):
     """Validate the sweep options (and the [pareto] table of the loaded --config
     ``cfg``) before any work."""
-    from ..options import parse_assignments, parse_float_pair
+    from ..formulation.options import parse_assignments, parse_float_pair
     from ..pareto import DEFAULT_POINTS, check_settings
 
     table = dict(cfg.get("pareto") or {})
@@ -67,9 +67,9 @@ def run(args: argparse.Namespace) -> int:
     import sys
 
     from .. import pareto
-    from ..errors import UsageError
-    from ..options import check_jobs
-    from ..output import OutputDir, default_out, versions
+    from ..formulation.errors import UsageError
+    from ..formulation.options import check_jobs
+    from ..outputs.output import OutputDir, default_out, versions
     from .optimize import resolve
 
     cfg = load_config(args, allow_pareto=True)

@@ -3,9 +3,9 @@ from __future__ import annotations
 
 import argparse
 
-from ..options import add_model, add_out, add_scenario
-from ..writers import TIMESERIES_COLUMNS as COLUMNS
-from ..writers import timeseries_columns
+from ..formulation.options import add_model, add_out, add_scenario
+from ..outputs.writers import TIMESERIES_COLUMNS as COLUMNS
+from ..outputs.writers import timeseries_columns
 
 __all__ = ["COLUMNS", "DESCRIPTION", "add_arguments", "design_params", "document", "number", "require_finite",
            "run", "summary_table", "timeseries_columns", "write_files", "write_plots"]
@@ -30,7 +30,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def write_plots(out, sim, label_suffix: str = "") -> None:
     """Road against distance, seat (body) displacement and acceleration, tyre deflection with the
     lift-off line, transmissibility, road PSD against its ISO 8608 class, acceleration PSD."""
-    from .. import figures, plots
+    from ..outputs import figures, plots
 
     t, i = sim.t, 0
     word = figures.seat_word(sim.model)
@@ -69,7 +69,7 @@ def require_finite(doc: dict, what: str = "") -> None:
     of ``doc`` that must be finite and is not."""
     from qcar.models.metrics import non_finite
 
-    from ..errors import NonFiniteResult
+    from ..formulation.errors import NonFiniteResult
 
     bad = non_finite(doc)
     if bad:
@@ -107,7 +107,7 @@ def design_params(args: argparse.Namespace) -> tuple[dict[str, float], str | Non
     """
     if not getattr(args, "design", None):
         return {}, None
-    from ..designfile import read
+    from ..formulation.designfile import read
 
     name, params = read(args.design, args.model)
     return params, name
@@ -140,7 +140,7 @@ def document(sim, params, rattle=None, index: int = 0) -> tuple[dict, list]:
     from qcar.models import validity
     from qcar.models.metrics import flatten, metrics_document
 
-    from ..writers import record
+    from ..outputs.writers import record
 
     doc = metrics_document(sim, index)
     require_finite(doc)
@@ -155,8 +155,8 @@ def document(sim, params, rattle=None, index: int = 0) -> tuple[dict, list]:
 def write_files(out, sim, doc: dict) -> None:
     """``timeseries.csv``, ``metrics.json`` (``doc``) and the plots of a simulation into
     ``out``, an open :class:`optimizer.output.OutputDir` (the caller commits it)."""
-    from ..output import write_json
-    from ..writers import timeseries_columns, write_csv
+    from ..outputs.output import write_json
+    from ..outputs.writers import timeseries_columns, write_csv
 
     write_csv(timeseries_columns(sim), out.path("timeseries.csv"))
     write_json(out.path("metrics.json"), doc)
@@ -170,8 +170,8 @@ def run(args: argparse.Namespace) -> int:
     from qcar.models import validity
     from qcar.models.simulate import simulate
 
-    from ..options import model_and_params, rattle_from, scenario_from
-    from ..output import OutputDir, default_out
+    from ..formulation.options import model_and_params, rattle_from, scenario_from
+    from ..outputs.output import OutputDir, default_out
 
     scenario = scenario_from(args)
     model, params = model_and_params(args, *design_params(args))

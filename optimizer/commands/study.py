@@ -34,7 +34,7 @@ def run(args: argparse.Namespace) -> int:
     """Run ``qcar study``."""
     import sys
 
-    from ..options import check_jobs
+    from ..formulation.options import check_jobs
     from ..study import load_study, run_study
 
     check_jobs(args.jobs)

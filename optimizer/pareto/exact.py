@@ -49,14 +49,14 @@ from typing import Any
 
 import numpy as np
 
-from .. import frontseed, globalsearch, lockstep
-from ..backoff import margins
-from ..driver import TOLERANCE, classify
-from ..errors import SolverFailure, UsageError
-from ..executor import Executor, report
-from ..globalsearch import FEASIBLE_EXCESS, MIN_DISTANCE, Candidate, best_first, local_solve
-from ..objectives import CONSTRAINTS
-from ..shooting import Shooting
+from ..execution.executor import Executor, report
+from ..formulation.errors import SolverFailure, UsageError
+from ..formulation.objectives import CONSTRAINTS
+from ..optimization.driver import TOLERANCE, classify
+from ..solvers import frontseed, globalsearch, lockstep
+from ..solvers.backoff import margins
+from ..solvers.globalsearch import FEASIBLE_EXCESS, MIN_DISTANCE, Candidate, best_first, local_solve
+from ..solvers.shooting import Shooting
 from .front import Front, Point, flag_dominated
 from .settings import DEFAULT_POINTS
 from .solves import RELAX_FACTOR, check_binds

@@ -65,7 +65,7 @@ class Front:
     def nominal_tradeoff(self) -> float:
         """The nominal design's trade-off measure: its record metric, or its
         stationary value (K sigma or sigma) under the stationary statistic."""
-        from ..objectives import CONSTRAINTS
+        from ..formulation.objectives import CONSTRAINTS
 
         if self.problem.statistic == "stationary":
             return self.nominal_resim[self.tradeoff]

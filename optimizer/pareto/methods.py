@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from ..errors import UsageError
+from ..formulation.errors import UsageError
 from .front import Front
 from .settings import DEFAULT_POINTS
 

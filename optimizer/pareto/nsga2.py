@@ -24,10 +24,10 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..backoff import margins
-from ..driver import TOLERANCE, classify
-from ..errors import SolverFailure, UsageError
-from ..shooting import Shooting
+from ..formulation.errors import SolverFailure, UsageError
+from ..optimization.driver import TOLERANCE, classify
+from ..solvers.backoff import margins
+from ..solvers.shooting import Shooting
 from .front import Front, Point, flag_dominated
 from .settings import DEFAULT_POINTS
 from .solves import check_binds

@@ -6,9 +6,9 @@ from typing import Any
 import numpy as np
 from qcar.models.vehicle import DEFAULT_MODEL, get_model
 
-from ..errors import UsageError
-from ..objectives import CONSTRAINTS, check_constraint
-from ..spec import parse_pair
+from ..formulation.errors import UsageError
+from ..formulation.objectives import CONSTRAINTS, check_constraint
+from ..formulation.spec import parse_pair
 
 DEFAULT_POINTS = 15
 MAX_POINTS = 1000

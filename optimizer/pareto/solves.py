@@ -14,9 +14,9 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import SolverFailure
-from ..methods import Collocation
-from ..solution import Solution
+from ..formulation.errors import SolverFailure
+from ..solvers.methods import Collocation
+from ..solvers.solution import Solution
 
 #: The trade-off limit of the relaxed solve, as a multiple of its nominal value.
 RELAX_FACTOR = 10.0

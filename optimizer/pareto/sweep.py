@@ -12,12 +12,12 @@ import numpy as np
 from qcar.models.metrics import METRIC_SIGNALS, batch_metrics, metric_rows
 from qcar.models.simulate import simulate
 
-from .. import frontseed, globalsearch
-from ..backoff import margins, over, solve_with_backoff
-from ..driver import TOLERANCE, calibrated_limits, classify
-from ..executor import Executor, report
-from ..methods import Collocation, make_method
-from ..objectives import CONSTRAINTS, OBJECTIVES, measure_simulation
+from ..execution.executor import Executor, report
+from ..formulation.objectives import CONSTRAINTS, OBJECTIVES, measure_simulation
+from ..optimization.driver import TOLERANCE, calibrated_limits, classify
+from ..solvers import frontseed, globalsearch
+from ..solvers.backoff import margins, over, solve_with_backoff
+from ..solvers.methods import Collocation, make_method
 from .front import Front, Point, flag_dominated
 from .settings import DEFAULT_POINTS
 from .solves import RELAX_FACTOR, check_binds, loosest, tightest
@@ -255,7 +255,7 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
         p.status, p.message = classify(p.converged, p.solver_status, m, own, tol)
     check = None
     if problem.statistic == "stationary":
-        from ..statistic import simulation_check
+        from ..formulation.statistic import simulation_check
 
         check = simulation_check(problem.model, [problem.params_for(p.values) for p in pts]
                                  + [problem.base], problem.scenario)

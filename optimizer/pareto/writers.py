@@ -16,12 +16,12 @@ from qcar.models.metrics import METRIC_COLUMNS
 from qcar.models.parameters import UNITS
 from qcar.models.vehicle import ALL_TUNABLE
 
-from .. import plots
-from ..driver import TOLERANCE
-from ..methods import ipopt_options
-from ..objectives import CONSTRAINTS, OBJECTIVES
-from ..output import OutputDir, write_json, write_text
-from ..writers import fmt, simulator_text
+from ..formulation.objectives import CONSTRAINTS, OBJECTIVES
+from ..optimization.driver import TOLERANCE
+from ..outputs import plots
+from ..outputs.output import OutputDir, write_json, write_text
+from ..outputs.writers import fmt, simulator_text
+from ..solvers.methods import ipopt_options
 from .front import DOMINANCE_RTOL, Front, front_status
 
 #: Metric columns that lead the CSV (as issue 5 names them), then the rest.
@@ -264,7 +264,7 @@ def write(front: Front, out, versions: dict[str, str] | None = None,
     JSON documents ``extra``, name -> document) into ``out`` and commit it; ``out``
     is an open :class:`optimizer.output.OutputDir` (checked and locked before the
     solves) or a folder path."""
-    from .. import runreport
+    from ..outputs import runreport
 
     if not isinstance(out, OutputDir):
         with OutputDir(out) as od:
@@ -287,7 +287,7 @@ def progress_bar(total: int, desc: str, quiet: bool):
     """
     from tqdm import tqdm
 
-    from ..progress import on_terminal
+    from ..execution.progress import on_terminal
 
     bar = tqdm(total=total, desc=desc, unit="solve", file=sys.stderr, disable=not on_terminal(quiet),
                dynamic_ncols=True, smoothing=0.1)

@@ -20,10 +20,10 @@ from qcar.models.road import RoadError
 from qcar.models.scenario import Scenario, ScenarioError
 from qcar.models.vehicle import DEFAULT_MODEL, MODELS
 
-from ..errors import INPUT_ERRORS, UsageError
-from ..errors import suggest as _suggest
+from ..formulation.errors import INPUT_ERRORS, UsageError
+from ..formulation.errors import suggest as _suggest
+from ..formulation.spec import SCENARIO_FIELDS, ProblemSpec, describe, read_toml, to_float
 from ..pareto.settings import DEFAULT_POINTS, check_settings
-from ..spec import SCENARIO_FIELDS, ProblemSpec, describe, read_toml, to_float
 
 #: Study kinds run by this version.
 KINDS = ("variation", "grid", "sample", "optimize", "pareto")

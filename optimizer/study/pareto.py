@@ -4,13 +4,13 @@ from __future__ import annotations
 import time
 from typing import Any
 
-from ..collocation import Grid
-from ..output import versions
+from ..formulation.problem import resolve
+from ..formulation.spec import ProblemSpec
+from ..outputs.output import versions
 from ..pareto.methods import compute_front
 from ..pareto.sweep import default_jobs
 from ..pareto.writers import progress_bar, summary_lines, write
-from ..problem import resolve
-from ..spec import ProblemSpec
+from ..solvers.collocation import Grid
 
 
 def run_study(study, out, quiet: bool = False, jobs: int | None = None,

@@ -8,7 +8,7 @@ from typing import Any
 from qcar.models.metrics import METRIC_UNITS
 from qcar.models.parameters import DESCRIPTIONS, UNITS
 
-from ..objectives import OBJECTIVES
+from ..formulation.objectives import OBJECTIVES
 from . import paper
 from .config import SCENARIO_UNITS, Study
 from .runner import fmt
@@ -97,8 +97,8 @@ def _nominal_and_paper(ax, study: Study, field: str, metric: str) -> None:
 
 def write_plots(study: Study, rows: list[dict[str, str]], out: Path) -> list[str]:
     """One PNG per varied field, a panel per key metric; returns the file names."""
-    from .. import plots
-    from ..output import write_atomic
+    from ..outputs import plots
+    from ..outputs.output import write_atomic
 
     names = []
     metrics = plot_metrics(study)
@@ -164,7 +164,7 @@ def _statistic_note(study: Study) -> str:
 
 
 def _save(fig, path: Path) -> None:
-    from .. import plots
+    from ..outputs import plots
 
     # fixed margins instead of tight_layout (which costs ~0.5 s per many-panel figure)
     plots.save(fig, path, tight=False, dpi=100)
@@ -206,7 +206,7 @@ def variation_tables(study: Study, rows: list[dict[str, str]]) -> dict[str, list
 
 def write_tables(tables: dict[str, list[dict[str, Any]]], out: Path) -> list[str]:
     """``table_<field>.csv`` per varied field (atomic)."""
-    from ..output import write_text
+    from ..outputs.output import write_text
     from .runner import CaseFile
 
     names = []

@@ -7,8 +7,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ..errors import UsageError
-from ..executor import Executor
+from ..execution.executor import Executor
+from ..formulation.errors import UsageError
 from . import report
 from .config import Study
 from .runner import CaseFile, columns, finalise, run_cases
@@ -27,7 +27,7 @@ def source_record(study: Study) -> dict[str, Any]:
 
 def _recorded(study: Study, executor: Executor | None, counts: dict | None, status: str,
               extra: dict | None = None) -> dict[str, Any]:
-    from ..output import versions
+    from ..outputs.output import versions
 
     doc: dict[str, Any] = {"study": study.resolved(), "file": str(study.path),
                            **source_record(study), "status": status, "notes": report.notes(study)}
@@ -138,7 +138,7 @@ def run_study(study: Study, out: str | Path | None = None, jobs: int | None = No
     until the new one is complete and is then replaced whole. A pareto study
     is written at the end, in one commit.
     """
-    from ..output import OutputDir, check_out
+    from ..outputs.output import OutputDir, check_out
 
     target = check_out(out if out is not None else Path("results") / study.name, overwrite=True)
     if study.kind == "pareto":  # one NLP, two warm-started chains: see optimizer/pareto.py
@@ -167,7 +167,7 @@ def run_study(study: Study, out: str | Path | None = None, jobs: int | None = No
 def _run_cases_into(study: Study, folder, jobs, scheduler, resume: bool, quiet: bool) -> dict[str, Any]:
     import signal
 
-    from ..output import follow_umask, write_json
+    from ..outputs.output import follow_umask, write_json
 
     work, target = folder.path(""), folder.target
     executor = Executor(jobs, scheduler)  # connects to Dask before anything is written
@@ -210,7 +210,7 @@ def _finish(study: Study, work: Path, executor: Executor,
     were resumed or run now (``counts["resumed"]``, ``counts["run"]``) is printed, not
     recorded, so that a resumed study's files are the bytes of an uninterrupted run.
     """
-    from .. import runreport
+    from ..outputs import runreport
 
     rows = finalise(study, work)
     counts["rows"] = len(rows)

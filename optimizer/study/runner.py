@@ -26,10 +26,10 @@ from typing import Any
 import numpy as np
 from qcar.models.metrics import METRIC_COLUMNS, STATIONARY_COLUMNS, metric_rows
 
-from ..errors import UsageError
-from ..executor import Executor
-from ..process import check_interrupt
-from ..writers import fmt
+from ..execution.executor import Executor
+from ..execution.process import check_interrupt
+from ..formulation.errors import UsageError
+from ..outputs.writers import fmt
 from .config import SCENARIO_FIELDS, Study
 
 __all__ = ["METRIC_COLUMNS", "STATIONARY_COLUMNS", "Executor", "fmt", "metric_rows"]
@@ -147,10 +147,10 @@ def _optimize_case(model, params: dict, scenario, opt: dict) -> dict[str, Any]:
     verification's own simulation of the optimum (nothing is simulated again)."""
     from qcar.models.metrics import simulation_metrics
 
-    from ..driver import optimize
-    from ..problem import resolve
-    from ..spec import ProblemSpec
-    from ..writers import optimum_document
+    from ..formulation.problem import resolve
+    from ..formulation.spec import ProblemSpec
+    from ..optimization.driver import optimize
+    from ..outputs.writers import optimum_document
 
     try:
         spec = ProblemSpec(model=model.name, parameters=dict(params), scenario=scenario,
@@ -234,7 +234,7 @@ class CaseFile:
 
     def start(self, rows: dict[int, list[str]]) -> None:
         """(Re)write the file atomically with the header and ``rows``."""
-        from ..output import write_text
+        from ..outputs.output import write_text
 
         write_text(self.path, self.text([self.header] + [rows[k] for k in sorted(rows)]))
 
@@ -251,7 +251,7 @@ def run_cases(study: Study, out: Path, executor: Executor, resume: bool = False,
     """Run the study's missing cases into ``out/cases.csv``; returns counts."""
     from tqdm import tqdm
 
-    from ..progress import on_terminal
+    from ..execution.progress import on_terminal
 
     header = columns(study)
     cf = CaseFile(out / "cases.csv", header)

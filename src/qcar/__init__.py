@@ -32,7 +32,7 @@ _API = {
     "simulate": "qcar.optimizer.api", "optimize": "qcar.optimizer.api", "pareto": "qcar.optimizer.api",
     "run_study": "qcar.optimizer.api", "Simulation": "qcar.optimizer.api",
     "OptimizationResult": "qcar.optimizer.api", "Front": "qcar.optimizer.api",
-    "StudyResult": "qcar.optimizer.api", "ProblemSpec": "qcar.optimizer.spec",
+    "StudyResult": "qcar.optimizer.api", "ProblemSpec": "qcar.optimizer.formulation.spec",
     "Scenario": "qcar.models.scenario", "MODELS": "qcar.models.vehicle",
     # every input error is a UsageError (the CLI's exit status 2); the models' own are its subclasses
     "UsageError": "qcar.models.errors", "ParameterError": "qcar.models.errors",

@@ -12,11 +12,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from qcar.models.parameters import UNITS
 
-from .backoff import margins
-from .objectives import CONSTRAINTS, OBJECTIVES
+from ..formulation.objectives import CONSTRAINTS, OBJECTIVES
+from ..solvers.backoff import margins
 
 if TYPE_CHECKING:
-    from .driver import OptimizationResult
+    from ..optimization.driver import OptimizationResult
 
 #: Float format of every CSV cell: 10 significant digits.
 FLOAT_FORMAT = "%.10g"
@@ -104,10 +104,10 @@ def optimum_document(res: OptimizationResult, versions: dict[str, str] | None = 
         if key in res.extra:
             solver[key] = res.extra[key]
     if res.method in ("collocation", "lyapunov"):
-        from .methods import ipopt_options  # deferred: only NLP results need CasADi
+        from ..solvers.methods import ipopt_options  # deferred: only NLP results need CasADi
 
         solver["ipopt_options"] = ipopt_options(res.method)
-    from .bounds import parameters_at_bound
+    from ..formulation.bounds import parameters_at_bound
 
     at_bound = parameters_at_bound(res.values, prob.bounds)
     verification = {"objective_resimulated": res.objective_resim,
@@ -145,7 +145,7 @@ def optimum_document(res: OptimizationResult, versions: dict[str, str] | None = 
         # what the infeasibility search found: the tightest value of a limit out of reach
         doc["infeasibility"] = res.extra["infeasibility"]
     if "cases" in res.extra:
-        from .multicase import add_cases
+        from ..optimization.multicase import add_cases
 
         add_cases(doc, res)
     if not res.ok:
@@ -258,7 +258,8 @@ def write_optimize_files(out, res: OptimizationResult, doc: dict[str, Any]) -> N
     already ran: nothing is simulated again. With load cases they show the
     worst case (``res.problem``).
     """
-    from . import designfile, runreport
+    from ..formulation import designfile
+    from . import runreport
     from .output import write_json, write_text
 
     shown = res.problem

@@ -14,8 +14,8 @@ from __future__ import annotations
 import time
 from typing import Any
 
-from .errors import UsageError
-from .scenarios import aggregate_values
+from ..formulation.errors import UsageError
+from ..formulation.scenarios import aggregate_values
 
 
 def _flat(problem, per_case: list[dict[str, float]]) -> dict[str, float]:
@@ -33,7 +33,7 @@ def optimize_cases(problem, method: str, tolerance: float, classify, result_type
     single-scenario problem and whose ``extra["cases"]`` holds every case's
     nominal, solver and verified values.
     """
-    from .objectives import objective_value
+    from ..formulation.objectives import objective_value
 
     t0 = time.perf_counter()
     cases = problem.cases
@@ -42,10 +42,10 @@ def optimize_cases(problem, method: str, tolerance: float, classify, result_type
     if method not in ("collocation", "lyapunov"):
         raise UsageError(f"--method {method} takes one scenario; load cases are solved by one "
                          "collocation NLP (record) or one Lyapunov NLP (stationary)")
-    from .statistic import simulation_check, stationary_road
+    from ..formulation.statistic import simulation_check, stationary_road
 
     if problem.statistic == "stationary":
-        from .lyapunov import Case, LyapunovNLP
+        from ..solvers.lyapunov import Case, LyapunovNLP
 
         nlp = LyapunovNLP(problem, [Case(lc.name, dict(lc.problem.base),
                                          stationary_road(lc.problem.scenario).road_class,
@@ -54,7 +54,7 @@ def optimize_cases(problem, method: str, tolerance: float, classify, result_type
         sol = nlp.solve(problem.limits)
         method = "lyapunov"
     else:
-        from .multirecord import RecordCases
+        from ..solvers.multirecord import RecordCases
 
         nlp = RecordCases(problem, grid)
         sol = nlp.solve()

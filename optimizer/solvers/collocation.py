@@ -32,9 +32,9 @@ from qcar.models import weighting
 from qcar.models.simulate import propagate, simulate
 from qcar.models.vehicle import StateSpace
 
-from .objectives import CONSTRAINTS, OBJECTIVES, objective_value
-from .problem import DesignProblem
-from .process import check_interrupt, deferred
+from ..execution.process import check_interrupt, deferred
+from ..formulation.objectives import CONSTRAINTS, OBJECTIVES, objective_value
+from ..formulation.problem import DesignProblem
 from .solution import Solution, converged
 from .start_state import MAX_RECENTRES, RADIUS, StartModel
 
@@ -137,7 +137,7 @@ def grid_intervals(duration_s: float, grid: Grid) -> tuple[float, int]:
         exceed :data:`MAX_POINTS` collocation points (checked before anything
         is allocated).
     """
-    from .errors import UsageError
+    from ..formulation.errors import UsageError
 
     h = 1.0 / grid.intervals_per_s
     k = int(round(duration_s / h))
@@ -400,7 +400,7 @@ class Transcription:
         self.nlp_constraints = int(g.numel())
         self._nlp = {"x": w, "f": obj, "g": g, "p": ca.vertcat(par, pstart)}
         self._callback_opts: dict = {}
-        from .progress import ipopt_callback
+        from ..execution.progress import ipopt_callback
 
         # always there, progress or not: it is where a Ctrl-C stops IPOPT (process.deferred).
         # Kept on self: CasADi holds only a reference to the callback object; every

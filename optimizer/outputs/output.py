@@ -12,7 +12,7 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
-from . import __version__
+from .. import __version__
 
 #: Distributions whose versions every result records (JSON key = import name).
 _DISTRIBUTIONS = ("numpy", "scipy", "pandas", "casadi", "matplotlib")
@@ -139,7 +139,7 @@ def follow_umask(path: Path, directory: bool = False) -> None:
 
 
 def _usage(msg: str):
-    from .errors import UsageError
+    from ..formulation.errors import UsageError
 
     return UsageError(msg)
 
@@ -544,8 +544,8 @@ class OutputDir:
         """
         import signal
 
-        from .errors import SolverFailure
-        from .process import check_interrupt, committed
+        from ..execution.process import check_interrupt, committed
+        from ..formulation.errors import SolverFailure
 
         check_interrupt()  # an interrupted run commits nothing
         old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})

@@ -14,9 +14,9 @@ from typing import Any
 
 import numpy as np
 
+from ..formulation.objectives import CONSTRAINTS, OBJECTIVES
+from ..formulation.problem import DesignProblem
 from . import lockstep
-from .objectives import CONSTRAINTS, OBJECTIVES
-from .problem import DesignProblem
 from .solution import Solution, converged, descended, no_descent
 
 #: Restarts of SLSQP from a point it returned with a re-checked exit mode (8), at most.

@@ -37,10 +37,10 @@ from qcar.models import weighting
 from qcar.models.stationary import velocity_intensity
 from scipy.linalg import solve_continuous_lyapunov
 
-from . import statistic
+from ..execution.process import deferred
+from ..formulation import statistic
+from ..formulation.objectives import CONSTRAINTS, OBJECTIVES
 from .collocation import Solution, Transcription
-from .objectives import CONSTRAINTS, OBJECTIVES
-from .process import deferred
 from .solution import converged
 
 IPOPT_OPTIONS = {

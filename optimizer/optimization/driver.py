@@ -27,15 +27,15 @@ import numpy as np
 from qcar.models.simulate import Simulation
 from qcar.models.validity import LIFT_OFF
 
-from . import globalsearch
-from .backoff import margins, over, solve_with_backoff
-from .collocation import Grid, grid_intervals
-from .errors import UsageError
-from .methods import make_method
-from .objectives import CONSTRAINTS, applies, measure_simulation
-from .problem import MEASURES, DesignProblem
-from .solution import Solution
-from .spec import global_plan
+from ..formulation.errors import UsageError
+from ..formulation.objectives import CONSTRAINTS, applies, measure_simulation
+from ..formulation.problem import MEASURES, DesignProblem
+from ..formulation.spec import global_plan
+from ..solvers import globalsearch
+from ..solvers.backoff import margins, over, solve_with_backoff
+from ..solvers.collocation import Grid, grid_intervals
+from ..solvers.methods import make_method
+from ..solvers.solution import Solution
 
 #: Relative excess over a limit accepted on exact re-simulation. The peak limits
 #: are razor-sharp (0.12 % of slack in the tyre-load limit moved the default
@@ -280,7 +280,7 @@ def infeasibility_search(problem: DesignProblem, cloud: globalsearch.Cloud,
         (with ``searched``, every limit's, when there are several), and the
         design it came from as a candidate, measured exactly.
     """
-    from . import frontseed, lockstep
+    from ..solvers import frontseed, lockstep
 
     limits = problem.limits
     names = problem.design
@@ -533,7 +533,7 @@ def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | N
         msg = ("the start design is the best verified candidate: it meets every limit on exact "
                "re-simulation, and no solve from it found a better verified design" + lost)
     if problem.statistic == "stationary":
-        from .statistic import simulation_check
+        from ..formulation.statistic import simulation_check
 
         check = simulation_check(problem.model, [problem.base, problem.params_for(sol.values)],
                                  problem.scenario)

@@ -341,7 +341,7 @@ def _at_bound_blocks(doc: Mapping[str, Any], params: Mapping[str, float] | None)
     bounds = doc.get("bounds") or {}
     at = doc.get("parameters_at_bound")
     if at is None:
-        from .bounds import parameters_at_bound
+        from ..formulation.bounds import parameters_at_bound
 
         at = parameters_at_bound(params or {}, {n: tuple(b) for n, b in bounds.items()})
     if at:
@@ -510,8 +510,8 @@ def _study_load_cases(doc: Mapping[str, Any], out) -> list[Block]:
     with open(path, newline="") as f:
         rows = list(csv.DictReader(f))
     limits = opt.get("limits") or {}
-    from .objectives import CONSTRAINTS, OBJECTIVES
-    from .scenarios import case_name
+    from ..formulation.objectives import CONSTRAINTS, OBJECTIVES
+    from ..formulation.scenarios import case_name
 
     unit = getattr(OBJECTIVES.get(str(opt.get("objective"))), "unit", "")
     blocks = [heading("Load cases"),

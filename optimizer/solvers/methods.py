@@ -23,10 +23,10 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from ..execution.process import check_interrupt, deferred
+from ..formulation.errors import SolverFailure, UsageError
+from ..formulation.problem import DesignProblem
 from .collocation import IPOPT_OPTIONS, Grid, Transcription
-from .errors import SolverFailure, UsageError
-from .problem import DesignProblem
-from .process import check_interrupt, deferred
 from .shooting import Shooting as _SLSQP
 from .solution import Solution, converged
 

@@ -13,7 +13,7 @@ from collections.abc import Iterable, Mapping
 from dataclasses import replace
 from typing import Any
 
-from .objectives import measure_simulation, objective_value
+from ..formulation.objectives import measure_simulation, objective_value
 
 #: Unseen seeds of ``qcar optimize`` by default (``--validate K``, 0 = off).
 DEFAULT_SEEDS = 10
@@ -25,7 +25,7 @@ MAX_SEEDS = 1000
 
 def check_count(value: Any) -> int:
     """``--validate K``: a whole number ``0..MAX_SEEDS``, else a one-line :class:`UsageError`."""
-    from .errors import UsageError
+    from ..formulation.errors import UsageError
 
     if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= MAX_SEEDS:
         raise UsageError(f"--validate must be a whole number 0..{MAX_SEEDS}, got {value!r}")

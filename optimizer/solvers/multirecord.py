@@ -15,8 +15,8 @@ import time
 import casadi as ca
 import numpy as np
 
+from ..execution.process import deferred
 from .collocation import IPOPT_OPTIONS, Solution, Transcription
-from .process import deferred
 from .solution import converged
 
 

@@ -34,12 +34,12 @@ from typing import Any
 
 import numpy as np
 
+from ..formulation.problem import DesignProblem
+from ..formulation.spec import MAX_STARTS  # noqa: F401  (the cap on starts, checked by spec.global_plan)
 from . import lockstep
 from .backoff import margins
-from .problem import DesignProblem
 from .shooting import Shooting, ShootingSolution
 from .sobol import scrambled_sobol
-from .spec import MAX_STARTS  # noqa: F401  (the cap on starts, checked by spec.global_plan)
 
 #: Local (SLSQP) solves of the default global phase, the nominal start included.
 DEFAULT_STARTS = 2

@@ -37,10 +37,10 @@ from functools import partial
 
 import numpy as np
 
+from ..formulation.problem import DesignProblem
 from . import lockstep
 from .backoff import margins, over
 from .globalsearch import Candidate, Cloud, best_first, local_solve
-from .problem import DesignProblem
 from .shooting import Shooting, slsqp
 
 #: Designs of the global phase's screen when it seeds a front (one batch, ~0.5 s).

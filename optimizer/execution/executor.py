@@ -15,7 +15,7 @@ from collections.abc import Callable, Sequence
 from functools import partial
 from typing import Any
 
-from .errors import UsageError
+from ..formulation.errors import UsageError
 from .process import check_interrupt, worker_init
 
 #: Where :func:`report` sends a label: a queue shared with forked workers, or the
