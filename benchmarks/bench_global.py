@@ -58,7 +58,7 @@ DOMINATE = 1e-3     # "dominates by more than 0.1 %"
 
 def evaluator(problem):
     """Batched exact evaluation: designs (N, 4) -> a_w, susp_defl, seat_defl, tire_load (N each)."""
-    from qcar.models.simulate import simulate
+    from qcar.models.linear import simulate
     from qcar.optimizer.objectives import measure_simulation
 
     names = ("wrms", "susp_defl", "seat_defl", "tire_load")

@@ -32,7 +32,7 @@ from common import machine_line, objective_of, run_user_script, timed, timed_cpu
 
 IMPORTS = ("import qcar.optimizer.cli, qcar.optimizer.commands.optimize, qcar.optimizer.driver, "
            "qcar.optimizer.collocation, "
-           "qcar.optimizer.shooting, qcar.models.simulate, casadi, scipy.optimize, pandas, matplotlib.pyplot")
+           "qcar.optimizer.shooting, qcar.models.linear, casadi, scipy.optimize, pandas, matplotlib.pyplot")
 
 
 

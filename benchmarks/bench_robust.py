@@ -36,7 +36,7 @@ from pathlib import Path
 from common import machine_line, timed
 
 IMPORTS = ("import qcar.optimizer.cli, qcar.optimizer.commands.optimize, qcar.optimizer.driver, "
-           "qcar.optimizer.lyapunov, qcar.models.simulate, casadi, matplotlib.pyplot")
+           "qcar.optimizer.lyapunov, qcar.models.linear, casadi, matplotlib.pyplot")
 
 NINE = [{"speed_kmh": v, "parameters": {"mp": m}} for m in (55, 80, 110) for v in (30, 50, 80)]
 

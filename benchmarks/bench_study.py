@@ -55,8 +55,8 @@ def run_study(n: int, workdir: Path) -> float:
 def naive(n: int) -> float:
     """Seconds for ``n`` designs, one ``scipy.signal.lsim`` call each."""
     from qcar.models import SEAT3, Scenario, weighting
+    from qcar.models.linear import Simulation
     from qcar.models.metrics import METRIC_SIGNALS, batch_metrics
-    from qcar.models.simulate import Simulation
     from scipy import signal
 
     sc = Scenario()

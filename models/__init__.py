@@ -9,12 +9,10 @@ simulator and its numerical libraries, so that ``qcar --help`` starts fast.
 from __future__ import annotations
 
 import importlib
-import sys
-import types
 from typing import Any
 
 _EXPORTS = {
-    "Scenario": "scenario", "Simulation": "simulate", "simulate": "simulate",
+    "Scenario": "scenario", "Simulation": "linear", "simulate": "linear",
     "stationary_rms": "stationary", "MODELS": "vehicle", "QC2": "vehicle", "SEAT3": "vehicle",
     "VehicleModel": "vehicle", "get_model": "vehicle",
 }
@@ -36,25 +34,3 @@ def __getattr__(name: str) -> Any:
 def __dir__() -> list[str]:
     return sorted(set(globals()) | set(__all__))
 
-
-class _Package(types.ModuleType):
-    """This package's module type: ``simulate`` is always the function.
-
-    The submodule ``qcar.models.simulate`` shares the function's name, and the
-    import system binds a loaded submodule as an attribute of its package.
-    Eager imports rebound the name to the function afterwards; lazily, this
-    property does: it ignores the import system's binding of the module.
-    """
-
-    @property
-    def simulate(self):
-        """:func:`qcar.models.simulate.simulate`."""
-        return self.__dict__.get("_simulate") or importlib.import_module(f"{__name__}.simulate").simulate
-
-    @simulate.setter
-    def simulate(self, value) -> None:
-        if not isinstance(value, types.ModuleType):  # a deliberate override (e.g. a test's patch)
-            self.__dict__["_simulate"] = value
-
-
-sys.modules[__name__].__class__ = _Package

@@ -14,9 +14,9 @@ from typing import Any
 import numpy as np
 
 from . import comfort
+from .linear import Simulation, simulate
 from .road import ISO8608Road
 from .scenario import Scenario
-from .simulate import Simulation, simulate
 from .stationary import stationary_rms
 from .vehicle import VehicleModel
 

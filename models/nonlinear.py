@@ -42,10 +42,10 @@ from typing import Any
 import numpy as np
 
 from . import weighting
+from .linear import Simulation
+from .linear import simulate as _linear_simulate
 from .parameters import NONLINEAR_UNITS, validate_nonlinear
 from .scenario import Scenario
-from .simulate import Simulation
-from .simulate import simulate as _linear_simulate
 from .vehicle import NONLINEAR_OUTPUTS, OUTPUTS, VehicleModel, arm_kinematics
 
 #: Names of the nonlinear elements' parameters (see :data:`models.parameters.NONLINEAR_UNITS`).

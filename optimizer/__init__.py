@@ -6,7 +6,8 @@ The modules sit in folders, one per layer (see ``tests/test_architecture.py``):
 
 Their former flat paths keep working: ``import qcar.optimizer.driver`` (or ``from
 qcar.optimizer import driver``) gives the module ``qcar.optimizer.optimization.driver``
-itself, the same object under both names, so that patching either patches the one module.
+itself, the same object under both names, so that patching either patches the one module
+(and ``qcar.optimizer.study.runner`` is ``qcar.optimizer.study.cases``).
 """
 from __future__ import annotations
 
@@ -33,6 +34,7 @@ MOVED = {
     }.items()
     for old in olds
 }
+MOVED[f"{__name__}.study.runner"] = f"{__name__}.study.cases"
 
 
 class _MovedFinder(MetaPathFinder, Loader):

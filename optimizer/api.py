@@ -34,9 +34,9 @@ from pathlib import Path
 from typing import Any
 
 from qcar.models import validity
+from qcar.models.linear import Simulation as _Simulation
+from qcar.models.linear import simulate as _simulate
 from qcar.models.scenario import Scenario
-from qcar.models.simulate import Simulation as _Simulation
-from qcar.models.simulate import simulate as _simulate
 from qcar.models.vehicle import DEFAULT_MODEL
 
 from .commands.optimize import findings as optimize_findings

@@ -59,9 +59,9 @@ GRAPH = {name: _imports(name, path) for name, path in MODULES.items()}
 
 def test_the_module_list_covers_the_package():
     # guards the two tests below against silently checking nothing
-    must = {"qcar", "qcar.models.vehicle", "qcar.optimizer.cli", "qcar.optimizer.study.runner"}
+    must = {"qcar", "qcar.models.vehicle", "qcar.optimizer.cli", "qcar.optimizer.study.cases"}
     assert must <= set(MODULES)
-    assert "qcar.models.simulate" in GRAPH["qcar.models.metrics"]
+    assert "qcar.models.linear" in GRAPH["qcar.models.metrics"]
 
 
 def test_every_module_imports_fresh_on_its_own():

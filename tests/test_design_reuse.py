@@ -12,8 +12,8 @@ except ModuleNotFoundError:  # Python 3.10
 import numpy as np
 import pytest
 from qcar.models import SEAT3
+from qcar.models.linear import simulate
 from qcar.models.scenario import Scenario
-from qcar.models.simulate import simulate
 from qcar.models.vehicle import OUTPUTS, QC2
 from qcar.optimizer import designfile
 from qcar.optimizer.cli import main

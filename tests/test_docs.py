@@ -48,7 +48,7 @@ def undocumented(mod):
 
 def test_the_walk_finds_the_modules():
     found = modules()
-    for name in ("qcar.models.weighting", "qcar.models.simulate", "qcar.optimizer.cli",
+    for name in ("qcar.models.weighting", "qcar.models.linear", "qcar.optimizer.cli",
                  "qcar.optimizer.commands.simulate"):
         assert name in found
 

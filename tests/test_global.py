@@ -76,7 +76,7 @@ def two_basins():
 
     prob = build_problem(**TWO_BASINS)
     # brute force: 1,601 designs over the bounds in one batch of the exact simulator
-    from qcar.models.simulate import simulate
+    from qcar.models.linear import simulate
     from qcar.optimizer.objectives import measure_simulation
 
     k2 = np.linspace(10800.0, 21600.0, 1601)

@@ -10,8 +10,8 @@ import json
 
 import numpy as np
 import pytest
+from qcar.models.linear import simulate
 from qcar.models.scenario import Scenario
-from qcar.models.simulate import simulate
 from qcar.models.vehicle import MODELS
 
 SHORT = ("--duration", "1", "--lead-in", "0.5", "--validate", "0", "--quiet")

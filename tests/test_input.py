@@ -27,7 +27,7 @@ def no_work(monkeypatch):
     import qcar.optimizer.study.pareto as pareto_study
     from qcar.optimizer.study import run as run_mod
 
-    sim_mod = importlib.import_module("qcar.models.simulate")  # the package names a function so
+    sim_mod = importlib.import_module("qcar.models.linear")  # the package names a function so
 
     def reached(*a, **k):
         raise Reached

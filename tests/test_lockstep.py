@@ -5,8 +5,8 @@ import dataclasses
 
 import numpy as np
 import pytest
+from qcar.models.linear import simulate
 from qcar.models.scenario import Scenario
-from qcar.models.simulate import simulate
 from qcar.models.vehicle import SEAT3
 from qcar.optimizer import lockstep
 from qcar.optimizer.globalsearch import local_solve

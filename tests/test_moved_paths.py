@@ -14,7 +14,8 @@ def test_a_former_path_is_the_moved_module(old):
     new = importlib.import_module(MOVED[old])
     assert importlib.import_module(old) is new
     assert sys.modules[old] is new
-    assert getattr(qcar.optimizer, old.rpartition(".")[2]) is new
+    parent, _, leaf = old.rpartition(".")
+    assert getattr(importlib.import_module(parent), leaf) is new
     # the module keeps its own name and spec (pickling and reloads see the new path)
     assert new.__name__ == MOVED[old] and new.__spec__.name == MOVED[old]
 
@@ -47,3 +48,16 @@ def test_an_unknown_name_is_still_an_error():
         importlib.import_module("qcar.optimizer.no_such_module")
     with pytest.raises(AttributeError):
         qcar.optimizer.no_such_module  # noqa: B018
+
+
+def test_models_simulate_is_the_function_only():
+    """The exact LTI simulator module is ``qcar.models.linear``; ``qcar.models.simulate`` is its
+    function, whatever was imported before (no module of that name shadows it)."""
+    import qcar.models
+    import qcar.models.linear as linear
+
+    assert qcar.models.simulate is linear.simulate and callable(qcar.models.simulate)
+    assert qcar.models.Simulation is linear.Simulation
+    with pytest.raises(ModuleNotFoundError):
+        importlib.import_module("qcar.models.simulate")
+    assert qcar.models.simulate is linear.simulate

@@ -12,8 +12,8 @@ import math
 import numpy as np
 import pytest
 from qcar.models import weighting
+from qcar.models.linear import simulate
 from qcar.models.scenario import Scenario
-from qcar.models.simulate import simulate
 from qcar.optimizer.collocation import Grid, Transcription, radau_coefficients
 from qcar.optimizer.problem import build_problem
 from scipy.interpolate import CubicSpline

@@ -51,7 +51,7 @@ def test_files_and_csv_columns_as_contracted(front):
     header = (out / "pareto.csv").read_text().splitlines()[0].split(",")
     assert header[:len(HEAD)] == HEAD
     assert header[-len(TAIL):] == TAIL
-    from qcar.optimizer.study.runner import METRIC_COLUMNS
+    from qcar.optimizer.study.cases import METRIC_COLUMNS
 
     middle = header[len(HEAD):-len(TAIL)]
     assert set(METRIC_COLUMNS) <= set(middle) | set(HEAD)  # every re-simulated metric

@@ -8,8 +8,8 @@ import json
 import numpy as np
 import pytest
 
-# the module: the name qcar.models.simulate is also the function
-sim_mod = importlib.import_module("qcar.models.simulate")
+# the exact LTI simulator module (qcar.models.simulate is the function)
+sim_mod = importlib.import_module("qcar.models.linear")
 
 SHORT = ["--duration", "0.5", "--lead-in", "0.2", "--grid-rate", "50"]
 
@@ -130,8 +130,8 @@ def test_one_executor_maps_in_order_and_relays_progress(jobs):
 
 def test_studies_and_sweeps_use_the_one_executor():
     import qcar.optimizer.pareto.sweep as sweep
+    import qcar.optimizer.study.cases as runner
     import qcar.optimizer.study.run as run
-    import qcar.optimizer.study.runner as runner
     from qcar.optimizer.executor import Executor
 
     assert run.Executor is Executor and runner.Executor is Executor and sweep.Executor is Executor

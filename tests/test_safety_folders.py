@@ -25,7 +25,7 @@ def no_simulation(monkeypatch):
 
     from qcar.optimizer import driver
 
-    sim_mod = importlib.import_module("qcar.models.simulate")  # the module, not the lazy name
+    sim_mod = importlib.import_module("qcar.models.linear")  # the module, not the lazy name
 
     def forbidden(*a, **k):
         raise AssertionError("worked before checking --out")

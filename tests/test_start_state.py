@@ -7,7 +7,7 @@ simulator's own vehicle states at t = 0.
 import numpy as np
 import pytest
 from qcar.models import Scenario, weighting
-from qcar.models.simulate import simulate
+from qcar.models.linear import simulate
 from qcar.optimizer.problem import build_problem
 from qcar.optimizer.start_state import RADIUS, STEP, StartModel, lead_in_states
 from scipy.signal import lsim

@@ -35,8 +35,8 @@ W = (78 + 325 + 45) * 9.80665  # the nominal car's static wheel load (N), from i
 def test_lift_off_is_on_the_unloading_side(road, lo, hi, lifts):
     """The road pushes the wheel with W - f, f = kt (x3 - xr): f is computed here from the
     simulated wheel and road heights, W from the masses; the tyre leaves the road at f = +W."""
+    from qcar.models.linear import simulate
     from qcar.models.metrics import batch_metrics
-    from qcar.models.simulate import simulate
     from qcar.models.vehicle import MODELS
 
     model = MODELS["seat3"]
@@ -55,8 +55,8 @@ def test_lift_off_is_on_the_unloading_side(road, lo, hi, lifts):
 def test_lift_off_ratio_includes_the_tyre_damper():
     """With bt > 0 the tyre force is kt (x3 - xr) + bt (x3' - xr'); the road's slope
     from finite differences of the road samples, the wheel's velocity simulated."""
+    from qcar.models.linear import simulate
     from qcar.models.metrics import batch_metrics
-    from qcar.models.simulate import simulate
     from qcar.models.vehicle import MODELS
 
     model = MODELS["seat3"]
@@ -176,7 +176,7 @@ def test_study_cases_carry_a_warnings_column(tmp_path, cli):
 def _resimulated_ratios(doc):
     """(max f / W, max |f| / W) of optimum.json's design, simulated here with the
     tyre force from the wheel and road heights (bt = 0) and W from the masses."""
-    from qcar.models.simulate import simulate
+    from qcar.models.linear import simulate
     from qcar.models.vehicle import MODELS
 
     model = MODELS[doc["model"]]

@@ -168,7 +168,7 @@ def run(args: argparse.Namespace) -> int:
     import sys
 
     from qcar.models import validity
-    from qcar.models.simulate import simulate
+    from qcar.models.linear import simulate
 
     from ..formulation.options import model_and_params, rattle_from, scenario_from
     from ..outputs.output import OutputDir, default_out

@@ -13,9 +13,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any
 
+from qcar.models.linear import Simulation, simulate
 from qcar.models.road import Road
 from qcar.models.scenario import Scenario
-from qcar.models.simulate import Simulation, simulate
 from qcar.models.vehicle import DEFAULT_MODEL, VehicleModel
 
 from .objectives import (

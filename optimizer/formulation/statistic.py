@@ -183,7 +183,7 @@ def simulation_check(model: VehicleModel, designs: list[Mapping[str, float]], sc
         Lyapunov r.m.s. and their relative differences.
     """
     from qcar.models import comfort
-    from qcar.models.simulate import simulate
+    from qcar.models.linear import simulate
     from qcar.models.stationary import stationary_rms, velocity_intensity
 
     sc = check_scenario(scenario)

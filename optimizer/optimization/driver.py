@@ -24,7 +24,7 @@ from functools import partial
 from typing import Any
 
 import numpy as np
-from qcar.models.simulate import Simulation
+from qcar.models.linear import Simulation
 from qcar.models.validity import LIFT_OFF
 
 from ..formulation.errors import UsageError

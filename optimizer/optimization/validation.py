@@ -64,7 +64,7 @@ def validate(problem, values: Mapping[str, float], count: int,
         ``seeds_raising_a_constraint`` and ``warning`` (None, or a plain sentence).
     """
     import numpy as np
-    from qcar.models.simulate import simulate
+    from qcar.models.linear import simulate
 
     seeds = unseen_seeds([problem.scenario.seed], count)
     names = sorted({n for n, _ in problem.objective} | set(problem.limits))

@@ -9,8 +9,8 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+from qcar.models.linear import simulate
 from qcar.models.metrics import METRIC_SIGNALS, batch_metrics, metric_rows
-from qcar.models.simulate import simulate
 
 from ..execution.executor import Executor, report
 from ..formulation.objectives import CONSTRAINTS, OBJECTIVES, measure_simulation

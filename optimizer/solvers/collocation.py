@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 from qcar.models import weighting
-from qcar.models.simulate import propagate, simulate
+from qcar.models.linear import propagate, simulate
 from qcar.models.vehicle import StateSpace
 
 from ..execution.process import check_interrupt, deferred

@@ -166,7 +166,7 @@ def simulate(model, params: Mapping[str, Any], scenario, outputs: tuple[str, ...
              road_samples: np.ndarray | None = None):
     """:func:`models.simulate.simulate` of a batch, shared with the round when called
     from a solve that :func:`run` started (else simulated here, at once)."""
-    from qcar.models.simulate import simulate as direct
+    from qcar.models.linear import simulate as direct
 
     state = getattr(_LOCAL, "state", None)
     if state is None:
@@ -198,7 +198,7 @@ def run(solves: Sequence[Callable[[], T]], stats: Stats | None = None) -> list[T
     list
         Each solve's return value.
     """
-    from qcar.models.simulate import simulate as direct
+    from qcar.models.linear import simulate as direct
 
     if len(solves) <= 1:  # nothing to share a round with
         return [s() for s in solves]

@@ -57,7 +57,7 @@ def lead_in_states(problem, values: dict[str, np.ndarray]) -> np.ndarray:
         units of the seat acceleration), as in the collocation NLP.
     """
     from qcar.models import weighting
-    from qcar.models.simulate import propagate
+    from qcar.models.linear import propagate
     from qcar.models.vehicle import StateSpace
 
     model, sc = problem.model, problem.scenario

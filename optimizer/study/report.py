@@ -10,8 +10,8 @@ from qcar.models.parameters import DESCRIPTIONS, UNITS
 
 from ..formulation.objectives import OBJECTIVES
 from . import paper
+from .cases import fmt
 from .config import SCENARIO_UNITS, Study
-from .runner import fmt
 
 #: Metrics shown in the plots (one panel each).
 PLOT_METRICS = ("seat_wrms", "seat_acc_max", "seat_acc_rms", "seat_disp_max",
@@ -207,7 +207,7 @@ def variation_tables(study: Study, rows: list[dict[str, str]]) -> dict[str, list
 def write_tables(tables: dict[str, list[dict[str, Any]]], out: Path) -> list[str]:
     """``table_<field>.csv`` per varied field (atomic)."""
     from ..outputs.output import write_text
-    from .runner import CaseFile
+    from .cases import CaseFile
 
     names = []
     for name, rows in tables.items():

@@ -10,8 +10,8 @@ from typing import Any
 from ..execution.executor import Executor
 from ..formulation.errors import UsageError
 from . import report
+from .cases import CaseFile, columns, finalise, run_cases
 from .config import Study
-from .runner import CaseFile, columns, finalise, run_cases
 
 
 def source_record(study: Study) -> dict[str, Any]:
