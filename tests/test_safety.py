@@ -303,7 +303,7 @@ def test_the_sigint_handler_is_installed_before_the_heavy_imports():
         "import numpy\n")  # whenever numpy comes first: the handler is already there
     r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    assert r.stdout.split() == ["qcar.optimizer.process"]
+    assert r.stdout.split() == ["qcar.optimizer.execution.process"]
     # and a SIGINT before main() runs is "interrupted", exit 130, no traceback
     r = subprocess.run([sys.executable, "-c",
                         "import os, signal, qcar.optimizer.cli\n"
