@@ -231,3 +231,12 @@ def test_every_optimizer_module_sits_in_its_layers_folder():
     loose = [n for n, p in MODULES.items() if n.startswith("qcar.optimizer.") and n.count(".") == 2
              and p.name != "__init__.py" and n.rpartition(".")[2] not in ("api", "cli")]
     assert loose == []
+
+
+def test_the_writers_read_the_result_types_not_the_driver():
+    """The files of a result are written from its types (``optimization/result.py``), never
+    from the driver or the load-case solver that made it."""
+    assert "qcar.optimizer.optimization.result" in GRAPH["qcar.optimizer.outputs.writers"]
+    solving = {"qcar.optimizer.optimization.driver", "qcar.optimizer.optimization.multicase"}
+    assert GRAPH["qcar.optimizer.outputs.writers"] & solving == set()
+    assert GRAPH["qcar.optimizer.optimization.result"] & solving == set()

@@ -23,10 +23,10 @@ def test_a_former_path_is_the_moved_module(old):
 def test_every_import_form_of_a_former_path():
     import qcar.optimizer.driver
     from qcar.optimizer import driver
-    from qcar.optimizer.driver import OptimizationResult
+    from qcar.optimizer.driver import OptimizationRun
     from qcar.optimizer.optimization import driver as moved
     assert driver is moved is qcar.optimizer.driver
-    assert OptimizationResult is moved.OptimizationResult
+    assert OptimizationRun is moved.OptimizationRun
 
 
 def test_patching_the_former_path_patches_the_module(monkeypatch):

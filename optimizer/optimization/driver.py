@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from functools import partial
 from typing import Any
 
@@ -36,89 +36,9 @@ from ..solvers.backoff import margins, over, solve_with_backoff
 from ..solvers.collocation import Grid, grid_intervals
 from ..solvers.methods import make_method
 from ..solvers.solution import Solution
+from .result import TOLERANCE, OptimizationRun, VerifiedResult
 
-#: Relative excess over a limit accepted on exact re-simulation. The peak limits
-#: are razor-sharp (0.12 % of slack in the tyre-load limit moved the default
-#: optimum by 1.3 %), so only a strict tolerance gives an honest answer.
-TOLERANCE = 0.001
 INFEASIBLE_STATUSES = ("Infeasible_Problem_Detected", "Restoration_Failed", "Local_Infeasibility")
-
-
-@dataclass
-class VerifiedResult:
-    """A solution checked by the exact simulator, with the simulation it ran.
-
-    Attributes
-    ----------
-    problem : DesignProblem
-        The problem, with the limits the solution was held to.
-    solution : Solution
-        What the method returned.
-    status, message : str
-        ``optimal``, ``infeasible`` or ``failed`` and why (:func:`classify`).
-    resim : dict
-        Every objective and constraint measure of the design, re-simulated.
-    solver_values : dict
-        The same measures as the method saw them, where it has them.
-    objective_resim : float
-        The (weighted) objective, re-simulated.
-    active : dict
-        Per constraint, whether it binds (within 0.1 %).
-    simulation : Simulation
-        The design's exact simulation of the scenario's record, every output
-        signal: the files are written from it, nothing simulates the design
-        again (under the stationary statistic the verification's measures are
-        the numpy Lyapunov values; this record is for the files).
-    tolerance : float
-        The relative excess over a limit that was accepted.
-    """
-
-    problem: DesignProblem
-    solution: Solution
-    status: str
-    message: str
-    resim: dict[str, float]             # objective terms and constraints, exact simulator
-    solver_values: dict[str, float]     # the same as the method saw them
-    objective_resim: float
-    active: dict[str, bool]
-    simulation: Simulation = field(repr=False)
-    tolerance: float = TOLERANCE
-
-    @property
-    def ok(self) -> bool:
-        """True only for status ``optimal``."""
-        return self.status == "optimal"
-
-    @property
-    def values(self) -> dict[str, float]:
-        """The design parameters (SI)."""
-        return dict(self.solution.values)
-
-    @property
-    def objective_solver(self) -> float:
-        """The objective as the method saw it."""
-        return float(self.solution.objective)
-
-    @property
-    def iterations(self) -> int:
-        """Solver iterations."""
-        return int(self.solution.iterations)
-
-    @property
-    def solver_status(self) -> str:
-        """The solver's own status text."""
-        return self.solution.status
-
-
-@dataclass
-class OptimizationResult(VerifiedResult):
-    """A verified result and what ``optimum.json`` records of the method that found it."""
-
-    method: str = ""
-    wall_s: float = 0.0
-    build_s: float = 0.0
-    nlp_variables: int = 0
-    extra: dict[str, Any] = field(default_factory=dict)
 
 
 #: ``limit_source`` of the lift-off hard limit in ``optimum.json``.
@@ -366,7 +286,7 @@ RESULT_FROM = {"start": "start"}
 def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | None = None,
              tolerance: float = TOLERANCE, starts: int | None = None,
              global_phase: bool | None = None, validate: int = 0,
-             start: dict[str, float] | None = None, progress=None) -> OptimizationResult:
+             start: dict[str, float] | None = None, progress=None) -> OptimizationRun:
     """Solve ``problem`` and verify the optimum with the exact simulator.
 
     The status rule (README, Status): ``optimal`` when the solver's status is
@@ -411,7 +331,7 @@ def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | N
     if problem.cases:
         from .multicase import optimize_cases
 
-        return optimize_cases(problem, method, tolerance, classify, OptimizationResult, grid)
+        return optimize_cases(problem, method, tolerance, classify, OptimizationRun, grid)
     if problem.statistic == "stationary":
         # the stationary statistic has one method, the Lyapunov NLP
         if method not in ("collocation", "lyapunov"):
@@ -558,12 +478,12 @@ def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | N
                                               "there are no unseen seeds"}
     fields_ = {k: getattr(res, k) for k in VerifiedResult.__dataclass_fields__}
     fields_.update(status=status, message=msg)
-    return OptimizationResult(**fields_, method=method, wall_s=time.perf_counter() - t0,
+    return OptimizationRun(**fields_, method=method, wall_s=time.perf_counter() - t0,
                               build_s=m.build_s, nlp_variables=m.nlp_variables, extra=extra)
 
 
 def _infeasible(problem: DesignProblem, gs: globalsearch.GlobalSearch, method: str, tolerance: float,
-                extra: dict[str, Any], t0: float) -> OptimizationResult:
+                extra: dict[str, Any], t0: float) -> OptimizationRun:
     """The ``infeasible`` result of a global phase whose infeasibility search found the
     limits out of reach: the design of the tightest value found, verified exactly."""
     sol = gs.best.solution
@@ -572,7 +492,7 @@ def _infeasible(problem: DesignProblem, gs: globalsearch.GlobalSearch, method: s
     res = verify(problem, sol, tolerance)
     fields_ = {k: getattr(res, k) for k in VerifiedResult.__dataclass_fields__}
     fields_.update(status="infeasible", message=infeasibility_message(gs.infeasibility))
-    return OptimizationResult(**fields_, method=method, wall_s=time.perf_counter() - t0,
+    return OptimizationRun(**fields_, method=method, wall_s=time.perf_counter() - t0,
                               build_s=0.0, nlp_variables=0, extra=extra)
 
 

@@ -115,30 +115,3 @@ def optimize_cases(problem, method: str, tolerance: float, classify, result_type
         simulation=wp.simulate(sol.values), tolerance=tolerance, method=method,
         wall_s=time.perf_counter() - t0, build_s=nlp.build_s, nlp_variables=int(nlp.nlp_variables),
         extra=extra)
-
-
-def add_cases(doc: dict[str, Any], res) -> dict[str, Any]:
-    """Add the load cases to an ``optimum.json`` document: ``aggregate``,
-    ``worst_case`` and ``scenarios`` (every case's nominal and optimal values).
-
-    The top-level ``objective`` becomes the aggregate; ``constraints`` and
-    ``measures`` stay the worst case's.
-    """
-    agg = res.extra["aggregate"]
-    ok = doc["status"] == "optimal"
-    doc["objective"].update(aggregate=agg["how"], nominal=agg["nominal"],
-                            optimal=agg["optimal"] if ok else None,
-                            improvement_pct=(100.0 * (1.0 - agg["optimal"] / agg["nominal"])
-                                             if ok and agg["nominal"] else None))
-    if not ok and "last_iterate" in doc:
-        doc["last_iterate"]["objective"] = agg["optimal"]
-    cases = [dict(c) for c in res.extra["cases"]]
-    if not ok:  # nothing may look like an optimum
-        for c in cases:
-            c["objective"] = dict(c["objective"], optimal=None, improvement_pct=None)
-            c["constraints"] = [dict(k, optimal=None) for k in c["constraints"]]
-            c["measures"] = {"nominal": c["measures"]["nominal"]}
-    doc["aggregate"] = agg["how"]
-    doc["worst_case"] = res.extra["worst_case"]
-    doc["scenarios"] = cases
-    return doc

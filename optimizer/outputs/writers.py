@@ -16,7 +16,7 @@ from ..formulation.objectives import CONSTRAINTS, OBJECTIVES
 from ..solvers.backoff import margins
 
 if TYPE_CHECKING:
-    from ..optimization.driver import OptimizationResult
+    from ..optimization.result import OptimizationRun
 
 #: Float format of every CSV cell: 10 significant digits.
 FLOAT_FORMAT = "%.10g"
@@ -76,7 +76,7 @@ def simulator_text(dt: float) -> str:
             f"near-defective designs), dt = {dt:g} s")
 
 
-def optimum_document(res: OptimizationResult, versions: dict[str, str] | None = None) -> dict[str, Any]:
+def optimum_document(res: OptimizationRun, versions: dict[str, str] | None = None) -> dict[str, Any]:
     """The ``optimum.json`` document of a result."""
     prob = res.problem
     nominal_obj = prob.objective_value(prob.nominal)
@@ -145,8 +145,6 @@ def optimum_document(res: OptimizationResult, versions: dict[str, str] | None = 
         # what the infeasibility search found: the tightest value of a limit out of reach
         doc["infeasibility"] = res.extra["infeasibility"]
     if "cases" in res.extra:
-        from ..optimization.multicase import add_cases
-
         add_cases(doc, res)
     if not res.ok:
         # nothing may look like an optimum: the solver's last point is kept apart
@@ -164,7 +162,7 @@ def optimum_document(res: OptimizationResult, versions: dict[str, str] | None = 
     return doc
 
 
-def timings(res: OptimizationResult) -> dict[str, Any]:
+def timings(res: OptimizationRun) -> dict[str, Any]:
     """The ``timings.json`` document: wall times (s) of the run, the only
     figures that differ between two runs of the same inputs."""
     doc: dict[str, Any] = {"wall_s": res.wall_s, "build_s": res.build_s}
@@ -248,7 +246,7 @@ def write_comparison_plots(out, nominal, optimal, problem) -> None:
     figures.road_psd(out.path("road_psd.png"), problem.scenario, nominal.road)
 
 
-def write_optimize_files(out, res: OptimizationResult, doc: dict[str, Any]) -> None:
+def write_optimize_files(out, res: OptimizationRun, doc: dict[str, Any]) -> None:
     """Write a result into ``out``, an open :class:`optimizer.output.OutputDir` (the
     caller commits it): ``optimum.json``, ``timings.json``, ``nominal.csv`` and, for
     an optimum, ``design.toml``, ``optimal.csv`` and the comparison plots; then
@@ -276,3 +274,30 @@ def write_optimize_files(out, res: OptimizationResult, doc: dict[str, Any]) -> N
         write_comparison_plots(out, nominal, res.simulation, shown)
     runreport.write(out, f"qcar optimize: {shown.model.title}, minimise {shown.objective_spec}",
                     runreport.optimize_blocks(doc, out, FIGURES))
+
+
+def add_cases(doc: dict[str, Any], res) -> dict[str, Any]:
+    """Add the load cases to an ``optimum.json`` document: ``aggregate``,
+    ``worst_case`` and ``scenarios`` (every case's nominal and optimal values).
+
+    The top-level ``objective`` becomes the aggregate; ``constraints`` and
+    ``measures`` stay the worst case's.
+    """
+    agg = res.extra["aggregate"]
+    ok = doc["status"] == "optimal"
+    doc["objective"].update(aggregate=agg["how"], nominal=agg["nominal"],
+                            optimal=agg["optimal"] if ok else None,
+                            improvement_pct=(100.0 * (1.0 - agg["optimal"] / agg["nominal"])
+                                             if ok and agg["nominal"] else None))
+    if not ok and "last_iterate" in doc:
+        doc["last_iterate"]["objective"] = agg["optimal"]
+    cases = [dict(c) for c in res.extra["cases"]]
+    if not ok:  # nothing may look like an optimum
+        for c in cases:
+            c["objective"] = dict(c["objective"], optimal=None, improvement_pct=None)
+            c["constraints"] = [dict(k, optimal=None) for k in c["constraints"]]
+            c["measures"] = {"nominal": c["measures"]["nominal"]}
+    doc["aggregate"] = agg["how"]
+    doc["worst_case"] = res.extra["worst_case"]
+    doc["scenarios"] = cases
+    return doc
