@@ -9,7 +9,7 @@ Run: ``python benchmarks/bench_global.py [--evals 2000,5000,10000] [--seeds 1,2,
 * **NSGA-II** (pymoo, population 100, its default operators): two objectives,
   a_w and the peak suspension deflection, with the seat-deflection and tyre-load
   limits as constraints. Every generation is *one* batched
-  ``qcar.models.simulate.simulate`` of the whole population, scored with qcar's own
+  ``qcar.models.linear.simulate`` of the whole population, scored with qcar's own
   measures (``optimizer.objectives``): the evaluator qcar's global phase uses.
   Its wall time is measured in this process (no import or start-up cost).
 * **qcar**: ``qcar optimize`` and ``qcar pareto --tradeoff susp_defl``: the default

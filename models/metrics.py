@@ -119,7 +119,7 @@ def evaluate(model: VehicleModel, params: Mapping[str, Any] | None, scenario: Sc
     Parameters
     ----------
     model, params, scenario
-        As :func:`models.simulate.simulate`; array parameters give N designs.
+        As :func:`models.linear.simulate`; array parameters give N designs.
     stationary : bool
         Add the ``stationary_*`` values on ISO 8608 roads.
     road_samples : ndarray, optional

@@ -1,7 +1,7 @@
 """One simulator for all cars: the exact stepper, and an event-located exact stepper for the
 piecewise-linear elements (dual-rate dampers, damper tables, bump stops, tyre lift-off).
 
-:func:`simulate` hands a linear car to :func:`models.simulate.simulate` unchanged (today's
+:func:`simulate` hands a linear car to :func:`models.linear.simulate` unchanged (today's
 exact stepper, the same results to the bit). A car with a nonlinear element is stepped here.
 
 Method. Every element is piecewise linear (``models/vehicle.py``, :func:`element_forces`):
@@ -66,7 +66,7 @@ _S = (np.arange(1, GRID + 1) / GRID)[:, None] ** np.arange(MAX_TERMS + 1)  # gri
 
 @dataclass
 class NonlinearSimulation(Simulation):
-    """A :class:`models.simulate.Simulation` with the nonlinear elements' counts.
+    """A :class:`models.linear.Simulation` with the nonlinear elements' counts.
 
     ``counts`` holds, per design (arrays (N,)), over 0 <= t <= duration:
     ``stops``: ``hits`` (times a stop engages, either side) and ``time_s`` (time engaged);
@@ -101,9 +101,9 @@ def simulate(model: VehicleModel, params: Mapping[str, Any] | None = None,
              road_samples: np.ndarray | None = None) -> Simulation:
     """Simulate one or many designs, linear or not.
 
-    Same arguments as :func:`models.simulate.simulate`; ``params`` may also hold the nonlinear
+    Same arguments as :func:`models.linear.simulate`; ``params`` may also hold the nonlinear
     elements' parameters (:data:`NONLINEAR_PARAMETERS`). A linear car (none of them) is
-    :func:`models.simulate.simulate` itself. A nonlinear car returns a
+    :func:`models.linear.simulate` itself. A nonlinear car returns a
     :class:`NonlinearSimulation` whose signals add :data:`models.vehicle.NONLINEAR_OUTPUTS`
     (and :data:`models.vehicle.ARM_OUTPUTS` with ``arm_length``) to ``outputs``.
     """

@@ -120,7 +120,7 @@ class Simulation:
         aliasing), empty when the run is valid.
     findings : list of models.validity.Finding
         The same, as the records' objects.
-    raw : models.simulate.Simulation
+    raw : models.linear.Simulation
         The simulator's own result (arrays with a leading design axis).
     """
 

@@ -118,7 +118,7 @@ def document(sim, params, rattle=None, index: int = 0) -> tuple[dict, list]:
 
     Parameters
     ----------
-    sim : models.simulate.Simulation
+    sim : models.linear.Simulation
         The simulation.
     params : mapping
         Its vehicle parameters (SI), as recorded.

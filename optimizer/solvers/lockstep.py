@@ -13,7 +13,7 @@ each evaluation); they never compute at the same time.
 
 The results do not depend on which solves share a round: every solve sees
 the same numbers as alone, because the simulator treats the designs of a
-batch independently (checked bit for bit in ``tests/optimizer/methods/test_lockstep.py``), and
+batch independently (checked bit for bit in ``tests/optimizer/solvers/test_lockstep.py``), and
 the rounds are formed in the order of the solves, whatever the threads'
 timing. So the same inputs give the same bytes, and a front is the same for
 any split of its solves into processes.
@@ -156,7 +156,7 @@ def _simulate_many(simulate: Callable, reqs: Sequence[_Request]):
 
 
 def _rows(sim, lo: int, hi: int):
-    """The rows ``lo:hi`` of a batched :class:`models.simulate.Simulation`."""
+    """The rows ``lo:hi`` of a batched :class:`models.linear.Simulation`."""
     params = {k: (v[lo:hi] if np.ndim(v) else v) for k, v in sim.params.items()}
     return replace(sim, signals={k: v[lo:hi] for k, v in sim.signals.items()}, params=params,
                    static_load=sim.static_load[lo:hi])
@@ -164,7 +164,7 @@ def _rows(sim, lo: int, hi: int):
 
 def simulate(model, params: Mapping[str, Any], scenario, outputs: tuple[str, ...],
              road_samples: np.ndarray | None = None):
-    """:func:`models.simulate.simulate` of a batch, shared with the round when called
+    """:func:`models.linear.simulate` of a batch, shared with the round when called
     from a solve that :func:`run` started (else simulated here, at once)."""
     from qcar.models.linear import simulate as direct
 

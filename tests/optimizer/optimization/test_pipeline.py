@@ -31,7 +31,7 @@ def simulations(monkeypatch):
         calls.append((designs, tuple(outputs)))
         return real(model, params, scenario, outputs, *a, **k)
 
-    # shooting simulates through optimizer.lockstep, which looks models.simulate.simulate
+    # shooting simulates through optimizer.lockstep, which looks models.linear.simulate
     # up at each call: patching sim_mod counts those calls too
     for mod in (sim_mod, problem, colloc):
         monkeypatch.setattr(mod, "simulate", counted)
@@ -46,7 +46,7 @@ def test_optimize_simulates_each_design_once(tmp_path, capsys, simulations, glob
     few signals."""
     out = tmp_path / "o"
     # --validate 0: the check on unseen seeds simulates other roads, a purpose of its own
-    # (tests/optimizer/solve/test_validation.py)
+    # (tests/optimizer/optimization/test_validation.py)
     code, _, err = run_cli(capsys, "optimize", *SHORT, "--global", global_phase, "--validate", "0",
                            "--out", str(out))
     assert code == 0, err
