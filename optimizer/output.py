@@ -124,6 +124,8 @@ STAGE_TAG = ".qcar-stage-"
 #: fit in a file name (255 bytes on every common file system).
 _SIBLING_EXTRA = len(".") + len(STAGE_TAG) + 8 + len("-old")
 _NAME_MAX = 255
+#: The longest path the kernel takes (Linux's PATH_MAX, the terminating NUL included).
+_PATH_MAX = 4096
 
 
 def _umask() -> int:
@@ -176,6 +178,18 @@ def check_out(target: str | os.PathLike, overwrite: bool = True, option: str = "
         raise _usage(f"{option} {path.name[:40]}...: the name is {size} bytes long, at most "
                      f"{_NAME_MAX - _SIBLING_EXTRA} (qcar adds hidden siblings "
                      f".NAME{STAGE_TAG}XXXXXXXX-old beside it)")
+    full = len(os.fsencode(os.path.abspath(path))) + _SIBLING_EXTRA
+    if full >= _PATH_MAX:
+        raise _usage(f"{option} {str(path)[:40]}...: the path is {full - _SIBLING_EXTRA} bytes long, at most "
+                     f"{_PATH_MAX - 1 - _SIBLING_EXTRA} with qcar's hidden siblings beside it")
+    try:
+        return _check_folder(path, target, overwrite, option)
+    except OSError as exc:  # a path the file system refuses (a loop of links, a component too long...)
+        raise _usage(f"{option} {str(path)[:80]}: {exc.strerror or exc}") from None
+
+
+def _check_folder(path: Path, target, overwrite: bool, option: str) -> Path:
+    """The checks of :func:`check_out` that ask the file system."""
     if path.is_symlink():
         raise _usage(f"{option} {path} is a symbolic link (to {os.readlink(path)}); give the "
                      "folder itself")
