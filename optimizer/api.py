@@ -391,7 +391,7 @@ def optimize(model: str = DEFAULT_MODEL, parameters: Mapping[str, Any] | None = 
     optimizer.errors.UsageError
         On bad options (the messages of the command line), before any solve.
     """
-    record_methods(statistic, ((method, "--method"), (grid, "[grid]")))
+    record_methods(statistic, ((method, "--method"), (grid, "[grid]")), method)
     if statistic == "stationary":
         method = "lyapunov"  # as the command line: the stationary statistic's own NLP
     spec, rattle = _spec(model, parameters, scenario, scenario_fields, objective=objective, design=design,

@@ -21,3 +21,24 @@ def test_an_out_path_longer_than_the_kernel_takes_is_bad_input(tmp_path, capsys,
         assert main([*cmd, *QUICK, "--out", target]) == 2
         one_line_error(capsys, "--out", "bytes long")
     assert os.listdir(tmp_path) == []
+
+
+@pytest.mark.parametrize("given", [["--grid-rate", "50"], ["--degree", "2"], ["--config", "GRID"]])
+def test_a_grid_option_with_the_shooting_method_is_an_error(tmp_path, capsys, no_simulation, given):  # noqa: F811
+    # --method shooting ignored --grid-rate and --degree (optimum.json: grid null), exit 0;
+    # qcar pareto and the stationary statistic already refused them
+    if given[-1] == "GRID":
+        cfg = tmp_path / "c.toml"
+        cfg.write_text("[grid]\nintervals_per_s = 50\n")
+        given = ["--config", str(cfg)]
+    out = tmp_path / "o"
+    assert main(["optimize", *QUICK, "--method", "shooting", *given, "--out", str(out)]) == 2
+    one_line_error(capsys, "collocation grid", "not shooting")
+    assert not out.exists()
+
+
+def test_the_api_refuses_a_grid_with_the_shooting_method():
+    import qcar
+
+    with pytest.raises(qcar.UsageError, match="collocation grid"):
+        qcar.optimize(method="shooting", grid={"intervals_per_s": 50}, duration_s=1.0, lead_in_s=0.5)

@@ -94,9 +94,10 @@ def global_options(args: argparse.Namespace, prob=None) -> dict:
     return {"starts": starts, "global_phase": run}
 
 
-def record_methods(statistic: Any, given) -> None:
+def record_methods(statistic: Any, given, method: Any = None) -> None:
     """:class:`UsageError` for a method or grid option among ``given`` ((value or None,
-    option name) pairs) with the stationary statistic, which its Lyapunov NLP solves."""
+    option name) pairs) with the stationary statistic, which its Lyapunov NLP solves, and
+    for a grid option with a ``method`` other than collocation, which would ignore it."""
     from ..errors import UsageError
 
     if statistic == "stationary":
@@ -104,6 +105,11 @@ def record_methods(statistic: Any, given) -> None:
             if value is not None:
                 raise UsageError(f"{what} applies to --statistic record only; the stationary "
                                  "statistic is solved by its Lyapunov NLP")
+    grid = [what for value, what in given if value is not None and what != "--method"]
+    if grid and method is not None and method != "collocation":
+        verb = ("sets the collocation grid: it applies" if len(grid) == 1
+                else "set the collocation grid: they apply")
+        raise UsageError(f"{' and '.join(grid)} {verb} to --method collocation, not {method}")
 
 
 def record_only(statistic: str, validate: int | None = None) -> None:
@@ -145,7 +151,7 @@ def spec_from_args(args: argparse.Namespace, cfg: dict | None = None):
     statistic = args.statistic or cfg.get("statistic", "record")
     explicit_method = getattr(args, "method", None) or cfg.get("method")
     record_methods(statistic, ((explicit_method, "--method"), (args.grid_rate, "--grid-rate"),
-                               (args.degree, "--degree"), (cfg.get("grid"), "[grid]")))
+                               (args.degree, "--degree"), (cfg.get("grid"), "[grid]")), explicit_method)
     arg_sigma = None if args.sigma is None else parse_float(args.sigma, "--sigma")
     spec = spec.merged(
         model=args.model, scenario=scenario_fields(args) or None, objective=args.objective,
