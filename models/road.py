@@ -259,6 +259,8 @@ def _fields(text: str, spec: str, allowed: dict[str, type]) -> dict:
         key = key.strip()
         if not sep or key not in allowed:
             raise RoadError(f"road '{spec}': unknown field '{item}' (fields: {', '.join(allowed)})")
+        if key in out:  # the last one winning would hide the other
+            raise RoadError(f"road '{spec}': field {key} is given twice")
         try:
             val = allowed[key](value)
         except ValueError:

@@ -131,6 +131,8 @@ def parse_objective(spec: str) -> tuple[tuple[str, float], ...]:
         name = name.strip()
         if name not in OBJECTIVES:
             raise UsageError(f"unknown objective '{name}' in '{spec}' (known: {known})")
+        if name in dict(terms):  # summed or the last one? neither: say it once
+            raise UsageError(f"objective '{spec}': {name} is given twice; give each term once")
         try:
             weight = float(w) if eq else math.nan
         except ValueError:

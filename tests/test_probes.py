@@ -42,3 +42,15 @@ def test_the_api_refuses_a_grid_with_the_shooting_method():
 
     with pytest.raises(qcar.UsageError, match="collocation grid"):
         qcar.optimize(method="shooting", grid={"intervals_per_s": 50}, duration_s=1.0, lead_in_s=0.5)
+
+
+@pytest.mark.parametrize("cmd", [
+    ["simulate", "--road", "bump:h=0.05,l=0.5,l=1"],            # l=1 won silently
+    ["simulate", "--road", "iso8608:C,dn=0.01,dn=0.02"],
+    ["optimize", "--method", "shooting", "--objective", "weighted:wrms=1,wrms=2"],  # summed: 3 wrms
+])
+def test_a_field_or_objective_term_given_twice_is_bad_input(tmp_path, capsys, no_simulation, cmd):  # noqa: F811
+    out = tmp_path / "o"
+    assert main([cmd[0], *QUICK, *cmd[1:], "--out", str(out)]) == 2
+    one_line_error(capsys, "twice")
+    assert not out.exists()
