@@ -210,9 +210,15 @@ class CaseFile:
 
     def read(self) -> dict[int, list[str]]:
         """Complete rows already in the file (a torn last line is dropped)."""
-        if not self.path.is_file():
+        if not os.path.lexists(self.path):
             return {}
-        text = self.path.read_text()
+        if not self.path.is_file():  # a folder or a FIFO where the rows belong: not this study's
+            raise UsageError(f"{self.path} is not a file; use another --out or run without --resume")
+        try:
+            text = self.path.read_text()
+        except (OSError, UnicodeDecodeError) as exc:
+            raise UsageError(f"{self.path} cannot be read ({exc}); use another --out or run "
+                             "without --resume") from None
         if not text.endswith("\n"):
             text = text[:text.rfind("\n") + 1]
         lines = list(csv.reader(io.StringIO(text)))
