@@ -188,6 +188,30 @@ def check_out(target: str | os.PathLike, overwrite: bool = True, option: str = "
         raise _usage(f"{option} {str(path)[:80]}: {exc.strerror or exc}") from None
 
 
+def _check_replaceable(path: Path, option: str) -> None:
+    """:class:`UsageError` for a folder that ``--overwrite`` must never replace whole (and
+    delete): the root or a folder directly in it (``/tmp``, ``/home``), a shared folder
+    (sticky bit, as ``/tmp``), the working folder or the home folder or one that holds
+    them. ``qcar simulate --out /tmp --overwrite`` replaced /tmp and deleted its files."""
+    import stat
+
+    real = Path(os.path.realpath(path))
+    why = None
+    if real.parent == real or real.parent == Path(real.anchor):
+        why = "a top-level folder"
+    elif os.stat(real).st_mode & stat.S_ISVTX:
+        why = "a shared folder (its sticky bit is set, as /tmp's)"
+    else:
+        for name, there in (("working folder", os.getcwd()), ("home folder", os.path.expanduser("~"))):
+            there = Path(os.path.realpath(there))
+            if there == real or real in there.parents:
+                why = f"the {name}" if there == real else f"a folder that holds the {name} ({there})"
+                break
+    if why:
+        raise _usage(f"{option} {path} is {why}; --overwrite replaces a folder whole and deletes "
+                     "the old one, so it replaces only a result folder: give a folder of its own")
+
+
 def _check_folder(path: Path, target, overwrite: bool, option: str) -> Path:
     """The checks of :func:`check_out` that ask the file system."""
     if path.is_symlink():
@@ -201,6 +225,8 @@ def _check_folder(path: Path, target, overwrite: bool, option: str) -> Path:
     if path.is_dir() and not overwrite and any(path.iterdir()):
         raise _usage(f"{option} {path} is not empty; use --overwrite to replace it "
                      f"(or another {option})")
+    if path.is_dir() and overwrite and any(path.iterdir()):
+        _check_replaceable(path, option)
     base = _nearest_existing(path.absolute().parent)
     if not base.is_dir():
         raise _usage(f"{option} {path}: {base} is not a folder")

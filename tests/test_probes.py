@@ -54,3 +54,67 @@ def test_a_field_or_objective_term_given_twice_is_bad_input(tmp_path, capsys, no
     assert main([cmd[0], *QUICK, *cmd[1:], "--out", str(out)]) == 2
     one_line_error(capsys, "twice")
     assert not out.exists()
+
+
+@pytest.mark.parametrize("damage", ["folder", "fifo", "binary"])
+def test_resume_refuses_a_cases_csv_that_is_not_a_readable_file(tmp_path, capsys, damage):
+    # a folder named cases.csv was "internal error: Is a directory" (exit 1) after study.json
+    # had been rewritten; undecodable bytes were an internal UnicodeDecodeError
+    from conftest import grid_study
+    from test_safety import snapshot
+
+    f = tmp_path / "g.toml"
+    f.write_text(grid_study())
+    out = tmp_path / "r"
+    assert main(["study", str(f), "--out", str(out), "--quiet", "--jobs", "1"]) == 0
+    capsys.readouterr()
+    (out / "cases.csv").unlink()
+    if damage == "folder":
+        (out / "cases.csv").mkdir()
+    elif damage == "fifo":
+        os.mkfifo(out / "cases.csv")
+    else:
+        (out / "cases.csv").write_bytes(b"\xff\xfe\x00garbage\n")
+    before = snapshot(out)
+    assert main(["study", str(f), "--out", str(out), "--quiet", "--jobs", "1", "--resume"]) == 2
+    one_line_error(capsys, "cases.csv", "--resume")
+    assert snapshot(out) == before
+
+
+@pytest.mark.parametrize("which", ["cwd", "cwd_parent", "home", "sticky"])
+def test_overwrite_never_replaces_a_folder_that_holds_the_user_or_is_shared(tmp_path, capsys, monkeypatch,
+                                                                            no_simulation, which):  # noqa: F811
+    # qcar simulate --out /tmp --overwrite swapped a result in for /tmp and deleted every
+    # file in it (other users' included); the working and home folders were as exposed
+    from test_safety import snapshot
+
+    top = tmp_path / "top"
+    (top / "work" / "deep").mkdir(parents=True)
+    (top / "notes.txt").write_text("mine")
+    monkeypatch.chdir(top / "work" / "deep")
+    monkeypatch.setenv("HOME", str(tmp_path / "elsewhere"))
+    target = {"cwd": top / "work" / "deep", "cwd_parent": top}.get(which, top)
+    if which == "home":
+        monkeypatch.chdir(tmp_path)
+        monkeypatch.setenv("HOME", str(top / "work"))
+    if which == "sticky":
+        monkeypatch.chdir(tmp_path)
+        os.chmod(top, 0o1777)
+    (target / "keep.txt").write_text("precious")
+    before = snapshot(tmp_path)
+    for cmd in (["simulate"], ["optimize", "--method", "shooting"]):
+        assert main([*cmd, *QUICK, "--out", str(target), "--overwrite"]) == 2
+        one_line_error(capsys, "--overwrite replaces a folder whole")
+    assert snapshot(tmp_path) == before
+
+
+def test_a_study_overwrite_of_a_folder_holding_the_working_folder_is_refused(tmp_path, capsys, monkeypatch):
+    from conftest import grid_study
+
+    f = tmp_path / "g.toml"
+    f.write_text(grid_study())
+    (tmp_path / "sub").mkdir()
+    monkeypatch.chdir(tmp_path / "sub")
+    assert main(["study", str(f), "--out", str(tmp_path), "--overwrite", "--quiet", "--jobs", "1"]) == 2
+    one_line_error(capsys, "working folder")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["g.toml", "sub"]
