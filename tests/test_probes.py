@@ -118,3 +118,27 @@ def test_a_study_overwrite_of_a_folder_holding_the_working_folder_is_refused(tmp
     assert main(["study", str(f), "--out", str(tmp_path), "--overwrite", "--quiet", "--jobs", "1"]) == 2
     one_line_error(capsys, "working folder")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["g.toml", "sub"]
+
+
+@pytest.mark.parametrize("damage", ["deep_json", "plot_folder"])
+def test_resume_refuses_a_damaged_record_or_output_name_before_any_case(tmp_path, capsys, damage):
+    # a study.json of 100,000 nested arrays was "internal error: RecursionError"; a folder
+    # named plot_k2.png was "internal error: Is a directory" after every case had run
+    from conftest import grid_study
+    from test_safety import snapshot
+
+    f = tmp_path / "g.toml"
+    f.write_text(grid_study())
+    out = tmp_path / "r"
+    assert main(["study", str(f), "--out", str(out), "--quiet", "--jobs", "1"]) == 0
+    capsys.readouterr()
+    if damage == "deep_json":
+        (out / "study.json").write_text("[" * 100000 + "]" * 100000)
+    else:
+        plot = next(out.glob("plot_*.png"))
+        plot.unlink()
+        plot.mkdir()
+    before = snapshot(out)
+    assert main(["study", str(f), "--out", str(out), "--quiet", "--jobs", "1", "--resume"]) == 2
+    one_line_error(capsys)
+    assert snapshot(out) == before

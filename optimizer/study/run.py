@@ -45,7 +45,7 @@ def _old_record(out: Path) -> dict[str, Any] | None:
         return None
     try:
         doc = json.loads(path.read_text())
-    except (OSError, ValueError):
+    except (OSError, ValueError, RecursionError):  # RecursionError: arrays nested too deep to decode
         return {}
     return doc if isinstance(doc, dict) else {}
 
@@ -125,6 +125,13 @@ def check_resume(study: Study, out: Path) -> None:
         raise UsageError(f"--resume: {out} holds results of a different study "
                          f"(its study.json differs); use another --out or run without --resume")
     CaseFile(out / "cases.csv", columns(study)).read()
+    for entry in sorted(out.iterdir()):  # the files a study rewrites in place must be files
+        name = entry.name
+        ours = name in ("study.json", "report.html", "report.md") or (
+            name.startswith(("plot_", "table_")) and name.endswith((".png", ".csv")))
+        if ours and not (entry.is_symlink() or entry.is_file()):
+            raise UsageError(f"--resume: {entry} is not a file, and the study writes its result there; "
+                             "use another --out or --overwrite")
 
 
 def run_study(study: Study, out: str | Path | None = None, jobs: int | None = None,
