@@ -142,3 +142,19 @@ def test_resume_refuses_a_damaged_record_or_output_name_before_any_case(tmp_path
     assert main(["study", str(f), "--out", str(out), "--quiet", "--jobs", "1", "--resume"]) == 2
     one_line_error(capsys)
     assert snapshot(out) == before
+
+
+def test_a_study_overwrite_of_the_folder_holding_its_own_file_is_refused(tmp_path, capsys):
+    # qcar study other/g.toml --out other --overwrite replaced the folder whole and deleted
+    # the study file itself (and study.json named a file that no longer existed)
+    from conftest import grid_study
+    from test_safety import snapshot
+
+    f = tmp_path / "mine" / "g.toml"
+    f.parent.mkdir()
+    f.write_text(grid_study())
+    (f.parent / "notes.txt").write_text("mine")
+    before = snapshot(tmp_path)
+    assert main(["study", str(f), "--out", str(f.parent), "--overwrite", "--quiet", "--jobs", "1"]) == 2
+    one_line_error(capsys, "study file")
+    assert snapshot(tmp_path) == before

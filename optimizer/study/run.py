@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import time
 from pathlib import Path
 from typing import Any
@@ -92,6 +93,10 @@ def check_folder(study: Study, out: Path, resume: bool, overwrite: bool) -> None
     if not out.is_dir() or not any(out.iterdir()):
         return
     if overwrite:
+        src = Path(os.path.realpath(source_record(study)["source"]["file"]))
+        if Path(os.path.realpath(out)) in src.parents:  # replaced whole: the study file would go too
+            raise UsageError(f"--overwrite: {out} holds the study file {src}, which replacing the "
+                             "folder would delete; use another --out")
         return
     old = _old_record(out)
     if old is None:
