@@ -560,7 +560,8 @@ def run_study(path: str | Path, out: str | Path | None = None, jobs: int | None 
         raise UsageError(f"the study file must be a path, got {path!r}")
     if out is not None and not isinstance(out, (str, os.PathLike)):
         raise UsageError(f"out must be a folder path, got {out!r}")
-    if scheduler is not None and not isinstance(scheduler, str):
+    if scheduler is not None and (not isinstance(scheduler, str) or not scheduler.strip()):
+        # a blank address was ignored (the study ran locally), as --scheduler '' is refused
         raise UsageError(f"scheduler must be a Dask address such as 'tcp://host:8786', got {scheduler!r}")
     for name, flag in (("resume", resume), ("quiet", quiet)):
         if not isinstance(flag, bool):

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import operator
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
@@ -58,8 +59,12 @@ def check_jobs(value: Any) -> int | None:
     """``--jobs N``: None (the default) or a whole number >= 1, else a one-line :class:`UsageError`."""
     if value is None:
         return None
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise UsageError(f"--jobs must be a whole number >= 1, got {value!r}")
+    try:  # int and numpy's integers; never a bool (numpy's either)
+        if isinstance(value, bool) or "bool" in type(value).__name__:
+            raise TypeError
+        value = operator.index(value)
+    except TypeError:
+        raise UsageError(f"--jobs must be a whole number >= 1, got {value!r}") from None
     if value < 1:
         raise UsageError(f"--jobs must be >= 1, got {value}")
     return int(value)

@@ -158,3 +158,23 @@ def test_a_study_overwrite_of_the_folder_holding_its_own_file_is_refused(tmp_pat
     assert main(["study", str(f), "--out", str(f.parent), "--overwrite", "--quiet", "--jobs", "1"]) == 2
     one_line_error(capsys, "study file")
     assert snapshot(tmp_path) == before
+
+
+def test_the_api_refuses_a_blank_scheduler_and_takes_numpy_jobs(tmp_path):
+    # run_study(scheduler="") ran the study locally, where --scheduler '' is exit 2;
+    # jobs=np.int64(1) was refused as not a whole number
+    import numpy as np
+    from conftest import grid_study
+
+    import qcar
+
+    f = tmp_path / "g.toml"
+    f.write_text(grid_study())
+    for blank in ("", "  "):
+        with pytest.raises(qcar.UsageError, match="scheduler"):
+            qcar.run_study(f, out=tmp_path / "o", scheduler=blank)
+    assert not (tmp_path / "o").exists()
+    for bad in (True, np.bool_(True), 1.0, "1", 0):
+        with pytest.raises(qcar.UsageError, match="jobs"):
+            qcar.run_study(f, out=tmp_path / "o", jobs=bad)
+    assert qcar.run_study(f, out=tmp_path / "o", jobs=np.int64(1)).status == "complete"
