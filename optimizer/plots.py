@@ -74,7 +74,11 @@ def save(fig: Figure, path: Path, tight: bool = True, dpi: int = DPI) -> None:
     the PNG's resolution (dots per inch).
     """
     if tight:
-        fig.tight_layout()
+        import warnings
+
+        with warnings.catch_warnings():  # huge tick labels (a 1e300 m road): keep the layout, say nothing
+            warnings.filterwarnings("ignore", "Tight layout not applied", UserWarning)
+            fig.tight_layout()
     fig.savefig(path, format="png", dpi=dpi, metadata=_META)
     release(fig)
 

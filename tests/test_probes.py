@@ -178,3 +178,17 @@ def test_the_api_refuses_a_blank_scheduler_and_takes_numpy_jobs(tmp_path):
         with pytest.raises(qcar.UsageError, match="jobs"):
             qcar.run_study(f, out=tmp_path / "o", jobs=bad)
     assert qcar.run_study(f, out=tmp_path / "o", jobs=np.int64(1)).status == "complete"
+
+
+def test_no_stray_matplotlib_warning_on_a_huge_road(tmp_path):
+    # sine:a=1e300 printed matplotlib's "UserWarning: Tight layout not applied" and its
+    # source line on stderr, beside qcar's own warning: lines
+    import subprocess
+    import sys
+
+    cp = subprocess.run([sys.executable, "-m", "qcar", "simulate", *QUICK, "--road", "sine:a=1e300,wl=1",
+                         "--out", str(tmp_path / "o")], capture_output=True, text=True,
+                        env={**os.environ, "MPLBACKEND": "Agg"})
+    assert cp.returncode == 0, cp.stderr
+    assert "UserWarning" not in cp.stderr and "tight_layout" not in cp.stderr, cp.stderr
+    assert all(line.startswith("qcar simulate: warning:") for line in cp.stderr.splitlines()), cp.stderr
