@@ -188,8 +188,10 @@ def improvement_table(doc: dict[str, Any]) -> str:
     from .runreport import signed_pct
 
     def row(name, a, b, unit=""):
-        ch = signed_pct(100 * (b / a - 1), 1) if a else ""  # never -0.0%
-        lines.append(f"  {name:<22s} {a:>12.5g} {b:>12.5g} {ch:>9s} {unit}")
+        # None: not known (a failed load-case solve has no aggregate objective at its last point)
+        ch = signed_pct(100 * (b / a - 1), 1) if a and b is not None else ""  # never -0.0%
+        fa, fb = (f"{v:>12.5g}" if v is not None else f"{'n/a':>12s}" for v in (a, b))
+        lines.append(f"  {name:<22s} {fa} {fb} {ch:>9s} {unit}")
 
     o = doc["objective"]
     row(f"objective {o['name']}", o["nominal"], o["optimal"] if ok else last["objective"], o["unit"])

@@ -192,3 +192,19 @@ def test_no_stray_matplotlib_warning_on_a_huge_road(tmp_path):
     assert cp.returncode == 0, cp.stderr
     assert "UserWarning" not in cp.stderr and "tight_layout" not in cp.stderr, cp.stderr
     assert all(line.startswith("qcar simulate: warning:") for line in cp.stderr.splitlines()), cp.stderr
+
+
+def test_the_console_table_of_a_failed_load_case_run_has_no_internal_error():
+    # a failed load-case optimization (last_iterate.objective null) was
+    # "internal error: TypeError: unsupported operand type(s) for /" instead of its status
+    from qcar.optimizer.writers import improvement_table
+
+    doc = {"status": "failed",
+           "objective": {"name": "wrms", "unit": "m/s^2", "nominal": 0.5, "optimal": None},
+           "nominal_parameters": {"b2": 1500.0},
+           "last_iterate": {"objective": None, "parameters": {"b2": 1400.0},
+                            "constraints": {"susp_defl": 0.03}},
+           "constraints": [{"name": "susp_defl", "limit": 0.03, "nominal": 0.03, "optimal": None, "unit": "m",
+                            "active": False, "ok": True}]}
+    text = improvement_table(doc)
+    assert "n/a" in text.splitlines()[1] and "1400" in text

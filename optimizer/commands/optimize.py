@@ -273,7 +273,8 @@ def run(args: argparse.Namespace) -> int:
           f"({method}, {res.nlp_variables} variables, {res.iterations} iterations, {res.wall_s:.2f} s)")
     print(improvement_table(doc))
     if prob.cases:
-        print(f"{len(prob.cases)} load cases, {prob.aggregate} of the objective; every limit holds in "
+        holds = "holds" if doc["status"] == "optimal" else "must hold"  # not a claim about a failed run
+        print(f"{len(prob.cases)} load cases, {prob.aggregate} of the objective; every limit {holds} in "
               f"every case; the objective row is their {prob.aggregate}, the constraint rows are the "
               f"worst case's, {doc['worst_case']}:")
         for c in doc["scenarios"]:
