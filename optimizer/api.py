@@ -391,7 +391,7 @@ def optimize(model: str = DEFAULT_MODEL, parameters: Mapping[str, Any] | None = 
     optimizer.errors.UsageError
         On bad options (the messages of the command line), before any solve.
     """
-    record_methods(statistic, ((method, "--method"), (grid, "[grid]")))
+    record_methods(statistic, ((method, "--method"), (grid, "[grid]")), method)
     if statistic == "stationary":
         method = "lyapunov"  # as the command line: the stationary statistic's own NLP
     spec, rattle = _spec(model, parameters, scenario, scenario_fields, objective=objective, design=design,
@@ -560,7 +560,8 @@ def run_study(path: str | Path, out: str | Path | None = None, jobs: int | None 
         raise UsageError(f"the study file must be a path, got {path!r}")
     if out is not None and not isinstance(out, (str, os.PathLike)):
         raise UsageError(f"out must be a folder path, got {out!r}")
-    if scheduler is not None and not isinstance(scheduler, str):
+    if scheduler is not None and (not isinstance(scheduler, str) or not scheduler.strip()):
+        # a blank address was ignored (the study ran locally), as --scheduler '' is refused
         raise UsageError(f"scheduler must be a Dask address such as 'tcp://host:8786', got {scheduler!r}")
     for name, flag in (("resume", resume), ("quiet", quiet)):
         if not isinstance(flag, bool):

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import time
 from pathlib import Path
 from typing import Any
@@ -45,7 +46,7 @@ def _old_record(out: Path) -> dict[str, Any] | None:
         return None
     try:
         doc = json.loads(path.read_text())
-    except (OSError, ValueError):
+    except (OSError, ValueError, RecursionError):  # RecursionError: arrays nested too deep to decode
         return {}
     return doc if isinstance(doc, dict) else {}
 
@@ -92,6 +93,10 @@ def check_folder(study: Study, out: Path, resume: bool, overwrite: bool) -> None
     if not out.is_dir() or not any(out.iterdir()):
         return
     if overwrite:
+        src = Path(os.path.realpath(source_record(study)["source"]["file"]))
+        if Path(os.path.realpath(out)) in src.parents:  # replaced whole: the study file would go too
+            raise UsageError(f"--overwrite: {out} holds the study file {src}, which replacing the "
+                             "folder would delete; use another --out")
         return
     old = _old_record(out)
     if old is None:
@@ -125,6 +130,13 @@ def check_resume(study: Study, out: Path) -> None:
         raise UsageError(f"--resume: {out} holds results of a different study "
                          f"(its study.json differs); use another --out or run without --resume")
     CaseFile(out / "cases.csv", columns(study)).read()
+    for entry in sorted(out.iterdir()):  # the files a study rewrites in place must be files
+        name = entry.name
+        ours = name in ("study.json", "report.html", "report.md") or (
+            name.startswith(("plot_", "table_")) and name.endswith((".png", ".csv")))
+        if ours and not (entry.is_symlink() or entry.is_file()):
+            raise UsageError(f"--resume: {entry} is not a file, and the study writes its result there; "
+                             "use another --out or --overwrite")
 
 
 def run_study(study: Study, out: str | Path | None = None, jobs: int | None = None,
