@@ -34,7 +34,7 @@ from .errors import UsageError
 from .methods import make_method
 from .objectives import CONSTRAINTS, applies, measure_simulation
 from .problem import MEASURES, DesignProblem
-from .solution import Solution
+from .solution import Solution, is_active
 from .spec import global_plan
 
 #: Relative excess over a limit accepted on exact re-simulation. The peak limits
@@ -212,7 +212,7 @@ def verify(problem: DesignProblem, solution: Solution, tolerance: float = TOLERA
     obj_resim = problem.objective_value(resim)
     solver_vals = {n: solution.measures[n] for n in problem.measures if n in solution.measures}
     seen = active_limits if active_limits is not None else problem.limits
-    active = {c: bool(solver_vals.get(c, resim[c]) >= seen[c] * (1 - 1e-3)) for c in problem.limits}
+    active = {c: is_active(solver_vals.get(c, resim[c]), seen[c]) for c in problem.limits}
     status, msg = classify(solution.success, solution.status, resim, problem.limits, tolerance)
     if compare_nominal:
         nominal_ok = all(problem.nominal[c] <= lim * (1 + tolerance) for c, lim in problem.limits.items())

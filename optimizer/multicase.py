@@ -16,6 +16,7 @@ from typing import Any
 
 from .errors import UsageError
 from .scenarios import aggregate_values
+from .solution import is_active
 
 
 def _flat(problem, per_case: list[dict[str, float]]) -> dict[str, float]:
@@ -107,8 +108,7 @@ def optimize_cases(problem, method: str, tolerance: float, classify, result_type
         extra["simulation_check"] = checks[worst]
     extra["aggregate"] = {"how": problem.aggregate, "nominal": obj_nom, "optimal": obj_resim}
     solver_w = {n: solver_cases[worst][n] for n in wp.measures if n in solver_cases[worst]}
-    active = {c: bool(solver_w.get(c, resim_cases[worst][c]) >= lim * (1 - 1e-3))
-              for c, lim in wp.limits.items()}
+    active = {c: is_active(solver_w.get(c, resim_cases[worst][c]), lim) for c, lim in wp.limits.items()}
     return result_type(
         problem=wp, solution=sol, status=status, message=msg, resim=resim_cases[worst],
         solver_values=solver_w, objective_resim=obj_resim, active=active,

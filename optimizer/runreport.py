@@ -17,6 +17,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from .solution import is_active
+
 #: Inline style of the HTML report (no external resource). Every table sits in its own
 #: horizontally scrolling box, so a wide table never widens the page (e.g. at 420 px).
 _STYLE = ("body{font-family:sans-serif;max-width:60em;margin:2em auto;padding:0 1em;color:#222}"
@@ -227,8 +229,6 @@ def figure_blocks(out, names: Sequence[tuple[str, str]]) -> list[Block]:
 
 
 # --------------------------------------------------------------------------- qcar optimize
-#: The relative distance to a limit within which a load case's constraint binds (as the console's).
-BINDS_RTOL = 1e-3
 
 
 def _statistic_blocks(doc: Mapping[str, Any]) -> list[Block]:
@@ -322,7 +322,7 @@ def _load_case_blocks(doc: Mapping[str, Any]) -> list[Block]:
         obj = case.get("objective") or {}
         cons = {c["name"]: c for c in case.get("constraints", [])}
         binds = [n for n, c in cons.items()
-                 if c.get("optimal") is not None and c["optimal"] >= c["limit"] * (1 - BINDS_RTOL)]
+                 if c.get("optimal") is not None and is_active(c["optimal"], c["limit"])]
         over = [n for n, c in cons.items() if c.get("ok") is False]
         rows.append((case.get("name", ""), num(case.get("weight")), num(obj.get("nominal")),
                      num(obj.get("optimal")), pct(obj.get("optimal"), obj.get("nominal")),

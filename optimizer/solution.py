@@ -39,6 +39,16 @@ NO_DESCENT = 1e-6
 #: within its constraints; a restart that lowers the violation by less than this finds
 #: no descent towards feasibility.
 FEASIBILITY = 1e-6
+#: A constraint is active (its limit binds) when its value is within this fraction of
+#: the limit, or beyond it: the 0.1 % rule of :func:`is_active`.
+ACTIVE_RTOL = 1e-3
+
+
+def is_active(value: float, limit: float) -> bool:
+    """Whether a constraint of value ``value`` is active at ``limit``: within
+    :data:`ACTIVE_RTOL` (0.1 %) below it, or above it. The one definition of the rule,
+    used by the verification, the fronts' range search, the console and the reports."""
+    return bool(value >= limit * (1 - ACTIVE_RTOL))
 
 
 def descended(objective: float, violation: float, again_objective: float, again_violation: float) -> bool:

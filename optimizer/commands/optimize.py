@@ -228,6 +228,7 @@ def run(args: argparse.Namespace) -> int:
     from .. import designfile, validation
     from ..driver import optimize
     from ..output import OutputDir, default_out, versions
+    from ..solution import is_active
     from ..validation import DEFAULT_SEEDS
     from ..writers import improvement_table, optimum_document, write_optimize_files
 
@@ -275,7 +276,7 @@ def run(args: argparse.Namespace) -> int:
             opt = f"{o['optimal']:.5g}" if o["optimal"] is not None else "-"
             print(f"  {c['name']:<30s} weight {c['weight']:g}: {o['nominal']:.5g} -> {opt}; active: "
                   + (", ".join(k["name"] for k in c["constraints"]
-                               if k["optimal"] is not None and k["optimal"] >= k["limit"] * (1 - 1e-3))
+                               if k["optimal"] is not None and is_active(k["optimal"], k["limit"]))
                      or "none"))
     if prob.statistic == "stationary":
         st, chk = doc["statistic"], doc["verification"]["simulation"]

@@ -57,6 +57,7 @@ from ..executor import Executor, report
 from ..globalsearch import FEASIBLE_EXCESS, MIN_DISTANCE, Candidate, best_first, local_solve
 from ..objectives import CONSTRAINTS
 from ..shooting import Shooting
+from ..solution import is_active
 from .front import Front, Point, flag_dominated
 from .settings import DEFAULT_POINTS
 from .solves import RELAX_FACTOR, check_binds
@@ -150,7 +151,7 @@ def _loose_end(problem, tradeoff: str, global_phase: bool, starts: int | None
                 f"without it stopped with '{cand.solution.status}' (largest excess "
                 f"{100 * max(cand.excess, 0):.3g}%); check the other limits and --bounds, "
                 "or give --range LO:HI")
-        if cand.solution.measures[tradeoff] < relax * (1 - 1e-3):
+        if not is_active(cand.solution.measures[tradeoff], relax):
             break
     return cand, relax, gs, relaxed
 

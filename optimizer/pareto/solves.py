@@ -16,7 +16,7 @@ import numpy as np
 
 from ..errors import SolverFailure
 from ..methods import Collocation
-from ..solution import Solution
+from ..solution import Solution, is_active
 
 #: The trade-off limit of the relaxed solve, as a multiple of its nominal value.
 RELAX_FACTOR = 10.0
@@ -45,7 +45,7 @@ def loosest(method: Collocation, limits: Mapping[str, float], tradeoff: str,
                 f"cannot find where the {tradeoff} limit stops being active: the optimisation "
                 f"without it stopped with '{sol.status}'; check the other limits and --bounds, "
                 "or give --range LO:HI")
-        if sol.measures[tradeoff] < relax * (1 - 1e-3):
+        if not is_active(sol.measures[tradeoff], relax):
             break
     return sol, relax  # the relaxed limit of the last solve
 

@@ -157,7 +157,7 @@ def _statistic_note(study: Study) -> str:
     duration = "its own duration" if "duration_s" in study.fields else f"{float(sc.get('duration_s')):g} s"
     record = f"one record per case ({seed}, {duration})"
     if study.kind == "optimize" and (study.optimize or {}).get("statistic") == "stationary":
-        sigma = float(study.optimize.get("sigma", 3))
+        sigma = float(study.optimize["sigma"])  # a stationary study records its K (the spec's default)
         return (f"optimal objective: stationary (Lyapunov, peaks as {sigma:g} sigma); "
                 f"the other metrics: {record} of the optimum")
     return f"values over {record}"

@@ -29,6 +29,7 @@ from qcar.models.metrics import METRIC_COLUMNS, STATIONARY_COLUMNS, metric_rows
 from ..errors import UsageError
 from ..executor import Executor
 from ..process import check_interrupt
+from ..solution import is_active
 from ..writers import fmt
 from .config import SCENARIO_FIELDS, Study
 
@@ -175,7 +176,7 @@ def _optimize_case(model, params: dict, scenario, opt: dict) -> dict[str, Any]:
             row[f"scenario_{i}_objective_optimal"] = case["objective"]["optimal"]
             row[f"scenario_{i}_active"] = " ".join(
                 c["name"] for c in case["constraints"]
-                if c["optimal"] is not None and c["optimal"] >= c["limit"] * (1 - 1e-3))
+                if c["optimal"] is not None and is_active(c["optimal"], c["limit"]))
         if doc.get("worst_case"):
             row["worst_case"] = doc["worst_case"]
         if res.ok:
