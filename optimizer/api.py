@@ -41,7 +41,6 @@ from qcar.models.vehicle import DEFAULT_MODEL
 
 from .collocation import Grid
 from .commands.optimize import findings as optimize_findings
-from .commands.optimize import record_methods, record_only
 from .commands.simulate import document as simulation_document
 from .driver import optimize as run_driver
 from .errors import UsageError, suggest
@@ -50,7 +49,7 @@ from .options import check_jobs, split_parameters
 from .output import versions
 from .problem import DesignProblem, resolve
 from .spec import SCENARIO_FIELDS, ProblemSpec
-from .validation import DEFAULT_SEEDS, check_count
+from .validation import seeds
 from .writers import optimum_document, timeseries_columns, write_optimize_files
 
 __all__ = ["Front", "OptimizationResult", "Simulation", "StudyResult", "optimize", "pareto",
@@ -391,19 +390,12 @@ def optimize(model: str = DEFAULT_MODEL, parameters: Mapping[str, Any] | None = 
     optimizer.errors.UsageError
         On bad options (the messages of the command line), before any solve.
     """
-    record_methods(statistic, ((method, "--method"), (grid, "[grid]")))
-    if statistic == "stationary":
-        method = "lyapunov"  # as the command line: the stationary statistic's own NLP
     spec, rattle = _spec(model, parameters, scenario, scenario_fields, objective=objective, design=design,
                          bounds=bounds, limits=limits, method=method, grid=_grid_keys(grid),
                          statistic=statistic, sigma=sigma, scenarios=scenarios, aggregate=aggregate)
-    if validate is not None:
-        check_count(validate)
-    record_only(spec.statistic, validate)
+    count = seeds(validate, spec.statistic)
     prob = resolve(spec)
-    res = run_driver(prob, method=spec.method, grid=grid_of(spec.grid),
-                     validate=0 if prob.statistic == "stationary" else
-                     (DEFAULT_SEEDS if validate is None else validate))
+    res = run_driver(prob, method=spec.method, grid=grid_of(spec.grid), validate=count)
     doc = optimum_document(res, versions())
     found = optimize_findings(res.problem, doc, rattle)
     doc["warnings"] = validity.records(found)

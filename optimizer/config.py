@@ -40,13 +40,7 @@ def load(path: str, allow_pareto: bool = False) -> dict[str, Any]:
         for kk in data["pareto"]:
             if kk not in PARETO_KEYS:
                 raise UsageError(f"{p}: unknown key '{kk}' in [pareto]{suggest(kk, PARETO_KEYS)}")
-    if "scenarios" in data:
-        from .scenarios import check_entries
-
-        data["scenarios"] = check_entries(data["scenarios"], str(p))
-    if "aggregate" in data and "scenarios" not in data:
-        raise UsageError(f"{p}: aggregate applies to [[scenarios]] only")
-    spec_of(data, str(p))  # checks the problem's keys and types now, before any work
+    spec_of(data, str(p))  # the problem's keys and types now; its values and rules: ProblemSpec.validate
     return data
 
 

@@ -30,12 +30,11 @@ from qcar.models.validity import LIFT_OFF
 from . import globalsearch
 from .backoff import margins, over, solve_with_backoff
 from .collocation import Grid, grid_intervals
-from .errors import UsageError
 from .methods import make_method
 from .objectives import CONSTRAINTS, applies, measure_simulation
 from .problem import MEASURES, DesignProblem
 from .solution import Solution, is_active
-from .spec import global_plan
+from .spec import global_plan, solving_method
 
 #: Relative excess over a limit accepted on exact re-simulation. The peak limits
 #: are razor-sharp (0.12 % of slack in the tyre-load limit moved the default
@@ -363,7 +362,7 @@ def best_verified(cands: list[globalsearch.Candidate], tolerance: float = TOLERA
 RESULT_FROM = {"start": "start"}
 
 
-def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | None = None,
+def optimize(problem: DesignProblem, method: str | None = None, grid: Grid | None = None,
              tolerance: float = TOLERANCE, starts: int | None = None,
              global_phase: bool | None = None, validate: int = 0,
              start: dict[str, float] | None = None, progress=None) -> OptimizationResult:
@@ -379,10 +378,10 @@ def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | N
     ----------
     problem : DesignProblem
         The resolved problem (see :func:`optimizer.problem.resolve`); it is not changed.
-    method : {"collocation", "shooting", "lyapunov"}
-        Direct collocation with IPOPT, or SLSQP over the exact simulator, for
-        the record statistic. A stationary problem is always solved by the
-        Lyapunov NLP (:mod:`optimizer.lyapunov`); ``collocation`` then means it.
+    method : {"collocation", "shooting", "lyapunov"}, optional
+        Direct collocation with IPOPT (the default), or SLSQP over the exact simulator,
+        for the record statistic. A stationary problem is solved by the Lyapunov NLP
+        (:mod:`optimizer.lyapunov`, its default); the rule is :func:`optimizer.spec.solving_method`.
     grid : Grid, optional
         Collocation grid (intervals per second, degree).
     tolerance : float
@@ -408,18 +407,11 @@ def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | N
     """
     global_phase, starts = global_plan(global_phase, starts, bool(start), problem.statistic,
                                        bool(problem.cases))
+    method = solving_method(method, problem.statistic, bool(problem.cases))
     if problem.cases:
         from .multicase import optimize_cases
 
         return optimize_cases(problem, method, tolerance, classify, OptimizationResult, grid)
-    if problem.statistic == "stationary":
-        # the stationary statistic has one method, the Lyapunov NLP
-        if method not in ("collocation", "lyapunov"):
-            raise UsageError(f"--method {method} solves the record statistic only; "
-                             "--statistic stationary uses the Lyapunov NLP")
-        method = "lyapunov"
-    elif method not in ("collocation", "shooting"):
-        raise UsageError(f"unknown method '{method}' (collocation, shooting)")
     if method == "collocation":
         # a grid too fine is a usage error before any work (the global phase's simulations)
         grid_intervals(problem.scenario.duration_s, grid or Grid())

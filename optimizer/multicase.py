@@ -14,7 +14,6 @@ from __future__ import annotations
 import time
 from typing import Any
 
-from .errors import UsageError
 from .scenarios import aggregate_values
 from .solution import is_active
 
@@ -40,9 +39,6 @@ def optimize_cases(problem, method: str, tolerance: float, classify, result_type
     cases = problem.cases
     weights = [lc.weight for lc in cases]
     extra: dict[str, Any] = {}
-    if method not in ("collocation", "lyapunov"):
-        raise UsageError(f"--method {method} takes one scenario; load cases are solved by one "
-                         "collocation NLP (record) or one Lyapunov NLP (stationary)")
     from .statistic import simulation_check, stationary_road
 
     if problem.statistic == "stationary":

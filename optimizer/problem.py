@@ -174,8 +174,7 @@ def resolve(spec: ProblemSpec, default_constraints: tuple[str, ...] = DEFAULT_CO
     road = scenario.make_road()
     terms = parse_objective(spec.objective)
     active = [c for c in default_constraints if applies(c, mdl)]
-    if spec.statistic == "stationary":
-        stationary_road(scenario)
+    if spec.statistic == "stationary":  # its road is checked by validate()
         check_measures([n for n, _ in terms] + [*active, *spec.limits], mdl, base)
     nominal_sim = simulate(mdl, base, scenario)
     prob = DesignProblem(model=mdl, base=base, scenario=scenario, road=road,

@@ -34,16 +34,48 @@ from qcar.models.vehicle import DEFAULT_MODEL, MODELS, VehicleModel
 from .errors import UsageError, suggest
 from .objectives import check_constraint, parse_objective
 from .scenarios import check_aggregate, check_entries
-from .statistic import DEFAULT_SIGMA, check_sigma, check_statistic
+from .statistic import DEFAULT_SIGMA, check_sigma, check_statistic, stationary_road
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
 
-#: Solution methods by name (classes in :mod:`optimizer.methods`; a new method
-#: adds its name here). ``lyapunov`` is the stationary statistic's own method.
-METHODS = ("collocation", "shooting", "lyapunov")
+#: Methods of the record statistic (``--method``), the first the default. Classes in
+#: :mod:`optimizer.methods`; a new method adds its name here.
+RECORD_METHODS = ("collocation", "shooting")
+#: The stationary statistic's one method, its Lyapunov NLP.
+STATIONARY_METHOD = "lyapunov"
+#: Every solution method by name.
+METHODS = (*RECORD_METHODS, STATIONARY_METHOD)
+
+
+def solving_method(method: Any, statistic: str = "record", cases: bool = False) -> str:
+    """The method that solves a problem: ``method`` as asked (None: the default) for ``statistic``.
+
+    The one rule of the method name, used by :meth:`ProblemSpec.validate` and the
+    driver (:func:`optimizer.driver.optimize`): the record statistic takes one of
+    :data:`RECORD_METHODS` (default the first); the stationary statistic is solved by
+    :data:`STATIONARY_METHOD` only, so another method there is an error, never
+    ignored; load cases (``cases``) are one NLP, so not ``shooting``.
+    """
+    if method is not None and not isinstance(method, str):
+        raise UsageError(f"method must be a string, got {describe(method)}")
+    if statistic == "stationary":
+        if method not in (None, STATIONARY_METHOD):
+            raise UsageError("--method applies to --statistic record only; the stationary statistic is "
+                             "solved by its Lyapunov NLP")
+        return STATIONARY_METHOD
+    if method is None:
+        return RECORD_METHODS[0]
+    if method == STATIONARY_METHOD:
+        raise UsageError(f"--method {STATIONARY_METHOD} solves --statistic stationary only")
+    if method not in RECORD_METHODS:
+        raise UsageError(f"unknown method '{method}'{suggest(method, METHODS)}")
+    if cases and method != RECORD_METHODS[0]:
+        raise UsageError(f"--method {method} takes one scenario; load cases are solved by one "
+                         "collocation NLP (record) or one Lyapunov NLP (stationary)")
+    return method
 
 #: Fields of ``[scenario]`` (:class:`models.scenario.Scenario`), in order.
 SCENARIO_FIELDS = ("road", "speed_kmh", "duration_s", "seed", "dt", "lead_in_s")
@@ -110,7 +142,8 @@ class ProblemSpec:
                                        "default 0.5x-2x nominal")
     limits: dict[str, Any] = key(dict, "constraint = absolute limit; default: the nominal "
                                        "design's own peaks")
-    method: str = key("collocation", "collocation | shooting (record); lyapunov (stationary)")
+    method: str | None = key(None, "collocation (default) | shooting (record); the stationary "
+                                   "statistic's own lyapunov")
     statistic: str = key("record", "record (the scenario's finite record) | stationary (Lyapunov, "
                                    "ISO 8608 roads)")
     sigma: float | None = key(None, f"K of the stationary K sigma <= limit of peak names (stationary "
@@ -201,11 +234,10 @@ class ProblemSpec:
         design = self._design(model)
         bounds = self._bounds(model, base, design)
         limits = _limits(self.limits, model)
-        if self.method not in METHODS:
-            raise UsageError(f"unknown method '{self.method}'{suggest(self.method, METHODS)}")
         statistic = check_statistic(self.statistic)
-        if statistic == "record" and self.method == "lyapunov":
-            raise UsageError("--method lyapunov solves --statistic stationary only")
+        method = solving_method(self.method, statistic, self.scenarios is not None)
+        if statistic == "stationary" and self.scenarios is None:  # load cases: each case's road
+            stationary_road(scenario)
         # None: the default K under the stationary statistic; a K given with the record one is an error
         sigma = None if self.sigma is None else to_float(self.sigma, "sigma")
         if sigma is not None and statistic != "stationary":
@@ -214,12 +246,16 @@ class ProblemSpec:
             DEFAULT_SIGMA if sigma is None else sigma)
         scenarios = None
         if self.scenarios is not None:
-            scenarios = self._entries(model, params, scenario, design)
+            scenarios = self._entries(model, params, scenario, design, statistic)
         aggregate = check_aggregate(self.aggregate)
         if scenarios is None and aggregate != "mean":
             raise UsageError("aggregate applies to [[scenarios]] only")
         grid = self._grid()
-        out = replace(self, parameters=params, scenario=scenario, design=design,
+        if statistic == "stationary" and self.grid:
+            raise UsageError("--grid-rate, --degree and [grid] set the collocation grid: they apply to "
+                             "--statistic record only; the stationary statistic is solved by its "
+                             "Lyapunov NLP")
+        out = replace(self, parameters=params, scenario=scenario, design=design, method=method,
                       bounds=bounds, limits=limits, grid=grid, statistic=statistic, sigma=sigma,
                       scenarios=scenarios, aggregate=aggregate)
         out.__dict__["_validated"] = True  # not a field: replace() and asdict() leave it behind
@@ -271,7 +307,7 @@ class ProblemSpec:
         return names
 
     def _entries(self, model: VehicleModel, params: Mapping[str, float], scenario: Scenario,
-                 design: tuple[str, ...]) -> list[dict[str, Any]]:
+                 design: tuple[str, ...], statistic: str) -> list[dict[str, Any]]:
         """``[[scenarios]]`` load cases, every value checked now, before any simulation:
         parameters are numbers within their ranges and no design variable, limits as
         :attr:`limits`, and each case's scenario is built and its road parsed."""
@@ -290,8 +326,10 @@ class ProblemSpec:
                 model.params({**params, **over})
                 _limits(e.get("limits") or {}, model)
                 sc = {k: e[k] for k in FIELDS if k in e}
-                if sc:
-                    Scenario(**{**scenario.to_dict(), **sc}).make_road()
+                case_sc = Scenario(**{**scenario.to_dict(), **sc}) if sc else scenario
+                case_sc.make_road()
+                if statistic == "stationary":
+                    stationary_road(case_sc)
             except (UsageError, ParameterError, ScenarioError, RoadError) as exc:
                 raise UsageError(f"{label}: {exc}") from None
             out.append(dict(e))  # as given (the record keeps it): checked, each case is built from it

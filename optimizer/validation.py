@@ -32,6 +32,25 @@ def check_count(value: Any) -> int:
     return int(value)
 
 
+def seeds(value: Any, statistic: str = "record") -> int:
+    """The unseen seeds of a run from ``--validate K`` as given (None: not given).
+
+    The one rule of ``--validate``, for the command line and the Python API: K is
+    :func:`check_count`'s whole number; not given, the record statistic takes
+    :data:`DEFAULT_SEEDS` and the stationary statistic, which has no unseen records,
+    none; a K > 0 with the stationary statistic is an error, never ignored.
+    """
+    from .errors import UsageError
+
+    if value is None:
+        return 0 if statistic == "stationary" else DEFAULT_SEEDS
+    count = check_count(value)
+    if statistic == "stationary" and count:
+        raise UsageError("--validate applies to --statistic record only (the stationary optimum is "
+                         "verified by a simulation over a full road period)")
+    return count
+
+
 def unseen_seeds(training: Iterable[int], count: int) -> list[int]:
     """``count`` seeds above every training seed (disjoint from them)."""
     top = max(training)

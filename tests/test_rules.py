@@ -3,6 +3,8 @@ Python API) call it, and no module restates it."""
 import re
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 SOURCES = {p: p.read_text() for folder in ("optimizer", "src") for p in sorted((ROOT / folder).rglob("*.py"))}
 
@@ -28,3 +30,96 @@ def test_active_rule_boundaries():
 
 def test_active_rule_is_not_restated():
     assert _restating(r"1\s*-\s*1e-3|0\.999\b|BINDS_RTOL") == []
+
+
+# ------------------------------------------------------------------ cross-field rules
+# Each rule is given to every front end that can express it: the command line, a --config
+# file, a study's [optimize] table and the Python API. Each must reject it before any work
+# with one line, and the same sentence: the rule's one definition speaks for all of them.
+SHORT = '[scenario]\nduration_s = 0.5\nlead_in_s = 0.2\n'
+CROSS = {
+    # id: (CLI options, --config text, study text, API keywords, what the message says)
+    "method with the stationary statistic": (
+        ["--statistic", "stationary", "--method", "shooting"],
+        'statistic = "stationary"\nmethod = "shooting"\n',
+        'kind = "optimize"\n[optimize]\nstatistic = "stationary"\nmethod = "shooting"\n',
+        {"statistic": "stationary", "method": "shooting"},
+        "--method applies to --statistic record only"),
+    "a grid with the stationary statistic": (
+        ["--statistic", "stationary", "--grid-rate", "100"],
+        'statistic = "stationary"\n[grid]\nintervals_per_s = 100\n',
+        None,  # a study's [optimize] table takes no grid
+        {"statistic": "stationary", "grid": {"intervals_per_s": 100}},
+        "set the collocation grid"),
+    "a road without a stationary statistic": (
+        ["--statistic", "stationary", "--road", "bump:h=0.05,l=0.5"],
+        'statistic = "stationary"\n[scenario]\nroad = "bump:h=0.05,l=0.5"\n',
+        'kind = "optimize"\n[scenario]\nroad = "bump:h=0.05,l=0.5"\n[optimize]\nstatistic = "stationary"\n',
+        {"statistic": "stationary", "road": "bump:h=0.05,l=0.5"},
+        "--statistic stationary needs an ISO 8608 road"),
+    "aggregate without load cases": (
+        None,  # no command-line option
+        'aggregate = "max"\n' + SHORT,
+        'kind = "optimize"\n' + SHORT + '[optimize]\naggregate = "max"\n',
+        {"aggregate": "max", "duration_s": 0.5, "lead_in_s": 0.2},
+        "aggregate applies to [[scenarios]] only"),
+    "shooting over load cases": (
+        None,
+        'method = "shooting"\n' + SHORT + '[[scenarios]]\nspeed_kmh = 60.0\n',
+        'kind = "optimize"\n' + SHORT
+        + '[optimize]\nmethod = "shooting"\n[[optimize.scenarios]]\nspeed_kmh = 60.0\n',
+        {"method": "shooting", "scenarios": [{"speed_kmh": 60.0}], "duration_s": 0.5, "lead_in_s": 0.2},
+        "--method shooting takes one scenario"),
+    "sigma with the record statistic": (
+        ["--sigma", "2"] + ["--duration", "0.5", "--lead-in", "0.2"],
+        "sigma = 2.0\n" + SHORT,
+        'kind = "optimize"\n' + SHORT + "[optimize]\nsigma = 2.0\n",
+        {"sigma": 2.0, "duration_s": 0.5, "lead_in_s": 0.2},
+        "--sigma applies to --statistic stationary only"),
+    "validation seeds with the stationary statistic": (
+        ["--statistic", "stationary", "--validate", "3"],
+        None, None,  # --validate is an option of the run, not of the problem
+        {"statistic": "stationary", "validate": 3},
+        "--validate applies to --statistic record only"),
+}
+
+
+def _core(message: str) -> str:
+    """The rule's sentence, without the front end's prefixes (command, file, table)."""
+    text = message.strip()
+    for prefix in ("qcar optimize: error: ", "qcar optimize: "):
+        text = text.removeprefix(prefix)
+    return re.sub(r"^(\S+\.toml: )?(\[optimize\]: )?", "", text)
+
+
+@pytest.mark.parametrize("rule", list(CROSS))
+def test_every_front_end_states_a_cross_field_rule_alike(rule, tmp_path, monkeypatch, cli):
+    from qcar.optimizer.study import load_study
+
+    import qcar
+
+    cli_args, config, study, api_kw, needle = CROSS[rule]
+    monkeypatch.chdir(tmp_path)
+    said = {}
+    if cli_args is not None:
+        code, _, err = cli("optimize", *cli_args, "--quiet", "--out", "o")
+        assert code == 2, err
+        said["cli"] = err
+    if config is not None:
+        (tmp_path / "c.toml").write_text(config)
+        code, _, err = cli("optimize", "--config", "c.toml", "--quiet", "--out", "o")
+        assert code == 2, err
+        said["config"] = err
+    if study is not None:
+        (tmp_path / "s.toml").write_text(study)
+        with pytest.raises(qcar.UsageError) as exc:
+            load_study(tmp_path / "s.toml")
+        said["study"] = str(exc.value)
+    with pytest.raises(qcar.UsageError) as exc:
+        qcar.optimize(**api_kw)
+    said["api"] = str(exc.value)
+    assert not (tmp_path / "o").exists()
+    for where, msg in said.items():
+        assert len(msg.strip().splitlines()) == 1 and needle in msg, (where, msg)
+    assert len({_core(m) for m in said.values()}) == 1, said
+    assert len(said) >= 2  # compared across front ends, not alone

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import argparse
-from typing import Any
 
 from ..options import add_model, add_out, add_scenario
 
@@ -94,28 +93,6 @@ def global_options(args: argparse.Namespace, prob=None) -> dict:
     return {"starts": starts, "global_phase": run}
 
 
-def record_methods(statistic: Any, given) -> None:
-    """:class:`UsageError` for a method or grid option among ``given`` ((value or None,
-    option name) pairs) with the stationary statistic, which its Lyapunov NLP solves."""
-    from ..errors import UsageError
-
-    if statistic == "stationary":
-        for value, what in given:
-            if value is not None:
-                raise UsageError(f"{what} applies to --statistic record only; the stationary "
-                                 "statistic is solved by its Lyapunov NLP")
-
-
-def record_only(statistic: str, validate: int | None = None) -> None:
-    """:class:`UsageError` for ``--validate K`` (K > 0) with the stationary statistic, which has
-    no unseen records (``--global``, ``--starts`` and ``--start``: :func:`optimizer.spec.global_plan`)."""
-    from ..errors import UsageError
-
-    if statistic == "stationary" and validate:
-        raise UsageError("--validate applies to --statistic record only (the stationary optimum is "
-                         "verified by a simulation over a full road period)")
-
-
 def load_config(args: argparse.Namespace, allow_pareto: bool = False) -> dict:
     """The ``--config`` file's content ({} without one)."""
     from ..config import load
@@ -142,10 +119,6 @@ def spec_from_args(args: argparse.Namespace, cfg: dict | None = None):
     cfg = cfg or {}
     spec = spec_of(cfg, str(getattr(args, "config", "") or ""))
     grid = {k: v for k, v in (("intervals_per_s", args.grid_rate), ("degree", args.degree)) if v is not None}
-    statistic = args.statistic or cfg.get("statistic", "record")
-    explicit_method = getattr(args, "method", None) or cfg.get("method")
-    record_methods(statistic, ((explicit_method, "--method"), (args.grid_rate, "--grid-rate"),
-                               (args.degree, "--degree"), (cfg.get("grid"), "[grid]")))
     arg_sigma = None if args.sigma is None else parse_float(args.sigma, "--sigma")
     spec = spec.merged(
         model=args.model, scenario=scenario_fields(args) or None, objective=args.objective,
@@ -154,7 +127,7 @@ def spec_from_args(args: argparse.Namespace, cfg: dict | None = None):
                 for k, v in parse_assignments(args.bounds, "--bounds").items()} or None,
         limits={k: parse_float(v, f"--limit {k}")
                 for k, v in parse_assignments(args.limit, "--limit").items()} or None,
-        method=explicit_method or ("lyapunov" if statistic == "stationary" else None),
+        method=getattr(args, "method", None),
         grid=grid or None, statistic=args.statistic, sigma=arg_sigma)
     # [parameters] and --set without the travel limits (rattle_space), which are no vehicle parameters
     return replace(spec, parameters=rattle_split(args, cfg)[0])
@@ -229,7 +202,6 @@ def run(args: argparse.Namespace) -> int:
     from ..driver import optimize
     from ..output import OutputDir, default_out, versions
     from ..solution import is_active
-    from ..validation import DEFAULT_SEEDS
     from ..writers import improvement_table, optimum_document, write_optimize_files
 
     global_options(args)  # the options' own rule and sizes before any work (resolve simulates)
@@ -240,7 +212,7 @@ def run(args: argparse.Namespace) -> int:
         designfile.read(args.start, model_name(args, cfg))
     prob, method, grid, cfg = resolve(args, cfg=cfg)
     global_options(args, prob)  # with the statistic and the load cases, before any solve
-    record_only(prob.statistic, args.validate)
+    seeds = validation.seeds(args.validate, prob.statistic)
     rattle = rattle_split(args, cfg)[1]
     start = start_values(args, prob)
     out_dir = args.out if args.out is not None else default_out("optimize")
@@ -250,7 +222,7 @@ def run(args: argparse.Namespace) -> int:
         line, report = progress.bar(f"qcar optimize ({method})", args.quiet)
         try:
             res = optimize(prob, method=method, grid=grid,
-                           validate=DEFAULT_SEEDS if args.validate is None else args.validate,
+                           validate=seeds,
                            start=start, progress=report, **global_given(args))
         finally:
             line.close()

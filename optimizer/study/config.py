@@ -23,7 +23,8 @@ from qcar.models.vehicle import DEFAULT_MODEL, MODELS
 from ..errors import INPUT_ERRORS, UsageError
 from ..errors import suggest as _suggest
 from ..pareto.settings import DEFAULT_POINTS, check_settings
-from ..spec import SCENARIO_FIELDS, ProblemSpec, describe, read_toml, to_float
+from ..spec import RECORD_METHODS, SCENARIO_FIELDS, ProblemSpec, describe, read_toml, to_float
+from ..statistic import stationary_road
 
 #: Study kinds run by this version.
 KINDS = ("variation", "grid", "sample", "optimize", "pareto")
@@ -85,6 +86,9 @@ class Study:
     fields: tuple[str, ...]
     cases: list[Case] = field(default_factory=list)
     pareto: dict[str, Any] | None = None
+    #: The checked ``[optimize]`` spec over the study's model, parameters and scenario
+    #: (defaults not filled in: each case's resolve fills them from its own design).
+    spec: ProblemSpec | None = None
 
     def resolved(self) -> dict[str, Any]:
         """The study as recorded in ``study.json`` (what a rerun needs)."""
@@ -204,8 +208,9 @@ def load_study(path: str | Path) -> Study:
     if kind == "sample":
         sample = _sample(ctx, raw, known_fields, model)
     pareto = None
+    spec = None
     if kind in ("optimize", "pareto"):
-        optimize = _optimize(ctx, raw.get("optimize", {}), model, base_scenario, overrides)
+        spec, optimize = _optimize(ctx, raw.get("optimize", {}), model, base_scenario, overrides)
     if kind == "pareto":
         pareto = _pareto(ctx, raw.get("pareto"), model, optimize)
     reference = None
@@ -236,18 +241,19 @@ def load_study(path: str | Path) -> Study:
             (scenario if k in SCENARIO_FIELDS else params)[k] = v
         key = tuple(scenario[k] for k in SCENARIO_FIELDS)
         if key not in checked:
-            _scenario(ctx, scenario, f"case {i} ({_show(values)})")
+            sc = _scenario(ctx, scenario, f"case {i} ({_show(values)})")
+            if optimize and optimize.get("statistic") == "stationary":
+                try:
+                    stationary_road(sc)
+                except UsageError as exc:
+                    raise ctx.fail(f"case {i} ({_show(values)}): {exc}") from None
             checked.add(key)
         full = {k: (values[k] if k in values else base[k]) for k in fields}
-        if optimize and optimize.get("statistic") == "stationary" and not str(
-                scenario["road"]).startswith("iso8608:"):
-            raise ctx.fail(f"case {i} ({_show(values)}): statistic = \"stationary\" needs an ISO 8608 "
-                           f"road, not '{scenario['road']}'")
         cases.append(Case(i, full, params, scenario, label))
     return Study(path=path, name=name, kind=kind, model=model_name, description=description,
                  scenario=base_scenario, parameters=base_params, overrides=overrides, vary=vary,
                  sample=sample, optimize=optimize, batch=batch, reference=reference,
-                 fields=fields, cases=cases, pareto=pareto)
+                 fields=fields, cases=cases, pareto=pareto, spec=spec)
 
 
 def _show(values: dict) -> str:
@@ -352,39 +358,35 @@ def _sample(ctx: _Ctx, raw: dict, known: tuple, model) -> dict[str, Any]:
     return {"n": n, "method": method, "seed": seed, "ranges": ranges}
 
 
-def _optimize(ctx: _Ctx, raw: Any, model, scenario: dict, overrides: dict) -> dict[str, Any]:
+def _optimize(ctx: _Ctx, raw: Any, model, scenario: dict,
+              overrides: dict) -> tuple[ProblemSpec, dict[str, Any]]:
     """``[optimize]``: the keys of :class:`optimizer.spec.ProblemSpec` a study may set,
     checked by its one :meth:`~optimizer.spec.ProblemSpec.validate` with the study's
-    model, scenario and parameters (as ``qcar optimize`` checks them)."""
+    model, scenario and parameters (as ``qcar optimize`` checks them).
+
+    Returns the spec as given (each case resolves it over its own design) and the
+    table as ``study.json`` records it."""
     raw = ctx.table(raw, "[optimize]")
     try:
-        spec = ProblemSpec.from_mapping(raw, study=True)
+        given = ProblemSpec.from_mapping(raw, study=True)
     except UsageError as exc:
         raise ctx.fail(str(exc)) from None
+    given = replace(given, model=model.name, parameters=dict(overrides), scenario=dict(scenario))
     try:
-        spec = replace(spec, model=model.name, parameters=dict(overrides), scenario=dict(scenario)).validate()
+        spec = given.validate()
     except INPUT_ERRORS as exc:
         raise ctx.fail(f"[optimize]: {exc}") from None
     statistic = spec.statistic
-    if statistic == "stationary" and "method" in raw:
-        raise ctx.fail("optimize.method applies to statistic = \"record\" only; the stationary "
-                       "statistic is solved by its Lyapunov NLP")
+    # the record of a stationary study names the record statistic's default method, as it always has
     out = {"objective": spec.objective, "design": list(spec.design),
            "bounds": {k: list(spec.bounds[k]) for k in raw.get("bounds", {})},
-           "limits": dict(spec.limits), "method": spec.method}
+           "limits": dict(spec.limits), "method": spec.method if statistic == "record" else RECORD_METHODS[0]}
     if statistic == "stationary":  # record studies keep their resolved form (and bytes)
         out.update(statistic=statistic, sigma=spec.sigma)
-    if "scenarios" in raw or "aggregate" in raw:
-        if spec.scenarios is None:
-            raise ctx.fail("[optimize]: aggregate applies to [[scenarios]] only")
+    if spec.scenarios is not None:
         out["scenarios"] = [dict(e) for e in spec.scenarios]  # each one checked by validate()
         out["aggregate"] = spec.aggregate
-        for i, e in enumerate(out["scenarios"], 1):
-            road = str(e.get("road", scenario["road"]))
-            if statistic == "stationary" and not road.startswith("iso8608:"):
-                raise ctx.fail(f"[optimize] scenario {i}: statistic = \"stationary\" needs an "
-                               f"ISO 8608 road, not '{road}'")
-    return out
+    return given, out
 
 
 def _pareto(ctx: _Ctx, raw: Any, model, optimize: dict[str, Any]) -> dict[str, Any]:

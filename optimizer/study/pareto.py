@@ -10,7 +10,6 @@ from ..pareto.methods import compute_front
 from ..pareto.sweep import default_jobs
 from ..pareto.writers import progress_bar, summary_lines, write
 from ..problem import resolve
-from ..spec import ProblemSpec
 
 
 def run_study(study, out, quiet: bool = False, jobs: int | None = None,
@@ -23,12 +22,8 @@ def run_study(study, out, quiet: bool = False, jobs: int | None = None,
     study's source file and hash), all in one commit; returns study.json's
     content with the keys ``qcar study`` prints.
     """
-    opt, par = study.optimize, study.pareto
-    prob = resolve(ProblemSpec(model=study.model, parameters=dict(study.overrides),
-                               scenario=dict(study.scenario), objective=opt["objective"],
-                               design=tuple(opt["design"]), bounds=dict(opt["bounds"]),
-                               limits=dict(opt["limits"]), statistic=opt.get("statistic", "record"),
-                               sigma=opt.get("sigma")))
+    par = study.pareto
+    prob = resolve(study.spec)
     grid = Grid(intervals_per_s=float(par.get("intervals_per_s", Grid.intervals_per_s)),
                 degree=int(par.get("degree", Grid.degree)))
     rng = tuple(par["range"]) if par.get("range") else None

@@ -73,6 +73,7 @@ class Task:
     fields: list[dict[str, Any]]
     labels: list[str]
     optimize: dict[str, Any] | None = None
+    spec: Any = None  # the study's ProblemSpec (optimize studies)
 
 
 def make_tasks(study: Study) -> list[Task]:
@@ -87,7 +88,8 @@ def make_tasks(study: Study) -> list[Task]:
             part = cases[lo:lo + size]
             tasks.append(Task(len(tasks), study.kind, study.model, dict(part[0].scenario),
                               [c.case_id for c in part], [c.params for c in part],
-                              [c.fields for c in part], [c.label for c in part], study.optimize))
+                              [c.fields for c in part], [c.label for c in part], study.optimize,
+                              study.spec))
     return tasks
 
 
@@ -127,7 +129,7 @@ def run_task(task: Task) -> list[tuple[int, dict[str, Any]]]:
     model = get_model(task.model)
     scenario = Scenario(**task.scenario)
     if task.kind == "optimize":
-        return [(cid, _optimize_case(model, p, scenario, task.optimize))
+        return [(cid, _optimize_case(task.spec, p, scenario, task.optimize))
                 for cid, p in zip(task.case_ids, task.params)]
     try:
         rows = _metrics_rows(model, task.params, scenario)
@@ -143,25 +145,21 @@ def run_task(task: Task) -> list[tuple[int, dict[str, Any]]]:
     return list(zip(task.case_ids, rows))
 
 
-def _optimize_case(model, params: dict, scenario, opt: dict) -> dict[str, Any]:
-    """One optimisation, as ``qcar optimize`` runs it; its metrics come from the
-    verification's own simulation of the optimum (nothing is simulated again)."""
+def _optimize_case(spec, params: dict, scenario, opt: dict) -> dict[str, Any]:
+    """One optimisation of the study's ``spec`` over the case's ``params`` and ``scenario``,
+    as ``qcar optimize`` runs it; its metrics come from the verification's own simulation
+    of the optimum (nothing is simulated again)."""
+    from dataclasses import replace
+
     from qcar.models.metrics import simulation_metrics
 
     from ..driver import optimize
     from ..problem import resolve
-    from ..spec import ProblemSpec
     from ..writers import optimum_document
 
     try:
-        spec = ProblemSpec(model=model.name, parameters=dict(params), scenario=scenario,
-                           objective=opt["objective"], design=tuple(opt["design"]),
-                           bounds=dict(opt["bounds"]), limits=dict(opt["limits"]), method=opt["method"],
-                           statistic=opt.get("statistic", "record"), sigma=opt.get("sigma"),
-                           scenarios=opt.get("scenarios"), aggregate=opt.get("aggregate", "mean"))
-        prob = resolve(spec)
-        res = optimize(prob, method="lyapunov" if prob.statistic == "stationary" else opt["method"],
-                       validate=0)
+        prob = resolve(replace(spec, parameters=dict(params), scenario=scenario))
+        res = optimize(prob, method=prob.spec.method, validate=0)
         doc = optimum_document(res)
         row: dict[str, Any] = {"status": doc["status"]}
         obj = doc["objective"]
