@@ -123,3 +123,35 @@ def test_every_front_end_states_a_cross_field_rule_alike(rule, tmp_path, monkeyp
         assert len(msg.strip().splitlines()) == 1 and needle in msg, (where, msg)
     assert len({_core(m) for m in said.values()}) == 1, said
     assert len(said) >= 2  # compared across front ends, not alone
+
+
+# ------------------------------------------------------------------ method names
+def test_method_names_are_declared_once():
+    from qcar.optimizer import methods, spec
+    from qcar.optimizer.cli import build_parser
+
+    assert tuple(methods.METHODS) == spec.METHODS == (*spec.RECORD_METHODS, spec.STATIONARY_METHOD)
+    parser = build_parser()
+    sub = next(a for a in parser._actions if getattr(a, "choices", None) and "optimize" in a.choices)
+    opt = next(a for a in sub.choices["optimize"]._actions if "--method" in a.option_strings)
+    assert tuple(opt.choices) == spec.RECORD_METHODS
+    assert _restating(r"[(\[]\s*[\"']collocation[\"'],\s*[\"']shooting[\"']", ("optimizer/spec.py",)) == []
+
+
+@pytest.mark.parametrize("statistic,method,cases,expect", [
+    ("record", None, False, "collocation"), ("record", "shooting", False, "shooting"),
+    ("stationary", None, False, "lyapunov"), ("stationary", "lyapunov", False, "lyapunov"),
+    ("stationary", None, True, "lyapunov"), ("record", None, True, "collocation"),
+    ("record", "lyapunov", False, "solves --statistic stationary only"),
+    ("record", "shootin", False, "did you mean 'shooting'"),
+    ("record", 5, False, "method must be a string"),
+])
+def test_one_method_rule_for_the_spec_and_the_driver(statistic, method, cases, expect):
+    from qcar.optimizer.errors import UsageError
+    from qcar.optimizer.spec import solving_method
+
+    if expect in ("collocation", "shooting", "lyapunov"):
+        assert solving_method(method, statistic, cases) == expect
+    else:
+        with pytest.raises(UsageError, match=re.escape(expect)):
+            solving_method(method, statistic, cases)

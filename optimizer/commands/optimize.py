@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 
 from ..options import add_model, add_out, add_scenario
+from ..spec import RECORD_METHODS
 
 DESCRIPTION = (
     "Minimise an ISO 2631-1 ride-comfort objective over b1, b2 (N s/m) and k1, k2 (N/m) by direct "
@@ -51,7 +52,7 @@ def add_problem_arguments(p: argparse.ArgumentParser) -> None:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Options of ``qcar optimize``."""
     add_problem_arguments(p)
-    p.add_argument("--method", choices=("collocation", "shooting"), default=None,
+    p.add_argument("--method", choices=RECORD_METHODS, default=None,
                    help="collocation (default) or shooting: SLSQP over the exact simulator (reference)")
     p.add_argument("--quiet", action="store_true",
                    help="no progress line (iteration, objective, infeasibility) on stderr")
