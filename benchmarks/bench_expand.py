@@ -37,9 +37,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--rounds", type=int, default=2, help="interleaved rounds (default 2)")
     args = ap.parse_args(argv)
     from qcar.optimizer.collocation import IPOPT_OPTIONS, Transcription
-    from qcar.optimizer.problem import build_problem
+    from qcar.optimizer.problem import resolve
+    from qcar.optimizer.spec import ProblemSpec
 
-    prob = build_problem()
+    prob = resolve(ProblemSpec())
     prob.limits.setdefault("susp_defl", prob.nominal["susp_defl"])
     t0 = time.perf_counter()
     tr = Transcription(prob)

@@ -32,9 +32,10 @@ def main(argv: list[str] | None = None) -> int:
     from qcar.optimizer import globalsearch
     from qcar.optimizer.collocation import Transcription
     from qcar.optimizer.driver import calibrated_limits
-    from qcar.optimizer.problem import build_problem
+    from qcar.optimizer.problem import resolve
+    from qcar.optimizer.spec import ProblemSpec
 
-    prob = build_problem()
+    prob = resolve(ProblemSpec())
     gs = globalsearch.search(prob)
     tr = Transcription(prob)
     w_start = tr.guess(gs.best.solution.values)

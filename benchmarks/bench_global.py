@@ -160,9 +160,10 @@ def main(argv: list[str] | None = None) -> int:
     evals = [int(v) for v in args.evals.split(",") if v]
     strict = [int(v) for v in args.strict_evals.split(",") if v]
     seeds = [int(v) for v in args.seeds.split(",")]
-    from qcar.optimizer.problem import build_problem
+    from qcar.optimizer.problem import resolve
+    from qcar.optimizer.spec import ProblemSpec
 
-    prob = build_problem()
+    prob = resolve(ProblemSpec())
     nom, lim = prob.nominal, prob.limits
 
     def scaled(m):

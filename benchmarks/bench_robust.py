@@ -54,10 +54,11 @@ def solve_times(scenarios, solves: int) -> dict:
     """Median wall and CPU time (s) of one solve of a built stationary NLP."""
     from qcar.optimizer.driver import optimize
     from qcar.optimizer.lyapunov import Case, LyapunovNLP
-    from qcar.optimizer.problem import build_problem
+    from qcar.optimizer.problem import resolve
+    from qcar.optimizer.spec import ProblemSpec
     from qcar.optimizer.statistic import stationary_road
 
-    prob = build_problem(statistic="stationary", scenarios=scenarios, aggregate="max")
+    prob = resolve(ProblemSpec(statistic="stationary", scenarios=scenarios, aggregate="max"))
     cases = None
     if prob.cases:
         cases = [Case(lc.name, dict(lc.problem.base), stationary_road(lc.problem.scenario).road_class,

@@ -30,7 +30,8 @@ def main(argv: list[str] | None = None) -> int:
     from qcar.optimizer import collocation as co
     from qcar.optimizer import globalsearch
     from qcar.optimizer.driver import calibrated_limits
-    from qcar.optimizer.problem import build_problem
+    from qcar.optimizer.problem import resolve
+    from qcar.optimizer.spec import ProblemSpec
 
     cases = {"default (wrms, class C, 40 km/h)": {}, "vdv objective": {"objective": "vdv"},
              "class D, 60 km/h": {"scenario": Scenario(road="iso8608:D", speed_kmh=60.0)},
@@ -40,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     try:
         for name, kw in cases.items():
-            prob = build_problem(**kw)
+            prob = resolve(ProblemSpec(**kw))
             gs = globalsearch.search(prob)
             for mu in args.mu:
                 co.SOLVER_KINDS["started"] = {**shipped, "ipopt.mu_init": mu}

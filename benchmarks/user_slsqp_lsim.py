@@ -102,9 +102,10 @@ def main() -> None:
                             options={"maxiter": 200, "ftol": 1e-9})
     wall = time.perf_counter() - t0
     x = res.x * NOMINAL
-    from qcar.optimizer.problem import build_problem
+    from qcar.optimizer.problem import resolve
+    from qcar.optimizer.spec import ProblemSpec
 
-    prob = build_problem()
+    prob = resolve(ProblemSpec())
     check = prob.evaluate(dict(zip(("b1", "b2", "k1", "k2"), x.tolist())))
     print(json.dumps({"wall_s": wall, "iterations": int(res.nit), "simulations": COUNT["sims"],
                       "success": bool(res.success), "message": str(res.message),

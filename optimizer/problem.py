@@ -16,7 +16,7 @@ from typing import Any
 from qcar.models.road import Road
 from qcar.models.scenario import Scenario
 from qcar.models.simulate import Simulation, simulate
-from qcar.models.vehicle import DEFAULT_MODEL, VehicleModel
+from qcar.models.vehicle import VehicleModel
 
 from .objectives import (
     CONSTRAINTS,
@@ -30,7 +30,7 @@ from .objectives import (
 from .spec import BOUND_FACTORS, ProblemSpec, default_bounds
 from .statistic import DEFAULT_SIGMA, check_measures, exceedance_probability, measures, stationary_road
 
-__all__ = ["BOUND_FACTORS", "DesignProblem", "build_problem", "default_bounds", "resolve"]
+__all__ = ["BOUND_FACTORS", "DesignProblem", "default_bounds", "resolve"]
 
 #: Every measure an objective or a constraint can use, and the signals they need.
 MEASURES = tuple(sorted(set(OBJECTIVES) | set(CONSTRAINTS)))
@@ -232,57 +232,3 @@ def _with_cases(spec: ProblemSpec, default_constraints: tuple[str, ...]) -> Desi
         raise UsageError("two scenarios have the same name; give each a distinct name")
     return replace(cases[0].problem, cases=tuple(cases), aggregate=spec.aggregate, spec=spec)
 
-
-def build_problem(model: str | VehicleModel = DEFAULT_MODEL, parameters: Mapping[str, Any] | None = None,
-                  scenario: Scenario | None = None, objective: str = "wrms",
-                  design: tuple[str, ...] | list[str] | str | None = None,
-                  bounds: Mapping[str, Any] | None = None,
-                  limits: Mapping[str, Any] | None = None,
-                  default_constraints: tuple[str, ...] = DEFAULT_CONSTRAINTS,
-                  statistic: str = "record", sigma: Any = None,
-                  scenarios: list[Mapping[str, Any]] | None = None,
-                  aggregate: str = "mean") -> DesignProblem:
-    """Validate the options and resolve every default (keyword form of :func:`resolve`).
-
-    Parameters
-    ----------
-    model : str or VehicleModel
-        A model or its name (:data:`models.vehicle.MODELS`); default the paper's car.
-    parameters : mapping, optional
-        Vehicle parameter overrides (SI) of the starting design.
-    scenario : Scenario, optional
-        Default: the paper's (40 km/h, 4 s, ISO 8608 C, seed 1).
-    objective : str
-        ``wrms`` (default), ``vdv``, ``rms``, ``tire-load`` or
-        ``weighted:wrms=1,tire-load=0.001``.
-    design : sequence or comma-separated str, optional
-        Tuned parameters; default the model's :attr:`~models.vehicle.VehicleModel.tunable`.
-    bounds : mapping, optional
-        ``name -> (lo, hi)`` (SI) or ``"LO:HI"``; default 0.5x-2x nominal.
-    limits : mapping, optional
-        ``constraint -> value``: absolute limits. Default constraints take
-        the nominal design's own value on the same scenario.
-    statistic : {"record", "stationary"}
-        Measures on the finite record (default) or stationary (Lyapunov).
-    sigma : float
-        K of ``K sigma <= limit`` for peak names (stationary only; None: the default 3).
-    scenarios : list of dict, optional
-        ``[[scenarios]]`` load cases (see :mod:`optimizer.scenarios`): fields
-        over ``scenario``, ``parameters`` over ``parameters``, ``limits`` over
-        ``limits``, and a ``weight``.
-    aggregate : {"mean", "max"}
-        Weighted mean or worst case of the cases' objectives.
-
-    Raises
-    ------
-    UsageError
-        On an unknown name, bounds with LO >= HI or a non-positive limit; an
-        unknown statistic, ``sigma <= 0``, or a stationary problem on a road
-        that is not ISO 8608 or with ``vdv``.
-    """
-    name = model.name if isinstance(model, VehicleModel) else model
-    spec = ProblemSpec(model=name, parameters=dict(parameters or {}), scenario=scenario or {},
-                       objective=objective, design=design, bounds=dict(bounds or {}),
-                       limits=dict(limits or {}), statistic=statistic, sigma=sigma,
-                       scenarios=None if scenarios is None else list(scenarios), aggregate=aggregate)
-    return resolve(spec, default_constraints)

@@ -22,6 +22,16 @@ def cli(capsys):
     return functools.partial(run_cli, capsys)
 
 
+def problem_of(**keys):
+    """The resolved :class:`DesignProblem` of :class:`ProblemSpec` ``keys`` (None: the spec's
+    default), by the path every front end takes: ``ProblemSpec(...).validate()``, then
+    :func:`qcar.optimizer.problem.resolve`."""
+    from qcar.optimizer.problem import resolve
+    from qcar.optimizer.spec import ProblemSpec
+
+    return resolve(ProblemSpec(**{k: v for k, v in keys.items() if v is not None}).validate())
+
+
 def grid_study(extra: str = "", batch: int | None = None) -> str:
     """The TOML text of a small grid study over b2 (three cases of 1 s records), with
     ``extra`` appended (more ``[[vary]]`` tables) and an optional ``batch`` size."""

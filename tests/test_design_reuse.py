@@ -167,9 +167,9 @@ def test_an_option_that_would_be_ignored_is_an_error(short_run, tmp_path, cli, e
 
 
 def test_the_driver_and_the_command_line_share_the_global_rule():
+    from conftest import problem_of
     from qcar.optimizer.driver import optimize
     from qcar.optimizer.errors import UsageError
-    from qcar.optimizer.problem import build_problem
     from qcar.optimizer.spec import global_plan
 
     assert global_plan(None, None) == (True, None) and global_plan(None, None, start=True) == (False, None)
@@ -179,7 +179,7 @@ def test_the_driver_and_the_command_line_share_the_global_rule():
                {"global_phase": True, "statistic": "stationary"}, {"start": True, "cases": True}):
         with pytest.raises(UsageError):
             global_plan(kw.pop("global_phase", None), kw.pop("starts", None), **kw)
-    prob = build_problem(scenario=Scenario(duration_s=0.2, lead_in_s=0.1))
+    prob = problem_of(scenario=Scenario(duration_s=0.2, lead_in_s=0.1))
     with pytest.raises(UsageError, match="--starts"):   # before any work
         optimize(prob, global_phase=False, starts=3)
 

@@ -11,11 +11,11 @@ import subprocess
 import sys
 
 import pytest
+from conftest import problem_of
 from qcar.models.scenario import Scenario
 from qcar.optimizer.errors import UsageError
 from qcar.optimizer.pareto import compute_front, front_method
 from qcar.optimizer.pareto.exact import compute
-from qcar.optimizer.problem import build_problem
 from qcar.optimizer.shooting import Shooting
 
 SHORT = Scenario(duration_s=1.0, lead_in_s=1.0)
@@ -23,7 +23,7 @@ SHORT = Scenario(duration_s=1.0, lead_in_s=1.0)
 
 @pytest.fixture(scope="module")
 def problem():
-    return build_problem(scenario=SHORT)
+    return problem_of(scenario=SHORT)
 
 
 @pytest.fixture(scope="module")
@@ -78,7 +78,7 @@ def test_which_method_computes_a_front(problem):
     assert front_method(None, problem) == "shooting"
     assert front_method(None, problem, grid_given=True) == "collocation"
     assert front_method("collocation", problem) == "collocation"
-    stationary = build_problem(statistic="stationary")
+    stationary = problem_of(statistic="stationary")
     assert front_method(None, stationary) == "lyapunov"
     with pytest.raises(UsageError, match="record statistic"):
         front_method("shooting", stationary)

@@ -58,11 +58,11 @@ def test_starts_for_puts_the_given_design_first_and_drops_cloud_designs_near_it(
 @pytest.fixture(scope="module")
 def k2_scan():
     """The exact simulator over 3,721 values of k2 (10 N/m apart), in one batch."""
+    from conftest import problem_of
     from qcar.models.metrics import evaluate
     from qcar.models.scenario import Scenario
-    from qcar.optimizer.problem import build_problem
 
-    prob = build_problem(scenario=Scenario(**SHORT), **K2)
+    prob = problem_of(scenario=Scenario(**SHORT), **K2)
     k2 = np.linspace(10800.0, 48000.0, 3721)
     m = evaluate(prob.model, {**prob.base, "k2": k2}, prob.scenario, stationary=False)
     ok = (m["seat_suspension_defl_max"] <= K2["limits"]["seat_defl"]) & \

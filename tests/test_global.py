@@ -72,9 +72,9 @@ TWO_BASINS = {"design": ("k2",), "bounds": {"k2": (10800.0, 21600.0)},
 
 @pytest.fixture(scope="module")
 def two_basins():
-    from qcar.optimizer.problem import build_problem
+    from conftest import problem_of
 
-    prob = build_problem(**TWO_BASINS)
+    prob = problem_of(**TWO_BASINS)
     # brute force: 1,601 designs over the bounds in one batch of the exact simulator
     from qcar.models.simulate import simulate
     from qcar.optimizer.objectives import measure_simulation

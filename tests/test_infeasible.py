@@ -62,17 +62,17 @@ def test_the_search_does_not_claim_infeasibility_within_reach(tmp_path, cli):
     """A limit just above the tightest value found is reachable: the search says nothing
     (the screen alone found no design there), the local solves run as before, and the
     run is optimal, its optimum within the limit on re-simulation here."""
+    from conftest import problem_of
     from qcar.optimizer import driver, globalsearch
-    from qcar.optimizer.problem import build_problem
 
     sc = Scenario(duration_s=1.0, lead_in_s=0.5)
-    tight = build_problem(scenario=sc, limits={"susp_defl": 0.008})
+    tight = problem_of(scenario=sc, limits={"susp_defl": 0.008})
     prob = driver.hold_lift_off(tight)
     cloud = globalsearch.screen_cloud(prob, 64)
     assert np.all(cloud.excess(prob.limits) > 0)  # nothing screened meets it
     record, cand = driver.infeasibility_search(prob, cloud)
     reach = record["tightest_found"]
-    near = driver.hold_lift_off(build_problem(scenario=sc, limits={"susp_defl": reach * 1.0005}))
+    near = driver.hold_lift_off(problem_of(scenario=sc, limits={"susp_defl": reach * 1.0005}))
     cloud = globalsearch.screen_cloud(near, 64)
     assert np.all(cloud.excess(near.limits) > 0)
     assert driver.infeasibility_search(near, cloud) is None

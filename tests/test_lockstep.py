@@ -5,12 +5,12 @@ import dataclasses
 
 import numpy as np
 import pytest
+from conftest import problem_of
 from qcar.models.scenario import Scenario
 from qcar.models.simulate import simulate
 from qcar.models.vehicle import SEAT3
 from qcar.optimizer import lockstep
 from qcar.optimizer.globalsearch import local_solve
-from qcar.optimizer.problem import build_problem
 from qcar.optimizer.shooting import Shooting
 
 SHORT_SCENARIO = Scenario(duration_s=1.0, lead_in_s=1.0)
@@ -18,7 +18,7 @@ SHORT_SCENARIO = Scenario(duration_s=1.0, lead_in_s=1.0)
 
 @pytest.fixture(scope="module")
 def problem():
-    return build_problem(scenario=SHORT_SCENARIO)
+    return problem_of(scenario=SHORT_SCENARIO)
 
 
 def test_a_design_simulates_to_the_same_bits_alone_and_in_a_batch():

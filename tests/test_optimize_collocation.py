@@ -11,11 +11,11 @@ import math
 
 import numpy as np
 import pytest
+from conftest import problem_of
 from qcar.models import weighting
 from qcar.models.scenario import Scenario
 from qcar.models.simulate import simulate
 from qcar.optimizer.collocation import Grid, Transcription, radau_coefficients
-from qcar.optimizer.problem import build_problem
 from scipy.interpolate import CubicSpline
 
 
@@ -54,7 +54,7 @@ def test_radau_quadrature_over_the_collocation_points_is_exact_to_degree_2d_minu
 @pytest.fixture(scope="module")
 def short_problem():
     sc = Scenario(duration_s=1.0, lead_in_s=0.5)
-    prob = build_problem(scenario=sc)
+    prob = problem_of(scenario=sc)
     tr = Transcription(prob, Grid(intervals_per_s=100))
     return prob, tr
 
@@ -110,7 +110,7 @@ def test_only_the_solver_of_the_first_solve_is_built_and_it_changes_no_number(sh
 def test_the_driver_builds_one_solver_for_a_started_run():
     from qcar.optimizer.driver import optimize
 
-    prob = build_problem(scenario=Scenario(duration_s=1.0, lead_in_s=0.5))
+    prob = problem_of(scenario=Scenario(duration_s=1.0, lead_in_s=0.5))
     res = optimize(prob, grid=Grid(intervals_per_s=100), starts=1)
     assert res.ok
     assert set(res.extra["transcription"]._solvers) <= {"started", "warm"}  # warm: re-centring, back-off

@@ -18,10 +18,10 @@ import sys
 
 import numpy as np
 import pytest
+from conftest import problem_of
 from qcar.models import QC2, SEAT3, Scenario, comfort, simulate, stationary_rms
 from qcar.models.parameters import G0
 from qcar.optimizer.driver import optimize
-from qcar.optimizer.problem import build_problem
 from scipy.stats import norm
 
 V = 40 / 3.6
@@ -40,8 +40,8 @@ def test_optimal_damping_equals_closed_form(over):
     p = {**QC2.nominal, **over}
     M, m, k, kt = p["ms"], p["mu"], p["k2"], p["kt"]
     c_star = k * math.sqrt((M + m) / kt)
-    prob = build_problem("qc2", over, Scenario(), "rms", ("b2",), {"b2": (0.2 * c_star, 5 * c_star)},
-                         LOOSE, statistic="stationary")
+    prob = problem_of(model="qc2", parameters=over, scenario=Scenario(), objective="rms", design=("b2",),
+                      bounds={"b2": (0.2 * c_star, 5 * c_star)}, limits=LOOSE, statistic="stationary")
     res = optimize(prob)
     assert res.status == "optimal", res.message
     assert res.values["b2"] == pytest.approx(c_star, rel=1e-5)
@@ -64,8 +64,8 @@ def test_closed_form_variance_matches_i4_off_the_optimum():
 def test_nlp_values_equal_models_stationary(road, kmh):
     from qcar.optimizer.lyapunov import LyapunovNLP
 
-    prob = build_problem("seat3", None, Scenario(road=road, speed_kmh=kmh),
-                         "weighted:wrms=1,tire-load=0.001",
+    prob = problem_of(model="seat3", scenario=Scenario(road=road, speed_kmh=kmh),
+                      objective="weighted:wrms=1,tire-load=0.001",
                          limits={"susp_defl_rms": 1.0, "seat_defl_rms": 1.0, "tire_load_rms": 1.0},
                          statistic="stationary", sigma=2.5)
     nlp = LyapunovNLP(prob)
@@ -101,7 +101,7 @@ def test_exceedance_probability_is_gaussian_two_sided():
 def test_tighter_sigma_costs_comfort_and_holds_k_sigma():
     docs = {}
     for k in (2.0, 3.0):
-        prob = build_problem(statistic="stationary", sigma=k,
+        prob = problem_of(statistic="stationary", sigma=k,
                              limits={"susp_defl": 0.024, "seat_defl": 0.0138, "tire_load": 0.42})
         res = optimize(prob)
         assert res.status == "optimal", res.message
@@ -219,7 +219,7 @@ def test_parameters_at_bound_rule():
 def test_stationary_pareto_front_holds_its_limits():
     from qcar.optimizer import pareto
 
-    prob = build_problem(statistic="stationary")
+    prob = problem_of(statistic="stationary")
     front = pareto.compute(prob, "susp_defl", points=4, jobs=1)
     assert [p.status for p in front.points] == ["optimal"] * 4
     assert front.simulation_check["ok"]

@@ -75,12 +75,12 @@ def test_optimize_simulates_each_design_once(tmp_path, capsys, simulations, glob
 
 
 def test_verify_keeps_its_simulation():
+    from conftest import problem_of
     from qcar.models.scenario import Scenario
     from qcar.optimizer.driver import verify
     from qcar.optimizer.methods import make_method
-    from qcar.optimizer.problem import build_problem
 
-    prob = build_problem(scenario=Scenario(duration_s=0.5, lead_in_s=0.2))
+    prob = problem_of(scenario=Scenario(duration_s=0.5, lead_in_s=0.2))
     sol = make_method("shooting", prob).solve(prob.limits)
     res = verify(prob, sol)
     assert res.simulation.n_designs == 1
@@ -92,12 +92,12 @@ def test_verify_keeps_its_simulation():
 def test_methods_share_one_protocol_and_accept_starts():
     """Collocation and shooting solve the same problem through solve(limits, start);
     a start from the other's solution lands on (nearly) the same design."""
+    from conftest import problem_of
     from qcar.models.scenario import Scenario
     from qcar.optimizer.collocation import Grid
     from qcar.optimizer.methods import Method, make_method
-    from qcar.optimizer.problem import build_problem
 
-    prob = build_problem(scenario=Scenario(duration_s=0.5, lead_in_s=0.2), design="b2,k2")
+    prob = problem_of(scenario=Scenario(duration_s=0.5, lead_in_s=0.2), design="b2,k2")
     col = make_method("collocation", prob, Grid(intervals_per_s=100))
     sho = make_method("shooting", prob)
     assert isinstance(col, Method) and isinstance(sho, Method)

@@ -483,11 +483,11 @@ def test_bad_study_settings_are_caught_before_any_work(tmp_path, capsys, text, n
 
 
 def test_a_zero_nominal_gets_bounds_from_the_model_and_optimizes(tmp_path, capsys):
+    from conftest import problem_of
     from qcar.models.scenario import Scenario
     from qcar.models.vehicle import get_model
-    from qcar.optimizer.problem import build_problem
 
-    prob = build_problem("seat3", {"b2": 0.0}, Scenario(duration_s=1.0, lead_in_s=0.5))
+    prob = problem_of(model="seat3", parameters={"b2": 0.0}, scenario=Scenario(duration_s=1.0, lead_in_s=0.5))
     assert prob.bounds["b2"] == (0.0, 2 * get_model("seat3").nominal["b2"])
     out = tmp_path / "o"
     rc = main(["optimize", *QUICK, "--set", "b2=0", "--method", "shooting", "--out", str(out)])

@@ -4,10 +4,10 @@ Each case's values are recomputed with models/stationary.py for the case's
 own vehicle and speed; the limits by default are each case's nominal values.
 """
 import pytest
+from conftest import problem_of
 from qcar.models import SEAT3, Scenario, stationary_rms
 from qcar.models.parameters import G0
 from qcar.optimizer.driver import optimize
-from qcar.optimizer.problem import build_problem
 from qcar.optimizer.writers import optimum_document as document
 
 CASES = [{"speed_kmh": 40, "parameters": {"mp": 55}, "weight": 1},
@@ -26,7 +26,7 @@ def lyap(params, kmh):
 def solved():
     out = {}
     for how in ("mean", "max"):
-        prob = build_problem(statistic="stationary", scenarios=CASES, aggregate=how)
+        prob = problem_of(statistic="stationary", scenarios=CASES, aggregate=how)
         res = optimize(prob)
         out[how] = (prob, res, document(res))
     return out
@@ -62,15 +62,15 @@ def test_worst_case_optimum_has_the_better_worst_case(solved):
 
 
 def test_one_scenario_equals_the_plain_problem():
-    plain = optimize(build_problem(scenario=Scenario(speed_kmh=60), statistic="stationary"))
-    one = optimize(build_problem(statistic="stationary", scenarios=[{"speed_kmh": 60}]))
+    plain = optimize(problem_of(scenario=Scenario(speed_kmh=60), statistic="stationary"))
+    one = optimize(problem_of(statistic="stationary", scenarios=[{"speed_kmh": 60}]))
     for n in plain.values:
         assert one.values[n] == pytest.approx(plain.values[n], rel=1e-6)
 
 
 def test_shared_and_per_case_limits():
     cases = [{"speed_kmh": 40, "limits": {"susp_defl": 0.02}}, {"speed_kmh": 80}]
-    prob = build_problem(statistic="stationary", scenarios=cases, limits={"susp_defl": 0.03})
+    prob = problem_of(statistic="stationary", scenarios=cases, limits={"susp_defl": 0.03})
     assert prob.cases[0].problem.limits["susp_defl"] == 0.02
     assert prob.cases[1].problem.limits["susp_defl"] == 0.03
     res = optimize(prob)
@@ -147,7 +147,7 @@ def test_record_load_cases_hold_every_limit_on_resimulation():
     from qcar.models import simulate
     from qcar.optimizer.collocation import Grid
 
-    prob = build_problem(scenario=SHORT_REC, scenarios=REC, aggregate="max")
+    prob = problem_of(scenario=SHORT_REC, scenarios=REC, aggregate="max")
     res = optimize(prob, grid=Grid(intervals_per_s=100))
     assert res.status == "optimal", res.message
     doc = document(res)

@@ -26,9 +26,9 @@ def test_points_are_a_net_in_every_dimension():
 
 
 def test_global_phase_imports_no_scipy_stats():
-    code = ("from qcar.optimizer.problem import build_problem\n"
+    code = ("from qcar.optimizer.problem import resolve\nfrom qcar.optimizer.spec import ProblemSpec\n"
             "from qcar.optimizer.globalsearch import search\n"
-            "search(build_problem(), starts=2, screen=8)\n"
+            "search(resolve(ProblemSpec()), starts=2, screen=8)\n"
             "import sys, json; print(json.dumps(sorted(sys.modules)))")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     mods = set(json.loads(r.stdout.strip().splitlines()[-1]))

@@ -145,10 +145,10 @@ def test_spec_keys_are_declared_once():
 
 # ------------------------------------------------------------------ frozen problem, road parsed once
 def test_the_problem_is_frozen_and_optimize_leaves_it_unchanged():
+    from conftest import problem_of
     from qcar.optimizer.driver import optimize
-    from qcar.optimizer.problem import build_problem
 
-    prob = build_problem(scenario=Scenario(**SHORT_SC), limits={"susp_defl": 0.02})
+    prob = problem_of(scenario=Scenario(**SHORT_SC), limits={"susp_defl": 0.02})
     with pytest.raises(AttributeError):
         prob.limits = {}
     before = (copy.deepcopy(prob.limits), copy.deepcopy(prob.limit_source), copy.deepcopy(prob.bounds))
@@ -161,11 +161,11 @@ def test_the_problem_is_frozen_and_optimize_leaves_it_unchanged():
 
 
 def test_pareto_leaves_the_callers_problem_unchanged():
+    from conftest import problem_of
     from qcar.optimizer import pareto
     from qcar.optimizer.collocation import Grid
-    from qcar.optimizer.problem import build_problem
 
-    prob = build_problem(scenario=Scenario(duration_s=0.4, lead_in_s=0.2))
+    prob = problem_of(scenario=Scenario(duration_s=0.4, lead_in_s=0.2))
     before = (dict(prob.limits), dict(prob.limit_source))
     lo = prob.nominal["susp_defl_rms"]
     pareto.compute(prob, "susp_defl_rms", 2, (lo, 1.2 * lo), Grid(intervals_per_s=50), jobs=1)

@@ -6,9 +6,9 @@ simulator's own vehicle states at t = 0.
 """
 import numpy as np
 import pytest
+from conftest import problem_of
 from qcar.models import Scenario, weighting
 from qcar.models.simulate import simulate
-from qcar.optimizer.problem import build_problem
 from qcar.optimizer.start_state import RADIUS, STEP, StartModel, lead_in_states
 from scipy.signal import lsim
 
@@ -16,7 +16,7 @@ DESIGN = ("b1", "b2", "k1", "k2")
 
 
 def _problem(seed=1, road="iso8608:C", lead=5.0):
-    return build_problem(scenario=Scenario(seed=seed, road=road, lead_in_s=lead, duration_s=1.0))
+    return problem_of(scenario=Scenario(seed=seed, road=road, lead_in_s=lead, duration_s=1.0))
 
 
 def _lsim_start(prob, vals):

@@ -11,10 +11,10 @@ import sys
 
 import numpy as np
 import pytest
+from conftest import problem_of
 from qcar.models import SEAT3, Scenario, simulate
 from qcar.models.parameters import G0
 from qcar.optimizer.driver import optimize
-from qcar.optimizer.problem import build_problem
 from qcar.optimizer.validation import validate
 
 SHORT = Scenario(duration_s=1.0, lead_in_s=1.0, seed=4)
@@ -26,7 +26,7 @@ def trapz_rms(y, dt):
 
 @pytest.fixture(scope="module")
 def shooting_run():
-    prob = build_problem(scenario=SHORT)
+    prob = problem_of(scenario=SHORT)
     return prob, optimize(prob, method="shooting", validate=3)
 
 
@@ -59,7 +59,7 @@ def test_validation_recomputed_on_unseen_seeds(shooting_run):
 
 
 def test_warning_when_the_unseen_gain_is_much_smaller():
-    prob = build_problem(scenario=SHORT)
+    prob = problem_of(scenario=SHORT)
     # the nominal design "as optimum" gains nothing anywhere: against a 10 % training gain, warn
     v = validate(prob, {}, 2, 10.0)
     assert v["improvement_pct"]["mean"] == pytest.approx(0.0, abs=1e-12)
