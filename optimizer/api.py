@@ -37,7 +37,6 @@ from qcar.models import validity
 from qcar.models.scenario import Scenario
 from qcar.models.simulate import Simulation as _Simulation
 from qcar.models.simulate import simulate as _simulate
-from qcar.models.vehicle import DEFAULT_MODEL
 
 from .collocation import Grid
 from .commands.optimize import findings as optimize_findings
@@ -47,7 +46,7 @@ from .errors import UsageError, suggest
 from .methods import grid_of
 from .options import check_jobs, split_parameters
 from .output import versions
-from .problem import DesignProblem, resolve
+from .problem import resolve
 from .spec import SCENARIO_FIELDS, ProblemSpec
 from .validation import seeds
 from .writers import optimum_document, timeseries_columns, write_optimize_files
@@ -206,7 +205,7 @@ def _check_out(out_dir: Any, overwrite: Any) -> None:
         raise UsageError(f"overwrite must be true or false, got {overwrite!r}")
 
 
-def simulate(model: str = DEFAULT_MODEL, parameters: Mapping[str, float] | None = None,
+def simulate(model: str | None = None, parameters: Mapping[str, float] | None = None,
              scenario: Scenario | Mapping[str, Any] | None = None, **scenario_fields: Any) -> Simulation:
     """Simulate one design with the exact LTI stepper, as ``qcar simulate`` does.
 
@@ -333,7 +332,7 @@ class OptimizationResult(dict):
         return (OptimizationResult, (dict(self),))
 
 
-def optimize(model: str = DEFAULT_MODEL, parameters: Mapping[str, Any] | None = None,
+def optimize(model: str | None = None, parameters: Mapping[str, Any] | None = None,
              scenario: Scenario | Mapping[str, Any] | None = None, objective: str | None = None,
              design: tuple[str, ...] | list[str] | str | None = None,
              bounds: Mapping[str, Any] | None = None, limits: Mapping[str, Any] | None = None,
@@ -469,7 +468,7 @@ class Front:
 
 
 def pareto(tradeoff: str, points: int | None = None, range: tuple[float, float] | None = None,  # noqa: A002
-           jobs: int | None = None, model: str = DEFAULT_MODEL,
+           jobs: int | None = None, model: str | None = None,
            parameters: Mapping[str, Any] | None = None,
            scenario: Scenario | Mapping[str, Any] | None = None, objective: str | None = None,
            design: tuple[str, ...] | list[str] | str | None = None,
@@ -486,16 +485,16 @@ def pareto(tradeoff: str, points: int | None = None, range: tuple[float, float] 
     ``warnings`` are also raised as :class:`ValidityWarning`.
     """
     from .pareto.methods import compute_front, front_method
-    from .pareto.settings import DEFAULT_POINTS, check_settings
+    from .pareto.settings import FrontSpec
 
     jobs = check_jobs(jobs)
     spec, _ = _spec(model, parameters, scenario, scenario_fields, objective=objective, design=design,
                     bounds=bounds, limits=limits, grid=_grid_keys(grid))
-    tradeoff, points, rng = check_settings(tradeoff, DEFAULT_POINTS if points is None else points, range,
-                                           spec.model, dict(spec.limits))
+    fs = FrontSpec(tradeoff=tradeoff, points=points, range=range, method=method).validate(
+        spec.model, spec.limits, spec.statistic, spec.scenarios is not None)
     prob = resolve(spec)
-    chosen = front_method(method, prob, grid is not None)  # an unknown method before the sweep
-    front = Front(compute_front(prob, tradeoff, points, rng, chosen, grid_of(spec.grid), jobs=jobs,
+    chosen = front_method(fs.method, prob, grid is not None)  # the problem's rules, before the sweep
+    front = Front(compute_front(prob, fs.tradeoff, fs.points, fs.range, chosen, grid_of(spec.grid), jobs=jobs,
                                 grid_given=grid is not None))
     _warn(front.findings)
     return front
@@ -564,9 +563,3 @@ def run_study(path: str | Path, out: str | Path | None = None, jobs: int | None 
         _warnings.warn(line, validity.ValidityWarning, stacklevel=2)
     return result
 
-
-def problem(model: str = DEFAULT_MODEL, **keys: Any) -> DesignProblem:
-    """The resolved :class:`optimizer.problem.DesignProblem` of the same arguments as
-    :func:`optimize` (for the methods of :mod:`optimizer.methods`)."""
-    fields = {k: keys.pop(k) for k in list(keys) if k in SCENARIO_FIELDS}
-    return resolve(_spec(model, keys.pop("parameters", None), keys.pop("scenario", None), fields, **keys)[0])

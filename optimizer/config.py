@@ -19,14 +19,12 @@ from typing import Any
 from .errors import UsageError, suggest
 from .spec import ProblemSpec, read_toml
 
-#: Keys of the ``[pareto]`` table.
-PARETO_KEYS = ("tradeoff", "points", "range", "method")
-
 
 def load(path: str, allow_pareto: bool = False) -> dict[str, Any]:
     """Read and key-check a config file; a bad key names the file and the nearest valid key.
 
-    Returns the file's tables; ``spec`` of it is :func:`spec_of`.
+    Returns the file's tables; ``spec`` of it is :func:`spec_of`; its ``[pareto]`` table is
+    read by :meth:`optimizer.pareto.settings.FrontSpec.from_mapping`.
     """
     p = Path(path)
     data = read_toml(p)
@@ -34,12 +32,6 @@ def load(path: str, allow_pareto: bool = False) -> dict[str, Any]:
     for k in data:
         if k not in top:
             raise UsageError(f"{p}: unknown key '{k}'{suggest(k, top)}")
-    if "pareto" in data:
-        if not isinstance(data["pareto"], dict):
-            raise UsageError(f"{p}: [pareto] must be a table")
-        for kk in data["pareto"]:
-            if kk not in PARETO_KEYS:
-                raise UsageError(f"{p}: unknown key '{kk}' in [pareto]{suggest(kk, PARETO_KEYS)}")
     spec_of(data, str(p))  # the problem's keys and types now; its values and rules: ProblemSpec.validate
     return data
 

@@ -346,6 +346,11 @@ class ProblemSpec:
             out[n] = parse_pair(v, f"bounds for {n}", lo_min=0.0)
         return out
 
+    def validate_grid(self) -> dict[str, Any]:
+        """:attr:`grid` checked: known keys, the rate within :data:`GRID_RATE_RANGE`, the
+        degree within :data:`DEGREE_RANGE` (the one check of a collocation grid)."""
+        return self._grid()
+
     def _grid(self) -> dict[str, Any]:
         g = dict(self.grid)
         for k in g:

@@ -136,10 +136,10 @@ def test_no_local_optimum_from_random_designs_beats_a_point_by_more_than_0p1pct(
     """Issue 13: for every point, SLSQP on the exact simulator (an independent local
     solver) under that point's own limits, started from the best of 300 random designs
     that meet them, does not find a design more than 0.1 % better."""
+    from conftest import problem_of
     from qcar.models.metrics import evaluate
     from qcar.models.scenario import Scenario
     from qcar.models.vehicle import get_model
-    from qcar.optimizer.problem import build_problem
     from qcar.optimizer.shooting import Shooting
 
     _, rows, doc = front
@@ -157,7 +157,7 @@ def test_no_local_optimum_from_random_designs_beats_a_point_by_more_than_0p1pct(
         if not sel.any():
             continue  # the tight end: no random design is that stiff in rattle space
         i = int(np.argmin(np.where(sel, m["seat_wrms"], np.inf)))
-        prob = build_problem(scenario=sc, limits={**lim, "susp_defl": cap})
+        prob = problem_of(scenario=sc, limits={**lim, "susp_defl": cap})
         s = Shooting(prob).solve(start={k: float(v[i]) for k, v in params.items()})
         assert s.success, s.status
         assert float(r["objective"]) <= s.objective * (1 + 1e-3), (r["point"], r["objective"], s.objective)
@@ -166,15 +166,15 @@ def test_no_local_optimum_from_random_designs_beats_a_point_by_more_than_0p1pct(
 
 
 def test_loosest_point_matches_one_optimize_with_that_limit(front):
+    from conftest import problem_of
     from qcar.models.scenario import Scenario
     from qcar.optimizer.collocation import Grid
     from qcar.optimizer.driver import optimize
-    from qcar.optimizer.problem import build_problem
 
     _, rows, doc = front
     last = rows[-1]
-    prob = build_problem("seat3", None, Scenario(**doc["scenario"]), "wrms", None, None,
-                         {"susp_defl": float(last["tradeoff_limit"])})
+    prob = problem_of(model="seat3", scenario=Scenario(**doc["scenario"]), objective="wrms",
+                      limits={"susp_defl": float(last["tradeoff_limit"])})
     grid = doc["solver"].get("grid") or {"intervals_per_s": Grid.intervals_per_s, "degree": Grid.degree}
     res = optimize(prob, grid=Grid(**{k: grid[k] for k in ("intervals_per_s", "degree")}))
     assert res.ok, res.message
@@ -247,7 +247,7 @@ def test_shipped_pareto_studies_load():
     ('kind = "pareto"\n[pareto]\ntradeoff = "susp_defl"\nrange = [0.02, 0.01]\n', "LO must be < HI"),
     ('kind = "pareto"\n[pareto]\ntradeof = "susp_defl"\n', "did you mean 'tradeoff'"),
     ('kind = "pareto"\n[pareto]\ntradeoff = "susp_defl"\nmethod = "bogus"\n',
-     "unknown pareto.method 'bogus'"),
+     "unknown front method 'bogus'"),
     ('kind = "pareto"\n[pareto]\ntradeoff = "susp_defl"\nmethod = "shooting"\nintervals_per_s = 100\n',
      "set the collocation grid"),
 ])

@@ -155,3 +155,62 @@ def test_one_method_rule_for_the_spec_and_the_driver(statistic, method, cases, e
     else:
         with pytest.raises(UsageError, match=re.escape(expect)):
             solving_method(method, statistic, cases)
+
+
+# ------------------------------------------------------------------ one FrontSpec
+PARETO_HEAD = 'kind = "pareto"\n' + SHORT
+FRONT_BAD = {
+    # id: (qcar pareto options, [pareto] lines, api.pareto keywords, what the message says)
+    "one point": (["--points", "1"], "points = 1\n", {"points": 1}, "--points must be >= 2"),
+    "a reversed range": (["--range", "0.02:0.01"], "range = [0.02, 0.01]\n", {"range": (0.02, 0.01)},
+                         "LO must be < HI"),
+    "an unknown method": (None, 'method = "bogus"\n', {"method": "bogus"}, "unknown front method 'bogus'"),
+    "an unknown key": (None, 'tradeof = "seat_defl"\n', None, "did you mean 'tradeoff'"),
+}
+
+
+def _front_core(message: str) -> str:
+    text = message.strip().removeprefix("qcar pareto: error: ")
+    return re.sub(r"^(\S+\.toml: )?(\[pareto\]: )?", "", text)
+
+
+@pytest.mark.parametrize("case", list(FRONT_BAD))
+def test_every_front_end_checks_a_front_alike(case, tmp_path, monkeypatch, cli):
+    from qcar.optimizer.study import load_study
+
+    import qcar
+
+    options, table, api_kw, needle = FRONT_BAD[case]
+    monkeypatch.chdir(tmp_path)
+    said = {}
+    if options is not None:
+        code, _, err = cli("pareto", "--tradeoff", "susp_defl", *options, "--quiet", "--out", "o")
+        assert code == 2, err
+        said["cli"] = err
+    (tmp_path / "c.toml").write_text(SHORT + '[pareto]\ntradeoff = "susp_defl"\n' + table)
+    code, _, err = cli("pareto", "--config", "c.toml", "--quiet", "--out", "o")
+    assert code == 2, err
+    said["config"] = err
+    (tmp_path / "s.toml").write_text(PARETO_HEAD + '[pareto]\ntradeoff = "susp_defl"\n' + table)
+    with pytest.raises(qcar.UsageError) as exc:
+        load_study(tmp_path / "s.toml")
+    said["study"] = str(exc.value)
+    if api_kw is not None:
+        with pytest.raises(qcar.UsageError) as exc:
+            qcar.pareto("susp_defl", duration_s=0.5, lead_in_s=0.2, **api_kw)
+        said["api"] = str(exc.value)
+    assert not (tmp_path / "o").exists()
+    for where, msg in said.items():
+        assert len(msg.strip().splitlines()) == 1 and needle in msg, (where, msg)
+    assert len({_front_core(m) for m in said.values()}) == 1, said
+
+
+def test_the_pareto_keys_are_declared_once():
+    from qcar.optimizer.pareto.settings import FRONT_KEYS, GRID_KEYS, FrontSpec
+
+    assert _restating(r"PARETO_KEYS") == []
+    assert set(FrontSpec.__dataclass_fields__) == {*FRONT_KEYS, "grid"}
+    assert FrontSpec.from_mapping({"degree": 2}, study=True).grid == {"degree": 2}
+    with pytest.raises(Exception, match="unknown key 'degree' in \\[pareto\\]"):
+        FrontSpec.from_mapping({"degree": 2})
+    assert GRID_KEYS == ("intervals_per_s", "degree")

@@ -48,18 +48,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def settings(args: argparse.Namespace, cfg: dict):
-    """Validate the sweep options (and the [pareto] table of the loaded --config
-    ``cfg``) before any work."""
+    """The :class:`optimizer.pareto.settings.FrontSpec` of the sweep options over the
+    ``[pareto]`` table of the loaded --config ``cfg``, validated before any work."""
     from ..options import parse_assignments, parse_float_pair
-    from ..pareto import DEFAULT_POINTS, check_settings
+    from ..pareto.settings import FrontSpec
 
-    table = dict(cfg.get("pareto") or {})
-    tradeoff = args.tradeoff if args.tradeoff is not None else table.get("tradeoff")
-    points = args.points if args.points is not None else table.get("points", DEFAULT_POINTS)
-    rng = parse_float_pair(args.range, "--range") if args.range is not None else table.get("range")
+    table = FrontSpec.from_mapping(cfg.get("pareto") or {}, str(args.config or ""))
+    front = table.merged(
+        tradeoff=args.tradeoff, points=args.points,
+        range=parse_float_pair(args.range, "--range") if args.range is not None else None,
+        method=args.front_method or table.method or cfg.get("method"))
     limits = dict(cfg.get("limits") or {})
     limits.update(parse_assignments(args.limit, "--limit"))
-    return check_settings(tradeoff, points, rng, model_name(args, cfg), limits)
+    return front.validate(model_name(args, cfg), limits)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -73,13 +74,13 @@ def run(args: argparse.Namespace) -> int:
     from .optimize import resolve
 
     cfg = load_config(args, allow_pareto=True)
-    tradeoff, points, rng = settings(args, cfg)
+    front_spec = settings(args, cfg)
+    tradeoff, points, rng = front_spec.tradeoff, front_spec.points, front_spec.range
     check_jobs(args.jobs)
     gopts = global_options(args)
     prob, _, grid, _ = resolve(args, allow_pareto=True, cfg=cfg)
     grid_given = args.grid_rate is not None or args.degree is not None or bool(cfg.get("grid"))
-    requested = args.front_method or (cfg.get("pareto") or {}).get("method") or cfg.get("method")
-    method = pareto.front_method(requested, prob, grid_given)
+    method = pareto.front_method(front_spec.method, prob, grid_given)
     if method == "nsga2" and (args.starts is not None or args.global_phase == "off"):
         raise UsageError("--starts and --global set the global phase of --method shooting and "
                          "collocation; --method nsga2 has none")

@@ -17,10 +17,9 @@ from collections.abc import Callable
 
 from ..errors import UsageError
 from .front import Front
-from .settings import DEFAULT_POINTS
+from .settings import DEFAULT_POINTS, FRONT_METHODS, choose_method
 
-#: The methods a user can ask for (``qcar pareto --method``, ``[pareto] method``).
-FRONT_METHODS = ("shooting", "collocation", "nsga2")
+__all__ = ["FRONT_METHODS", "compute_front", "front_method"]
 
 
 def front_method(requested: str | None, problem, grid_given: bool = False) -> str:
@@ -41,21 +40,7 @@ def front_method(requested: str | None, problem, grid_given: bool = False) -> st
     UsageError
         An unknown method, or one that cannot solve the problem.
     """
-    if problem.statistic == "stationary" and requested in (None, "collocation", "lyapunov"):
-        return "lyapunov"
-    if requested is not None and requested not in FRONT_METHODS:
-        raise UsageError(f"unknown front method '{requested}' ({', '.join(FRONT_METHODS)})")
-    if problem.statistic == "stationary":
-        raise UsageError(f"--method {requested} computes fronts of the record statistic; "
-                         "--statistic stationary uses its Lyapunov NLP")
-    if requested is None:
-        return "collocation" if problem.cases or grid_given else "shooting"
-    if requested != "collocation" and problem.cases:
-        raise UsageError(f"--method {requested} computes fronts of one record; load cases use "
-                         "--method collocation")
-    if requested != "collocation" and grid_given:
-        raise UsageError("--grid-rate and --degree set the collocation grid: they apply to "
-                         f"--method collocation, not {requested}")
+    requested = choose_method(requested, problem.statistic, bool(problem.cases), grid_given)
     if requested == "nsga2":
         from importlib.util import find_spec
 

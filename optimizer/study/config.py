@@ -22,7 +22,7 @@ from qcar.models.vehicle import DEFAULT_MODEL, MODELS
 
 from ..errors import INPUT_ERRORS, UsageError
 from ..errors import suggest as _suggest
-from ..pareto.settings import DEFAULT_POINTS, check_settings
+from ..pareto.settings import FrontSpec
 from ..spec import RECORD_METHODS, SCENARIO_FIELDS, ProblemSpec, describe, read_toml, to_float
 from ..statistic import stationary_road
 
@@ -45,7 +45,6 @@ TOP_KEYS: dict[str, tuple[str, ...] | None] = {
 }
 VARY_KEYS = ("name", "values")
 OPTIMIZE_KEYS = ProblemSpec.keys(study=True)
-PARETO_KEYS = ("tradeoff", "points", "range", "method", "intervals_per_s", "degree")
 SAMPLE_METHODS = ("lhs", "random")
 REFERENCES = ("paper",)
 
@@ -394,47 +393,21 @@ def _pareto(ctx: _Ctx, raw: Any, model, optimize: dict[str, Any]) -> dict[str, A
     if raw is None:
         raise ctx.fail("a pareto study needs a [pareto] table with tradeoff = \"NAME\"")
     raw = ctx.table(raw, "[pareto]")
-    ctx.keys(raw, PARETO_KEYS, "[pareto]")
+    front = FrontSpec.from_mapping(raw, str(ctx.path), study=True)
     if optimize["method"] != "collocation":
         raise ctx.fail("a pareto study chooses its method with pareto.method = \"shooting\" "
                        "(the default) or \"collocation\", not optimize.method")
     if "scenarios" in optimize:
         raise ctx.fail("a pareto study takes one scenario; [[optimize.scenarios]] apply to optimize studies")
-    rng = raw.get("range")
-    if rng is not None and not (isinstance(rng, list) and len(rng) == 2):
-        raise ctx.fail(f"pareto.range must be [lo, hi], got {rng!r}")
-    if rng is not None:
-        rng = [ctx.number(x, "pareto.range") for x in rng]
-    points = raw.get("points", DEFAULT_POINTS)
     try:
-        tradeoff, points, rng = check_settings(raw.get("tradeoff"), points, rng, model.name,
-                                               optimize["limits"])
+        front = front.validate(model.name, optimize["limits"], optimize.get("statistic", "record"))
     except UsageError as exc:
         raise ctx.fail(f"[pareto]: {exc}") from None
-    out: dict[str, Any] = {"tradeoff": tradeoff, "points": points,
-                           "range": list(rng) if rng else None}
-    if "method" in raw:
-        from ..pareto.methods import FRONT_METHODS
-
-        method = ctx.string(raw["method"], "pareto.method")
-        if method not in FRONT_METHODS:
-            raise ctx.fail(f"unknown pareto.method '{method}'{_suggest(method, FRONT_METHODS)}")
-        if method != "collocation" and optimize.get("statistic") == "stationary":
-            raise ctx.fail(f"pareto.method = \"{method}\" computes fronts of the record statistic; "
-                           "a stationary study sweeps its Lyapunov NLP (omit pareto.method)")
-        if method != "collocation" and ("intervals_per_s" in raw or "degree" in raw):
-            raise ctx.fail("pareto.intervals_per_s and pareto.degree set the collocation grid; they "
-                           f"apply to pareto.method = \"collocation\", not \"{method}\"")
-        out["method"] = method
-    if "intervals_per_s" in raw:
-        rate = ctx.number(raw["intervals_per_s"], "pareto.intervals_per_s")
-        if not 1 <= rate <= 2000:
-            raise ctx.fail(f"pareto.intervals_per_s must be within 1..2000, got {rate:g}")
-        out["intervals_per_s"] = rate
-    if "degree" in raw:
-        out["degree"] = ctx.integer(raw["degree"], "pareto.degree", lo=1)
-        if out["degree"] > 9:
-            raise ctx.fail(f"pareto.degree must be 1..9, got {out['degree']}")
+    out: dict[str, Any] = {"tradeoff": front.tradeoff, "points": front.points,
+                           "range": list(front.range) if front.range else None}
+    if front.method is not None:
+        out["method"] = front.method
+    out.update(front.grid)
     return out
 
 
