@@ -39,6 +39,15 @@ def qcar(*args, cwd=None, **kw):
     return subprocess.run([sys.executable, "-m", "qcar", *map(str, args)], capture_output=True, text=True,
                           cwd=cwd, **kw)
 
+def problem_of(**keys):
+    """The resolved :class:`DesignProblem` of :class:`ProblemSpec` ``keys`` (None: the spec's
+    default), by the path every front end takes: ``ProblemSpec(...).validate()``, then
+    :func:`qcar.optimizer.problem.resolve`."""
+    from qcar.optimizer.problem import resolve
+    from qcar.optimizer.spec import ProblemSpec
+
+    return resolve(ProblemSpec(**{k: v for k, v in keys.items() if v is not None}).validate())
+
 
 def grid_study(extra: str = "", batch: int | None = None) -> str:
     """The TOML text of a small grid study over b2 (three cases of 1 s records), with

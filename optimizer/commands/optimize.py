@@ -2,9 +2,9 @@
 from __future__ import annotations
 
 import argparse
-from typing import Any
 
 from ..formulation.options import add_model, add_out, add_scenario
+from ..formulation.spec import RECORD_METHODS
 
 DESCRIPTION = (
     "Minimise an ISO 2631-1 ride-comfort objective over b1, b2 (N s/m) and k1, k2 (N/m) by direct "
@@ -52,7 +52,7 @@ def add_problem_arguments(p: argparse.ArgumentParser) -> None:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Options of ``qcar optimize``."""
     add_problem_arguments(p)
-    p.add_argument("--method", choices=("collocation", "shooting"), default=None,
+    p.add_argument("--method", choices=RECORD_METHODS, default=None,
                    help="collocation (default) or shooting: SLSQP over the exact simulator (reference)")
     p.add_argument("--quiet", action="store_true",
                    help="no progress line (iteration, objective, infeasibility) on stderr")
@@ -94,34 +94,6 @@ def global_options(args: argparse.Namespace, prob=None) -> dict:
     return {"starts": starts, "global_phase": run}
 
 
-def record_methods(statistic: Any, given, method: Any = None) -> None:
-    """:class:`UsageError` for a method or grid option among ``given`` ((value or None,
-    option name) pairs) with the stationary statistic, which its Lyapunov NLP solves, and
-    for a grid option with a ``method`` other than collocation, which would ignore it."""
-    from ..formulation.errors import UsageError
-
-    if statistic == "stationary":
-        for value, what in given:
-            if value is not None:
-                raise UsageError(f"{what} applies to --statistic record only; the stationary "
-                                 "statistic is solved by its Lyapunov NLP")
-    grid = [what for value, what in given if value is not None and what != "--method"]
-    if grid and method is not None and method != "collocation":
-        verb = ("sets the collocation grid: it applies" if len(grid) == 1
-                else "set the collocation grid: they apply")
-        raise UsageError(f"{' and '.join(grid)} {verb} to --method collocation, not {method}")
-
-
-def record_only(statistic: str, validate: int | None = None) -> None:
-    """:class:`UsageError` for ``--validate K`` (K > 0) with the stationary statistic, which has
-    no unseen records (``--global``, ``--starts`` and ``--start``: :func:`optimizer.spec.global_plan`)."""
-    from ..formulation.errors import UsageError
-
-    if statistic == "stationary" and validate:
-        raise UsageError("--validate applies to --statistic record only (the stationary optimum is "
-                         "verified by a simulation over a full road period)")
-
-
 def load_config(args: argparse.Namespace, allow_pareto: bool = False) -> dict:
     """The ``--config`` file's content ({} without one)."""
     from ..formulation.config import load
@@ -148,10 +120,6 @@ def spec_from_args(args: argparse.Namespace, cfg: dict | None = None):
     cfg = cfg or {}
     spec = spec_of(cfg, str(getattr(args, "config", "") or ""))
     grid = {k: v for k, v in (("intervals_per_s", args.grid_rate), ("degree", args.degree)) if v is not None}
-    statistic = args.statistic or cfg.get("statistic", "record")
-    explicit_method = getattr(args, "method", None) or cfg.get("method")
-    record_methods(statistic, ((explicit_method, "--method"), (args.grid_rate, "--grid-rate"),
-                               (args.degree, "--degree"), (cfg.get("grid"), "[grid]")), explicit_method)
     arg_sigma = None if args.sigma is None else parse_float(args.sigma, "--sigma")
     spec = spec.merged(
         model=args.model, scenario=scenario_fields(args) or None, objective=args.objective,
@@ -160,7 +128,7 @@ def spec_from_args(args: argparse.Namespace, cfg: dict | None = None):
                 for k, v in parse_assignments(args.bounds, "--bounds").items()} or None,
         limits={k: parse_float(v, f"--limit {k}")
                 for k, v in parse_assignments(args.limit, "--limit").items()} or None,
-        method=explicit_method or ("lyapunov" if statistic == "stationary" else None),
+        method=getattr(args, "method", None),
         grid=grid or None, statistic=args.statistic, sigma=arg_sigma)
     # [parameters] and --set without the travel limits (rattle_space), which are no vehicle parameters
     return replace(spec, parameters=rattle_split(args, cfg)[0])
@@ -234,9 +202,9 @@ def run(args: argparse.Namespace) -> int:
     from ..formulation import designfile
     from ..optimization import validation
     from ..optimization.driver import optimize
-    from ..optimization.validation import DEFAULT_SEEDS
     from ..outputs.output import OutputDir, default_out, versions
     from ..outputs.writers import improvement_table, optimum_document, write_optimize_files
+    from ..solvers.solution import is_active
 
     global_options(args)  # the options' own rule and sizes before any work (resolve simulates)
     if args.validate is not None:
@@ -246,7 +214,7 @@ def run(args: argparse.Namespace) -> int:
         designfile.read(args.start, model_name(args, cfg))
     prob, method, grid, cfg = resolve(args, cfg=cfg)
     global_options(args, prob)  # with the statistic and the load cases, before any solve
-    record_only(prob.statistic, args.validate)
+    seeds = validation.seeds(args.validate, prob.statistic)
     rattle = rattle_split(args, cfg)[1]
     start = start_values(args, prob)
     out_dir = args.out if args.out is not None else default_out("optimize")
@@ -256,7 +224,7 @@ def run(args: argparse.Namespace) -> int:
         line, report = progress.bar(f"qcar optimize ({method})", args.quiet)
         try:
             res = optimize(prob, method=method, grid=grid,
-                           validate=DEFAULT_SEEDS if args.validate is None else args.validate,
+                           validate=seeds,
                            start=start, progress=report, **global_given(args))
         finally:
             line.close()
@@ -283,7 +251,7 @@ def run(args: argparse.Namespace) -> int:
             opt = f"{o['optimal']:.5g}" if o["optimal"] is not None else "-"
             print(f"  {c['name']:<30s} weight {c['weight']:g}: {o['nominal']:.5g} -> {opt}; active: "
                   + (", ".join(k["name"] for k in c["constraints"]
-                               if k["optimal"] is not None and k["optimal"] >= k["limit"] * (1 - 1e-3))
+                               if k["optimal"] is not None and is_active(k["optimal"], k["limit"]))
                      or "none"))
     if prob.statistic == "stationary":
         st, chk = doc["statistic"], doc["verification"]["simulation"]

@@ -27,15 +27,14 @@ import numpy as np
 from qcar.models.linear import Simulation
 from qcar.models.validity import LIFT_OFF
 
-from ..formulation.errors import UsageError
 from ..formulation.objectives import CONSTRAINTS, applies, measure_simulation
 from ..formulation.problem import MEASURES, DesignProblem
-from ..formulation.spec import global_plan
+from ..formulation.spec import global_plan, solving_method
 from ..solvers import globalsearch
 from ..solvers.backoff import margins, over, solve_with_backoff
 from ..solvers.collocation import Grid, grid_intervals
 from ..solvers.methods import make_method
-from ..solvers.solution import Solution
+from ..solvers.solution import Solution, is_active
 from .result import TOLERANCE, OptimizationRun, VerifiedResult
 
 INFEASIBLE_STATUSES = ("Infeasible_Problem_Detected", "Restoration_Failed", "Local_Infeasibility")
@@ -132,7 +131,7 @@ def verify(problem: DesignProblem, solution: Solution, tolerance: float = TOLERA
     obj_resim = problem.objective_value(resim)
     solver_vals = {n: solution.measures[n] for n in problem.measures if n in solution.measures}
     seen = active_limits if active_limits is not None else problem.limits
-    active = {c: bool(solver_vals.get(c, resim[c]) >= seen[c] * (1 - 1e-3)) for c in problem.limits}
+    active = {c: is_active(solver_vals.get(c, resim[c]), seen[c]) for c in problem.limits}
     status, msg = classify(solution.success, solution.status, resim, problem.limits, tolerance)
     if compare_nominal:
         nominal_ok = all(problem.nominal[c] <= lim * (1 + tolerance) for c, lim in problem.limits.items())
@@ -283,7 +282,7 @@ def best_verified(cands: list[globalsearch.Candidate], tolerance: float = TOLERA
 RESULT_FROM = {"start": "start"}
 
 
-def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | None = None,
+def optimize(problem: DesignProblem, method: str | None = None, grid: Grid | None = None,
              tolerance: float = TOLERANCE, starts: int | None = None,
              global_phase: bool | None = None, validate: int = 0,
              start: dict[str, float] | None = None, progress=None) -> OptimizationRun:
@@ -299,10 +298,10 @@ def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | N
     ----------
     problem : DesignProblem
         The resolved problem (see :func:`optimizer.problem.resolve`); it is not changed.
-    method : {"collocation", "shooting", "lyapunov"}
-        Direct collocation with IPOPT, or SLSQP over the exact simulator, for
-        the record statistic. A stationary problem is always solved by the
-        Lyapunov NLP (:mod:`optimizer.lyapunov`); ``collocation`` then means it.
+    method : {"collocation", "shooting", "lyapunov"}, optional
+        Direct collocation with IPOPT (the default), or SLSQP over the exact simulator,
+        for the record statistic. A stationary problem is solved by the Lyapunov NLP
+        (:mod:`optimizer.lyapunov`, its default); the rule is :func:`optimizer.spec.solving_method`.
     grid : Grid, optional
         Collocation grid (intervals per second, degree).
     tolerance : float
@@ -328,18 +327,11 @@ def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | N
     """
     global_phase, starts = global_plan(global_phase, starts, bool(start), problem.statistic,
                                        bool(problem.cases))
+    method = solving_method(method, problem.statistic, bool(problem.cases))
     if problem.cases:
         from .multicase import optimize_cases
 
         return optimize_cases(problem, method, tolerance, classify, OptimizationRun, grid)
-    if problem.statistic == "stationary":
-        # the stationary statistic has one method, the Lyapunov NLP
-        if method not in ("collocation", "lyapunov"):
-            raise UsageError(f"--method {method} solves the record statistic only; "
-                             "--statistic stationary uses the Lyapunov NLP")
-        method = "lyapunov"
-    elif method not in ("collocation", "shooting"):
-        raise UsageError(f"unknown method '{method}' (collocation, shooting)")
     if method == "collocation":
         # a grid too fine is a usage error before any work (the global phase's simulations)
         grid_intervals(problem.scenario.duration_s, grid or Grid())

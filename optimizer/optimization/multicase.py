@@ -14,8 +14,8 @@ from __future__ import annotations
 import time
 from typing import Any
 
-from ..formulation.errors import UsageError
 from ..formulation.scenarios import aggregate_values
+from ..solvers.solution import is_active
 
 
 def _flat(problem, per_case: list[dict[str, float]]) -> dict[str, float]:
@@ -39,9 +39,6 @@ def optimize_cases(problem, method: str, tolerance: float, classify, result_type
     cases = problem.cases
     weights = [lc.weight for lc in cases]
     extra: dict[str, Any] = {}
-    if method not in ("collocation", "lyapunov"):
-        raise UsageError(f"--method {method} takes one scenario; load cases are solved by one "
-                         "collocation NLP (record) or one Lyapunov NLP (stationary)")
     from ..formulation.statistic import simulation_check, stationary_road
 
     if problem.statistic == "stationary":
@@ -107,8 +104,7 @@ def optimize_cases(problem, method: str, tolerance: float, classify, result_type
         extra["simulation_check"] = checks[worst]
     extra["aggregate"] = {"how": problem.aggregate, "nominal": obj_nom, "optimal": obj_resim}
     solver_w = {n: solver_cases[worst][n] for n in wp.measures if n in solver_cases[worst]}
-    active = {c: bool(solver_w.get(c, resim_cases[worst][c]) >= lim * (1 - 1e-3))
-              for c, lim in wp.limits.items()}
+    active = {c: is_active(solver_w.get(c, resim_cases[worst][c]), lim) for c, lim in wp.limits.items()}
     return result_type(
         problem=wp, solution=sol, status=status, message=msg, resim=resim_cases[worst],
         solver_values=solver_w, objective_resim=obj_resim, active=active,

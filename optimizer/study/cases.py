@@ -30,6 +30,7 @@ from ..execution.executor import Executor
 from ..execution.process import check_interrupt
 from ..formulation.errors import UsageError
 from ..outputs.writers import fmt
+from ..solvers.solution import is_active
 from .config import SCENARIO_FIELDS, Study
 
 __all__ = ["METRIC_COLUMNS", "STATIONARY_COLUMNS", "Executor", "fmt", "metric_rows"]
@@ -72,6 +73,7 @@ class Task:
     fields: list[dict[str, Any]]
     labels: list[str]
     optimize: dict[str, Any] | None = None
+    spec: Any = None  # the study's ProblemSpec (optimize studies)
 
 
 def make_tasks(study: Study) -> list[Task]:
@@ -86,7 +88,8 @@ def make_tasks(study: Study) -> list[Task]:
             part = cases[lo:lo + size]
             tasks.append(Task(len(tasks), study.kind, study.model, dict(part[0].scenario),
                               [c.case_id for c in part], [c.params for c in part],
-                              [c.fields for c in part], [c.label for c in part], study.optimize))
+                              [c.fields for c in part], [c.label for c in part], study.optimize,
+                              study.spec))
     return tasks
 
 
@@ -126,7 +129,7 @@ def run_task(task: Task) -> list[tuple[int, dict[str, Any]]]:
     model = get_model(task.model)
     scenario = Scenario(**task.scenario)
     if task.kind == "optimize":
-        return [(cid, _optimize_case(model, p, scenario, task.optimize))
+        return [(cid, _optimize_case(task.spec, p, scenario, task.optimize))
                 for cid, p in zip(task.case_ids, task.params)]
     try:
         rows = _metrics_rows(model, task.params, scenario)
@@ -142,25 +145,21 @@ def run_task(task: Task) -> list[tuple[int, dict[str, Any]]]:
     return list(zip(task.case_ids, rows))
 
 
-def _optimize_case(model, params: dict, scenario, opt: dict) -> dict[str, Any]:
-    """One optimisation, as ``qcar optimize`` runs it; its metrics come from the
-    verification's own simulation of the optimum (nothing is simulated again)."""
+def _optimize_case(spec, params: dict, scenario, opt: dict) -> dict[str, Any]:
+    """One optimisation of the study's ``spec`` over the case's ``params`` and ``scenario``,
+    as ``qcar optimize`` runs it; its metrics come from the verification's own simulation
+    of the optimum (nothing is simulated again)."""
+    from dataclasses import replace
+
     from qcar.models.metrics import simulation_metrics
 
     from ..formulation.problem import resolve
-    from ..formulation.spec import ProblemSpec
     from ..optimization.driver import optimize
     from ..outputs.writers import optimum_document
 
     try:
-        spec = ProblemSpec(model=model.name, parameters=dict(params), scenario=scenario,
-                           objective=opt["objective"], design=tuple(opt["design"]),
-                           bounds=dict(opt["bounds"]), limits=dict(opt["limits"]), method=opt["method"],
-                           statistic=opt.get("statistic", "record"), sigma=opt.get("sigma"),
-                           scenarios=opt.get("scenarios"), aggregate=opt.get("aggregate", "mean"))
-        prob = resolve(spec)
-        res = optimize(prob, method="lyapunov" if prob.statistic == "stationary" else opt["method"],
-                       validate=0)
+        prob = resolve(replace(spec, parameters=dict(params), scenario=scenario))
+        res = optimize(prob, method=prob.spec.method, validate=0)
         doc = optimum_document(res)
         row: dict[str, Any] = {"status": doc["status"]}
         obj = doc["objective"]
@@ -175,7 +174,7 @@ def _optimize_case(model, params: dict, scenario, opt: dict) -> dict[str, Any]:
             row[f"scenario_{i}_objective_optimal"] = case["objective"]["optimal"]
             row[f"scenario_{i}_active"] = " ".join(
                 c["name"] for c in case["constraints"]
-                if c["optimal"] is not None and c["optimal"] >= c["limit"] * (1 - 1e-3))
+                if c["optimal"] is not None and is_active(c["optimal"], c["limit"]))
         if doc.get("worst_case"):
             row["worst_case"] = doc["worst_case"]
         if res.ok:
