@@ -19,12 +19,14 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from functools import partial
 from typing import Any
 
 import numpy as np
-from qcar.models.simulate import Simulation
+from qcar.models.metrics import METRIC_SIGNALS, batch_metrics, metric_rows
+from qcar.models.simulate import Simulation, simulate
 from qcar.models.validity import LIFT_OFF
 
 from . import globalsearch
@@ -69,8 +71,17 @@ class VerifiedResult:
         signal: the files are written from it, nothing simulates the design
         again (under the stationary statistic the verification's measures are
         the numpy Lyapunov values; this record is for the files).
+        ``None`` when the caller measured the design in a batch of its own
+        (:func:`verify_batch` with ``resim``).
     tolerance : float
         The relative excess over a limit that was accepted.
+    limits : dict
+        The limits the design was held to (the problem's, or a front point's own).
+    margins : dict
+        Per limit, ``1 - value / limit`` on re-simulation (:func:`optimizer.backoff.margins`).
+    metrics : dict
+        The design's flattened record metrics, when its simulation was a batch of
+        :func:`verify_batch` (the fronts' files); else empty.
     """
 
     problem: DesignProblem
@@ -81,8 +92,11 @@ class VerifiedResult:
     solver_values: dict[str, float]     # the same as the method saw them
     objective_resim: float
     active: dict[str, bool]
-    simulation: Simulation = field(repr=False)
+    simulation: Simulation | None = field(repr=False)
     tolerance: float = TOLERANCE
+    limits: dict[str, float] = field(default_factory=dict)
+    margins: dict[str, float] = field(default_factory=dict)
+    metrics: dict[str, float] = field(default_factory=dict, repr=False)
 
     @property
     def ok(self) -> bool:
@@ -149,8 +163,13 @@ def hold_lift_off(problem: DesignProblem, tolerance: float = TOLERANCE) -> Desig
     return problem
 
 
+#: What a status message calls the optimum of each method (``the SLSQP optimum violates ...``).
+OPTIMUM_OF = {"collocation": "collocation", "shooting": "SLSQP", "lyapunov": "Lyapunov"}
+
+
 def classify(converged: bool, solver_status: str, resim: dict[str, float],
-             limits: dict[str, float], tolerance: float = TOLERANCE) -> tuple[str, str]:
+             limits: dict[str, float], tolerance: float = TOLERANCE,
+             optimum: str = "collocation") -> tuple[str, str]:
     """Status and message of a solve from its re-simulated constraint values.
 
     ``optimal`` only when the solver converged and every limit holds on exact
@@ -158,7 +177,9 @@ def classify(converged: bool, solver_status: str, resim: dict[str, float],
     solver reports infeasibility or stopped with a limit violated; ``failed``
     otherwise. Never optimistic. A design whose tyre lifts off (one-sided
     unloading ratio ``lift_off`` = max f / W >= 1) is never ``optimal``, whatever
-    the limits.
+    the limits. ``optimum`` names what found the design in the message of a
+    converged design over a limit (``the collocation optimum violates ...``;
+    :data:`OPTIMUM_OF`), so that no caller rewrites the message.
     """
     excess = {c: resim[c] / lim - 1.0 for c, lim in limits.items()}
     violated = [c for c, e in excess.items() if e > tolerance]
@@ -170,7 +191,7 @@ def classify(converged: bool, solver_status: str, resim: dict[str, float],
     if converged and not violated:
         return "optimal", "converged; the re-simulated design meets every limit"
     if converged:
-        return "failed", ("the collocation optimum violates " + ", ".join(
+        return "failed", (f"the {optimum} optimum violates " + ", ".join(
             f"{c} by {100 * excess[c]:.2f}%" for c in violated) +
             " on exact re-simulation; refine the grid (--grid-rate) or tighten that limit")
     if any(s in solver_status for s in INFEASIBLE_STATUSES) or violated:
@@ -181,51 +202,137 @@ def classify(converged: bool, solver_status: str, resim: dict[str, float],
                       "--limit values or another --grid-rate")
 
 
-def verify(problem: DesignProblem, solution: Solution, tolerance: float = TOLERANCE,
-           compare_nominal: bool = True, simulation=None,
-           active_limits: dict[str, float] | None = None) -> VerifiedResult:
-    """Re-simulate ``solution``'s design once with the exact stepper and decide its status.
+def resimulate(problem: DesignProblem, designs: Sequence[Mapping[str, float]]
+               ) -> tuple[list[dict[str, float]], list[dict[str, float]]]:
+    """Exact-simulator measures and flattened record metrics of many designs (one batch).
+
+    Under the stationary statistic the measures are the numpy Lyapunov values
+    (:meth:`DesignProblem.evaluate`); the metrics stay those of the scenario's record.
+    """
+    _, measures, metrics = _simulate_batch(problem, designs)
+    return measures, metrics
+
+
+def _simulate_batch(problem: DesignProblem, designs: Sequence[Mapping[str, float]]):
+    """(the batch's simulation, every design's exact measures, its metrics rows)."""
+    full = [problem.params_for(d) for d in designs]
+    arrays = {k: np.array([p[k] for p in full], float) for k in full[0]}
+    outputs = tuple(dict.fromkeys(METRIC_SIGNALS + ("seat_acc", "seat_defl", "susp_defl", "tire_force")))
+    sim = simulate(problem.model, arrays, problem.scenario, outputs=outputs)
+    metrics = metric_rows(batch_metrics(sim), sim.static_load)
+    for row in metrics:
+        row["tire_load_rms_ratio"] = row["tire_load_rms"] / row["tire_static_load"]
+    if problem.statistic == "stationary":
+        measures = [problem.evaluate(d) for d in designs]
+    else:
+        measures = [measure_simulation(sim, MEASURES, index=i) for i in range(len(designs))]
+    return sim, measures, metrics
+
+
+def _one_of(sim: Simulation, i: int) -> Simulation:
+    """Design ``i`` of a batch's simulation, as a simulation of one design (views, no copy)."""
+    params = {k: (v[i:i + 1] if np.ndim(v) else v) for k, v in sim.params.items()}
+    return replace(sim, signals={k: v[i:i + 1] for k, v in sim.signals.items()}, params=params,
+                   static_load=None if sim.static_load is None else sim.static_load[i:i + 1])
+
+
+def verify_batch(problem: DesignProblem, solutions: Sequence[Solution],
+                 limits: Sequence[Mapping[str, float]] | None = None, tolerance: float = TOLERANCE,
+                 *, compare_nominal: bool = False, simulations: Sequence[Simulation] | None = None,
+                 resim: Sequence[Mapping[str, float]] | None = None,
+                 metrics: Sequence[Mapping[str, float]] | None = None,
+                 active_limits: Sequence[Mapping[str, float]] | None = None,
+                 optimum: str = "collocation") -> list[VerifiedResult]:
+    """Verify many designs at once: re-simulate them (one batch), classify, margins.
+
+    The one verification path of ``qcar optimize`` (:func:`verify`) and the three
+    front methods (their points): every design is judged by :func:`classify` on
+    its exact measures against its own limits, exactly as it would be alone.
 
     Parameters
     ----------
     problem : DesignProblem
-        The problem with the limits the solution was held to.
-    solution : Solution
-        A method's result.
+        The problem (its model, scenario, statistic and objective).
+    solutions : sequence of Solution
+        What the method returned, one per design.
+    limits : sequence of dict, optional
+        The limits each design is held to (a front point's own); default the
+        problem's for every design.
     tolerance : float
         Relative excess over a limit accepted on re-simulation.
     compare_nominal : bool
         A converged design worse than a feasible nominal design is ``failed``
-        (``qcar optimize``); a sweep point that costs comfort by design is not.
-    simulation : Simulation, optional
-        The design's exact simulation if one was already run for this check
+        (``qcar optimize``); a front point that costs comfort by design is not.
+    simulations : sequence of Simulation, optional
+        Each design's exact simulation if one was already run for this check
         (the back-off's): it is not simulated again.
-    active_limits : dict, optional
+    resim, metrics : sequence of dict, optional
+        Each design's exact measures (and metrics rows) if the caller already
+        re-simulated them in a batch of its own (a sweep's back-off and seeding
+        read them before the verdict): nothing is simulated here.
+    active_limits : sequence of dict, optional
         The limits the method saw (calibrated or backed off): a constraint is
         active when its method value is within 0.1 % of these (default the true ones).
+    optimum : str
+        What found the designs, as :func:`classify`'s messages name it (:data:`OPTIMUM_OF`).
+
+    Returns
+    -------
+    list of VerifiedResult
+        One per design, in order.
+    """
+    n = len(solutions)
+    held = [dict(problem.limits)] * n if limits is None else [dict(lim) for lim in limits]
+    sims: list[Simulation | None] = [None] * n
+    rows: list[dict[str, float]] = [{}] * n if metrics is None else [dict(r) for r in metrics]
+    if resim is not None:
+        measured = [dict(m) for m in resim]
+    elif simulations is not None:
+        sims = list(simulations)
+        measured = [problem.evaluate(s.values) if problem.statistic == "stationary"  # numpy Lyapunov
+                    else measure_simulation(sim, MEASURES) for s, sim in zip(solutions, sims)]
+    elif n:
+        batch, measured, rows = _simulate_batch(problem, [s.values for s in solutions])
+        sims = [_one_of(batch, i) for i in range(n)]
+    else:
+        measured = []
+    f_nominal = problem.objective_value(problem.nominal) if compare_nominal else math.nan
+    out = []
+    for i, (sol, m, lim) in enumerate(zip(solutions, measured, held)):
+        obj = problem.objective_value(m)
+        solver_vals = {k: sol.measures[k] for k in problem.measures if k in sol.measures}
+        seen = active_limits[i] if active_limits is not None else lim
+        active = {c: bool(solver_vals.get(c, m[c]) >= seen[c] * (1 - 1e-3)) for c in lim}
+        status, msg = classify(sol.success, sol.status, m, lim, tolerance, optimum)
+        if compare_nominal:
+            nominal_ok = all(problem.nominal[c] <= v * (1 + tolerance) for c, v in lim.items())
+            if status == "optimal" and nominal_ok and obj > f_nominal * (1 + 1e-9):
+                # a converged local optimum worse than a feasible start is not a success
+                status, msg = "failed", "the solver converged to a design worse than nominal"
+            elif status == "optimal" and not nominal_ok:
+                # limits tighter than the nominal design's own values: the optimum may cost comfort
+                msg += " (the nominal design does not meet these limits, so the optimum may be worse than it)"
+        out.append(VerifiedResult(problem=problem, solution=sol, status=status, message=msg, resim=m,
+                                  solver_values=solver_vals, objective_resim=obj, active=active,
+                                  simulation=sims[i], tolerance=tolerance, limits=lim,
+                                  margins=margins(m, lim), metrics=rows[i]))
+    return out
+
+
+def verify(problem: DesignProblem, solution: Solution, tolerance: float = TOLERANCE,
+           compare_nominal: bool = True, simulation=None,
+           active_limits: dict[str, float] | None = None,
+           optimum: str = "collocation") -> VerifiedResult:
+    """Re-simulate ``solution``'s design once with the exact stepper (every output
+    signal, for the files) and decide its status: :func:`verify_batch` of one design.
+
+    ``simulation``: the design's exact simulation if one was already run for this
+    check (the back-off's). The other parameters are :func:`verify_batch`'s.
     """
     sim = simulation if simulation is not None else problem.simulate(solution.values)
-    if problem.statistic == "stationary":
-        resim = problem.evaluate(solution.values)  # the numpy Lyapunov values
-    else:
-        resim = measure_simulation(sim, MEASURES)
-    obj_resim = problem.objective_value(resim)
-    solver_vals = {n: solution.measures[n] for n in problem.measures if n in solution.measures}
-    seen = active_limits if active_limits is not None else problem.limits
-    active = {c: bool(solver_vals.get(c, resim[c]) >= seen[c] * (1 - 1e-3)) for c in problem.limits}
-    status, msg = classify(solution.success, solution.status, resim, problem.limits, tolerance)
-    if compare_nominal:
-        nominal_ok = all(problem.nominal[c] <= lim * (1 + tolerance) for c, lim in problem.limits.items())
-        worse = obj_resim > problem.objective_value(problem.nominal) * (1 + 1e-9)
-        if status == "optimal" and nominal_ok and worse:
-            # a converged local optimum worse than a feasible start is not a success
-            status, msg = "failed", "the solver converged to a design worse than nominal"
-        elif status == "optimal" and not nominal_ok:
-            # limits tighter than the nominal design's own values: the optimum may cost comfort
-            msg += " (the nominal design does not meet these limits, so the optimum may be worse than it)"
-    return VerifiedResult(problem=problem, solution=solution, status=status, message=msg, resim=resim,
-                          solver_values=solver_vals, objective_resim=obj_resim, active=active,
-                          simulation=sim, tolerance=tolerance)
+    return verify_batch(problem, [solution], None, tolerance, compare_nominal=compare_nominal,
+                        simulations=[sim], optimum=optimum,
+                        active_limits=None if active_limits is None else [active_limits])[0]
 
 
 def calibrated_limits(limits: dict[str, float], solver: dict[str, float],
@@ -525,7 +632,8 @@ def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | N
     # the record counts every solve of the back-off
     sol = replace(sol, iterations=int(iterations))
     extra["solution"] = sol
-    res = verify(problem, sol, tolerance, simulation=simulation(sol.values), active_limits=nlp)
+    res = verify(problem, sol, tolerance, simulation=simulation(sol.values), active_limits=nlp,
+                 optimum=OPTIMUM_OF.get(extra["result_from"], "SLSQP"))
     status, msg = res.status, res.message
     if status == "optimal" and extra["result_from"] == "start":
         lost = ("" if local is None else f" (the local solve's verified objective: {f_local:.6g})"

@@ -50,14 +50,13 @@ from typing import Any
 import numpy as np
 
 from .. import frontseed, globalsearch, lockstep
-from ..backoff import margins
-from ..driver import TOLERANCE, classify
+from ..driver import OPTIMUM_OF, TOLERANCE, verify_batch
 from ..errors import SolverFailure, UsageError
 from ..executor import Executor, report
 from ..globalsearch import FEASIBLE_EXCESS, MIN_DISTANCE, Candidate, best_first, local_solve
 from ..objectives import CONSTRAINTS
 from ..shooting import Shooting
-from .front import Front, Point, flag_dominated
+from .front import Front, Point, flag_dominated, judge
 from .settings import DEFAULT_POINTS
 from .solves import RELAX_FACTOR, check_binds
 from .sweep import TIGHT_MARGIN, default_jobs, resimulate
@@ -271,18 +270,12 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
 
     t0 = time.perf_counter()
     measures, metrics = resimulate(problem, [b.solution.values for b in best] + [{}])
-    pts = []
-    for k, (b, m, row) in enumerate(zip(best, measures, metrics)):
-        sol = b.solution
-        p = Point(index=k, limit=grid_limits[k], start=how[k], converged=bool(sol.success),
-                  solver_status=sol.status, iterations=int(sol.iterations), wall_s=float(sol.wall_s),
-                  values=dict(sol.values), solver_measures=dict(sol.measures), resim=m, metrics=row)
-        p.objective = problem.objective_value(m)
-        p.margins = margins(m, own[k])
-        p.status, p.message = classify(p.converged, p.solver_status, m, own[k], tol)
-        if p.status == "failed" and p.converged:
-            p.message = p.message.replace("the collocation optimum", "the SLSQP optimum")
-        pts.append(p)
+    pts = [Point(index=k, limit=grid_limits[k], start=how[k], converged=bool(b.solution.success),
+                 solver_status=b.solution.status, iterations=int(b.solution.iterations),
+                 wall_s=float(b.solution.wall_s), values=dict(b.solution.values),
+                 solver_measures=dict(b.solution.measures)) for k, b in enumerate(best)]
+    judge(pts, verify_batch(problem, [p.solution() for p in pts], own, tol, resim=measures[:-1],
+                            metrics=metrics[:-1], optimum=OPTIMUM_OF["shooting"]))
     flag_dominated(pts, tradeoff)
     timing["resim_s"] = time.perf_counter() - t0
     timing["total_s"] = time.perf_counter() - t_all

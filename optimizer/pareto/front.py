@@ -5,6 +5,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from ..solution import Solution
+
 #: Relative difference below which two points are equal in a coordinate.
 DOMINANCE_RTOL = 1e-6
 
@@ -35,6 +37,12 @@ class Point:
     def ok(self) -> bool:
         """True for a verified point (status ``optimal``)."""
         return self.status == "optimal"
+
+    def solution(self) -> Solution:
+        """The point's design as its solver left it, to verify (:func:`optimizer.driver.verify_batch`)."""
+        return Solution(success=self.converged, status=self.solver_status, values=dict(self.values),
+                        measures=dict(self.solver_measures), objective=math.nan,
+                        iterations=self.iterations, wall_s=self.wall_s)
 
 
 @dataclass
@@ -75,6 +83,14 @@ class Front:
     def front(self) -> list[Point]:
         """The verified, non-dominated points, by increasing limit."""
         return [p for p in self.points if p.ok and not p.dominated]
+
+
+def judge(points: list[Point], verified: list) -> None:
+    """Give each point its verification (a :class:`optimizer.driver.VerifiedResult`: the
+    exact measures and metrics, objective, margins, status and message), in place."""
+    for p, v in zip(points, verified):
+        p.resim, p.metrics, p.objective, p.margins = v.resim, v.metrics, v.objective_resim, v.margins
+        p.status, p.message = v.status, v.message
 
 
 def mark_dominated(xs: list[float], ys: list[float], ok: list[bool],

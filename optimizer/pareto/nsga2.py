@@ -24,11 +24,10 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..backoff import margins
-from ..driver import TOLERANCE, classify
+from ..driver import TOLERANCE, verify_batch
 from ..errors import SolverFailure, UsageError
 from ..shooting import Shooting
-from .front import Front, Point, flag_dominated
+from .front import Front, Point, flag_dominated, judge
 from .settings import DEFAULT_POINTS
 from .solves import check_binds
 from .sweep import TIGHT_MARGIN, resimulate
@@ -152,25 +151,24 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
     designs = [{n: float(x[i, k]) for k, n in enumerate(problem.design)} for i in picks]
     t0 = time.perf_counter()
     measures, metrics = resimulate(problem, designs + [{}])
-    pts = []
     n_ok = int(feasible.sum())
-    for k, (d, ok, mm, row) in enumerate(zip(designs, found, measures, metrics)):
-        own = {**others, tradeoff: grid_limits[k]}
-        status_text = (f"the best of {len(x)} evaluated designs within these limits" if ok
-                       else f"none of {len(x)} evaluated designs holds these limits")
-        p = Point(index=k, limit=grid_limits[k], start="NSGA-II archive", converged=ok,
-                  solver_status=status_text, iterations=generations, wall_s=0.0, values=d,
-                  solver_measures=dict(zip(names, m[picks[k]].tolist())), resim=mm, metrics=row)
-        p.objective = problem.objective_value(mm)
-        p.margins = margins(mm, own)
-        p.status, p.message = classify(ok, status_text, mm, own, tol)
+    pts = [Point(index=k, limit=grid_limits[k], start="NSGA-II archive", converged=ok,
+                 solver_status=(f"the best of {len(x)} evaluated designs within these limits" if ok
+                                else f"none of {len(x)} evaluated designs holds these limits"),
+                 iterations=generations, wall_s=0.0, values=d,
+                 solver_measures=dict(zip(names, m[picks[k]].tolist())))
+           for k, (d, ok) in enumerate(zip(designs, found))]
+    judge(pts, verify_batch(problem, [p.solution() for p in pts],
+                            [{**others, tradeoff: lim} for lim in grid_limits], tol,
+                            resim=measures[:-1], metrics=metrics[:-1]))
+    for p, ok in zip(pts, found):
+        # not a local optimum: the archive's best within the limits, said so
         if ok and p.status == "optimal":
             p.message = (f"the best of the {len(x)} designs NSGA-II evaluated within these limits "
                          "(not a local optimum); the re-simulated design meets every limit")
         elif not ok:
             p.status, p.message = "infeasible", (f"none of the {len(x)} designs NSGA-II evaluated "
                                                  "holds these limits; loosen them or widen --bounds")
-        pts.append(p)
     flag_dominated(pts, tradeoff)
     timing["resim_s"] = time.perf_counter() - t0
     timing["total_s"] = time.perf_counter() - t_all

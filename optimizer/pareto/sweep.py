@@ -9,42 +9,18 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from qcar.models.metrics import METRIC_SIGNALS, batch_metrics, metric_rows
-from qcar.models.simulate import simulate
 
 from .. import frontseed, globalsearch
-from ..backoff import margins, over, solve_with_backoff
-from ..driver import TOLERANCE, calibrated_limits, classify
+from ..backoff import over, solve_with_backoff
+from ..driver import TOLERANCE, calibrated_limits, resimulate, verify_batch
 from ..executor import Executor, report
 from ..methods import Collocation, make_method
-from ..objectives import CONSTRAINTS, OBJECTIVES, measure_simulation
-from .front import Front, Point, flag_dominated
+from .front import Front, Point, flag_dominated, judge
 from .settings import DEFAULT_POINTS
 from .solves import RELAX_FACTOR, check_binds, loosest, tightest
 
 #: The tight end point's limit, relative to the smallest feasible value.
 TIGHT_MARGIN = 1e-3
-
-
-def resimulate(problem, designs: list[dict[str, float]]) -> tuple[list[dict], list[dict]]:
-    """Exact-simulator measures and flattened metrics of many designs (one batch).
-
-    Under the stationary statistic the measures are the numpy Lyapunov values
-    (:meth:`DesignProblem.evaluate`); the metrics stay those of the scenario's record.
-    """
-    names = sorted(set(OBJECTIVES) | set(CONSTRAINTS))
-    full = [problem.params_for(d) for d in designs]
-    arrays = {k: np.array([p[k] for p in full], float) for k in full[0]}
-    outputs = tuple(dict.fromkeys(METRIC_SIGNALS + ("seat_acc", "seat_defl", "susp_defl", "tire_force")))
-    sim = simulate(problem.model, arrays, problem.scenario, outputs=outputs)
-    metrics = metric_rows(batch_metrics(sim), sim.static_load)
-    for row in metrics:
-        row["tire_load_rms_ratio"] = row["tire_load_rms"] / row["tire_static_load"]
-    if problem.statistic == "stationary":
-        measures = [problem.evaluate(d) for d in designs]
-    else:
-        measures = [measure_simulation(sim, names, index=i) for i in range(len(designs))]
-    return measures, metrics
 
 
 #: At most this many processes solve at once (two range solves, then two chains).
@@ -247,12 +223,9 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
     if gs is not None and gs.cloud is not None:
         _seed(problem, gs.cloud, pts, measures, metrics, others, tradeoff, tol, jobs)
     timing["seed_s"] = time.perf_counter() - t1
-    for p, m, row in zip(pts, measures, metrics):
-        p.resim, p.metrics = m, row
-        p.objective = problem.objective_value(m)
-        own = {**others, tradeoff: p.limit}
-        p.margins = margins(m, own)
-        p.status, p.message = classify(p.converged, p.solver_status, m, own, tol)
+    own = [{**others, tradeoff: p.limit} for p in pts]
+    judge(pts, verify_batch(problem, [p.solution() for p in pts], own, tol, resim=measures[:len(pts)],
+                            metrics=metrics[:len(pts)]))
     check = None
     if problem.statistic == "stationary":
         from ..statistic import simulation_check
@@ -321,9 +294,9 @@ def _seed(problem, cloud, pts, measures, metrics, others, tradeoff, tol, jobs) -
     own = [{**others, tradeoff: p.limit} for p in pts]
 
     def verified():
-        return [problem.objective_value(m)
-                if classify(p.converged, p.solver_status, m, o, tol)[0] == "optimal" else None
-                for p, m, o in zip(pts, measures, own)]
+        sols = [p.solution() for p in pts]
+        return [v.objective_resim if v.ok else None
+                for v in verify_batch(problem, sols, own, tol, resim=measures[:len(pts)])]
 
     executor = Executor(jobs)
     try:
