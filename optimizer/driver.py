@@ -126,13 +126,103 @@ class VerifiedResult:
 
 @dataclass
 class OptimizationResult(VerifiedResult):
-    """A verified result and what ``optimum.json`` records of the method that found it."""
+    """A verified result and what ``optimum.json`` records of the method that found it.
+
+    Every field below ``nlp_variables`` is None where the run has no such thing (the
+    files then leave the key out): ``optimum.json``'s ``solver`` section records
+    ``grid``, ``nlp_constraints``, ``simulations``, ``backoff_rounds``, ``backoff``,
+    ``nlp_limits``, ``result_from`` and ``global_search`` (key ``global``);
+    ``timings.json`` records ``solve_s`` and ``global_s``.
+
+    Attributes
+    ----------
+    grid : dict or None
+        The collocation grid (:meth:`optimizer.methods.Collocation.grid_record`).
+    nlp_constraints : int or None
+        Constraints of the NLP.
+    simulations : int or None
+        Designs simulated by the shooting method (or the global phase) itself.
+    backoff_rounds : int or None
+        Back-off rounds of the local solve (:mod:`optimizer.backoff`); 0 for a method
+        on the exact simulator; None under the stationary statistic.
+    backoff : list of dict or None
+        Each back-off round's NLP limits, excess and iterations.
+    nlp_limits : dict or None
+        The limits the NLP saw in its last solve (calibrated, backed off).
+    result_from : str or None
+        What found the reported design: the method, ``start``, ``global phase (shooting)``.
+    global_search : dict or None
+        The global phase's record (:meth:`optimizer.globalsearch.GlobalSearch.describe`, no wall time).
+    solve_s, global_s : float or None
+        Wall times of the local solves and of the global phase (s).
+    start : dict or None
+        Of a ``--start`` design: its exact ``objective`` and ``max_excess``.
+    simulation_check : dict or None
+        The stationary statistic's long-simulation check (:func:`optimizer.statistic.simulation_check`).
+    validation : dict or None
+        The unseen-seed validation (:mod:`optimizer.validation`).
+    infeasibility : dict or None
+        The infeasibility search's record (:func:`infeasibility_search`).
+    cases, worst_case, aggregate : list, str, dict or None
+        Load cases (:mod:`optimizer.multicase`): every case's values, the worst case, the aggregate.
+    transcription : object or None
+        The NLP that was solved (collocation, Lyapunov, load cases), for inspection.
+    """
 
     method: str = ""
     wall_s: float = 0.0
     build_s: float = 0.0
     nlp_variables: int = 0
-    extra: dict[str, Any] = field(default_factory=dict)
+    grid: dict[str, Any] | None = None
+    nlp_constraints: int | None = None
+    simulations: int | None = None
+    backoff_rounds: int | None = None
+    backoff: list[dict[str, Any]] | None = None
+    nlp_limits: dict[str, float] | None = None
+    result_from: str | None = None
+    global_search: dict[str, Any] | None = None
+    solve_s: float | None = None
+    global_s: float | None = None
+    start: dict[str, float] | None = None
+    simulation_check: dict[str, Any] | None = None
+    validation: dict[str, Any] | None = None
+    infeasibility: dict[str, Any] | None = None
+    cases: list[dict[str, Any]] | None = None
+    worst_case: str | None = None
+    aggregate: dict[str, Any] | None = None
+    transcription: Any = field(default=None, repr=False)
+
+
+@dataclass
+class LocalSolve:
+    """The local solve of ``qcar optimize``: what the method returned from the best start.
+
+    Attributes
+    ----------
+    solution : Solution
+        The method's result (the last back-off round's).
+    resim : dict or None
+        Its exact measures, where they were measured on the record (None under the
+        stationary statistic: it is not weighed against the candidates).
+    nlp_limits : dict
+        The limits the method saw (calibrated, backed off).
+    iterations : int
+        Solver iterations of every round.
+    solve_s : float
+        Wall time of every round (s).
+    backoff_rounds : int or None
+        Back-off rounds (0 for a method on the exact simulator; None under the stationary statistic).
+    backoff : list of dict or None
+        Each round's NLP limits, excess and iterations (a method that backs off).
+    """
+
+    solution: Solution
+    resim: dict[str, float] | None
+    nlp_limits: dict[str, float]
+    iterations: int
+    solve_s: float
+    backoff_rounds: int | None = None
+    backoff: list[dict[str, Any]] | None = None
 
 
 #: ``limit_source`` of the lift-off hard limit in ``optimum.json``.
@@ -519,6 +609,70 @@ def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | N
         from .multicase import optimize_cases
 
         return optimize_cases(problem, method, tolerance, classify, OptimizationResult, grid)
+    method = _method_name(problem, method, grid)
+    t0 = time.perf_counter()
+    problem = hold_lift_off(problem, tolerance)
+    gs = (globalsearch.search(problem, globalsearch.DEFAULT_STARTS if starts is None else starts,
+                              extra=start or None,
+                              infeasible=partial(infeasibility_search, problem, tolerance=tolerance))
+          if global_phase else None)
+    record: dict[str, Any] = {}  # the OptimizationResult's record fields
+    if gs is not None:
+        record.update(global_search={k: v for k, v in gs.describe().items() if k != "wall_s"},
+                      global_s=gs.wall_s)  # the wall time is for timings.json only
+    if gs is not None and gs.infeasibility is not None:
+        # the screen and the epigraph search found the limits out of reach: said in seconds,
+        # before any long local solve (nothing is built)
+        return _infeasible(problem, gs, method, tolerance, record, t0)
+    simulation, evaluate = _shared_simulations(problem)
+    # the candidates besides the local solve: the global phase's, and the start design as it is
+    cands = list(gs.candidates) if gs is not None else []
+    if start:
+        cands.append(start_candidate(problem, start, evaluate))
+        # what optimum.json's "start" records of it: its exact objective and largest excess
+        record["start"] = {"objective": cands[-1].objective, "max_excess": cands[-1].excess}
+    # the local solve starts from the best verified candidate (else the global phase's best)
+    first = best_verified(cands, tolerance) or (gs.best if gs is not None else None)
+    if first is None and cands:
+        first = cands[0]  # the start design, whatever its limits
+    m = make_method(method, problem, grid, progress, started=first is not None)
+    local = _local_solve(m, problem, first, start, evaluate, tolerance, gs)
+    mrec = m.record()
+    record.update(grid=mrec.grid, nlp_constraints=mrec.nlp_constraints,
+                  simulations=gs.simulations if gs is not None and m.exact else mrec.simulations,
+                  transcription=getattr(m, "transcription", None))
+    if local is not None:
+        record.update(backoff_rounds=local.backoff_rounds, backoff=local.backoff, solve_s=local.solve_s,
+                      result_from=m.name)
+        if local.backoff is not None:  # the limits the back-off left the NLP with
+            record["nlp_limits"] = local.nlp_limits
+    elif problem.statistic == "record":
+        record["backoff_rounds"] = 0  # the global phase's local solves are on the exact simulator
+    sol, nlp, iterations, result_from, f_local = _choose(problem, local, cands, gs, tolerance)
+    record["result_from"] = result_from or record.get("result_from")
+    # the record counts every solve of the back-off
+    sol = replace(sol, iterations=int(iterations))
+    res = verify(problem, sol, tolerance, simulation=simulation(sol.values), active_limits=nlp,
+                 optimum=OPTIMUM_OF.get(record["result_from"], "SLSQP"))
+    status, msg = res.status, res.message
+    if status == "optimal" and record["result_from"] == "start":
+        lost = ("" if local is None else f" (the local solve's verified objective: {f_local:.6g})"
+                if f_local is not None else " (the local solve's result did not verify)")
+        msg = ("the start design is the best verified candidate: it meets every limit on exact "
+               "re-simulation, and no solve from it found a better verified design" + lost)
+    if problem.statistic == "stationary":
+        record["simulation_check"], status, msg = _stationary_check(problem, sol, status, msg)
+    if validate and problem.statistic == "record" and status == "optimal":
+        record["validation"] = _validation(problem, sol, res, validate)
+    fields_ = {k: getattr(res, k) for k in VerifiedResult.__dataclass_fields__}
+    fields_.update(status=status, message=msg)
+    return OptimizationResult(**fields_, method=method, wall_s=time.perf_counter() - t0,
+                              build_s=m.build_s, nlp_variables=m.nlp_variables, **record)
+
+
+def _method_name(problem: DesignProblem, method: str, grid: Grid | None) -> str:
+    """The method that solves ``problem`` (a stationary problem: the Lyapunov NLP), checked
+    before any work (an unknown method, a collocation grid too fine: a :class:`UsageError`)."""
     if problem.statistic == "stationary":
         # the stationary statistic has one method, the Lyapunov NLP
         if method not in ("collocation", "lyapunov"):
@@ -530,23 +684,14 @@ def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | N
     if method == "collocation":
         # a grid too fine is a usage error before any work (the global phase's simulations)
         grid_intervals(problem.scenario.duration_s, grid or Grid())
-    t0 = time.perf_counter()
-    extra: dict[str, Any] = {}
-    problem = hold_lift_off(problem, tolerance)
-    gs = (globalsearch.search(problem, globalsearch.DEFAULT_STARTS if starts is None else starts,
-                              extra=start or None,
-                              infeasible=partial(infeasibility_search, problem, tolerance=tolerance))
-          if global_phase else None)
-    if gs is not None:
-        extra["global"] = {k: v for k, v in gs.describe().items() if k != "wall_s"}  # timings.json
-        extra["global_s"] = gs.wall_s
-    if gs is not None and gs.infeasibility is not None:
-        # the screen and the epigraph search found the limits out of reach: said in seconds,
-        # before any long local solve (nothing is built)
-        return _infeasible(problem, gs, method, tolerance, extra, t0)
-    # every exact simulation of a design, every output signal: the back-off's checks and
-    # the verification share them, and the files are written from them
-    sims: dict[tuple, Any] = {}
+    return method
+
+
+def _shared_simulations(problem: DesignProblem):
+    """``(simulation, evaluate)``: every exact simulation of a design, every output signal,
+    run once and kept: the back-off's checks and the verification share them, and the
+    files are written from them."""
+    sims: dict[tuple, Simulation] = {}
 
     def simulation(values) -> Simulation:
         key = _design_key(values)
@@ -557,131 +702,112 @@ def optimize(problem: DesignProblem, method: str = "collocation", grid: Grid | N
     def evaluate(values):
         return measure_simulation(simulation(values), MEASURES)
 
-    # the candidates besides the local solve: the global phase's, and the start design as it is
-    cands = list(gs.candidates) if gs is not None else []
-    if start:
-        cands.append(start_candidate(problem, start, evaluate))
-        # what optimum.json's "start" records of it: its exact objective and largest excess
-        extra["start"] = {"objective": cands[-1].objective, "max_excess": cands[-1].excess}
-    # the local solve starts from the best verified candidate (else the global phase's best)
-    first = best_verified(cands, tolerance) or (gs.best if gs is not None else None)
-    if first is None and cands:
-        first = cands[0]  # the start design, whatever its limits
-    m = make_method(method, problem, grid, progress, started=first is not None)
-    local = None  # the local solve's result, its exact measures and NLP limits
-    if method == "collocation":
-        tr = m.transcription
-        w_start, nlp0 = None, None
-        if first is not None:
-            # start from the best candidate, with the limits corrected by the
-            # collocation's bias measured there; back-off handles what remains
-            w_start = tr.guess(first.solution.values)
-            nlp0 = calibrated_limits(problem.limits, tr.measure(w_start), first.solution.measures)
+    return simulation, evaluate
+
+
+def _local_solve(m, problem: DesignProblem, first: globalsearch.Candidate | None,
+                 start: dict[str, float] | None, evaluate, tolerance: float,
+                 gs: globalsearch.GlobalSearch | None) -> LocalSolve | None:
+    """The local solve of method ``m`` (:class:`optimizer.methods.Method`), through its protocol.
+
+    A method whose measures are not the exact ones (collocation) starts from the first
+    candidate's guess, with the limits calibrated by its bias there, and is backed off
+    until the exact re-simulation holds them (:func:`optimizer.backoff.solve_with_backoff`).
+    An exact method solves once from the start design (or the nominal one); after the
+    global phase, whose local solves were already its own (shooting), it solves no more
+    (None).
+    """
+    if not m.exact:
+        point = m.guess(first.solution.values) if first is not None else None
+        nlp0 = (calibrated_limits(problem.limits, m.measure(point), first.solution.measures)
+                if first is not None else None)
 
         def solve(nlp_limits, previous):
-            if previous is None:
-                return tr.solve(nlp_limits, start=w_start)
-            return m.solve(nlp_limits, previous)  # warm: primal and dual
+            return m.solve(nlp_limits, point if previous is None else m.warm(previous))
 
         bo = solve_with_backoff(solve, evaluate, problem.limits, tolerance, nlp_limits=nlp0)
-        local = (bo.solution, bo.resim, bo.nlp_limits)
-        iterations = sum(h["iterations"] for h in bo.history)
-        extra["backoff_rounds"] = bo.rounds
-        extra["backoff"] = [{k: h[k] for k in ("nlp_limits", "excess", "iterations")} for h in bo.history]
-        extra["nlp_limits"] = bo.nlp_limits
-        extra.update({k: v for k, v in m.record().items() if k != "ipopt_options"})
-        extra["solve_s"] = sum(h["wall_s"] for h in bo.history)
-        extra["transcription"] = tr
-        extra["result_from"] = "collocation"
-    elif method == "lyapunov":
-        sol = m.solve(problem.limits)
-        local = (sol, None, dict(problem.limits))
-        iterations = sol.iterations
-        extra.update({k: v for k, v in m.record().items() if k != "ipopt_options"})
-        extra["solve_s"] = sol.wall_s
-        extra["transcription"] = m.nlp
-        extra["result_from"] = "lyapunov"
-    else:
-        extra["backoff_rounds"] = 0  # it solves on the exact simulator itself
-        if gs is None:  # without the global phase, SLSQP from the start (or the nominal design)
-            sol = m.solve(problem.limits, start)
-            local = (sol, evaluate(sol.values), dict(problem.limits))
-            iterations = sol.iterations
-            extra["simulations"] = m.record()["simulations"]
-            extra["result_from"] = "shooting"
-        else:  # the global phase's local solves are the shooting method's
-            extra["simulations"] = gs.simulations
-            iterations = 0
-    # the best verified of the local solve's result and the candidates is reported
+        return LocalSolve(bo.solution, bo.resim, bo.nlp_limits,
+                          iterations=sum(h["iterations"] for h in bo.history),
+                          solve_s=sum(h["wall_s"] for h in bo.history), backoff_rounds=bo.rounds,
+                          backoff=[{k: h[k] for k in ("nlp_limits", "excess", "iterations")}
+                                   for h in bo.history])
+    if gs is not None:
+        return None  # the global phase's local solves are the method's own
+    sol = m.solve(problem.limits, m.guess(start) if start else None)
+    record = problem.statistic == "record"
+    return LocalSolve(sol, evaluate(sol.values) if record else None, dict(problem.limits),
+                      iterations=sol.iterations, solve_s=sol.wall_s, backoff_rounds=0 if record else None)
+
+
+def _choose(problem: DesignProblem, local: LocalSolve | None, cands: list[globalsearch.Candidate],
+            gs: globalsearch.GlobalSearch | None, tolerance: float):
+    """The reported design: the best verified of the local solve's result and the candidates.
+
+    Returns ``(solution, the limits its method saw, iterations, result_from or None for
+    the local solve's, the local solve's verified objective or None)``.
+    """
     if local is not None:
-        sol, resim, nlp = local
+        sol, resim, nlp, iterations = local.solution, local.resim, local.nlp_limits, local.iterations
         local_ok = resim is not None and sol.success and not over(resim, problem.limits, tolerance)
         f_local = problem.objective_value(resim) if local_ok else None
     else:
-        local_ok, f_local = False, None
+        local_ok, f_local, iterations = False, None, 0
     win = best_verified(cands, tolerance)
     if win is not None and (not local_ok or win.objective < f_local * (1 - 1e-9)):
         # an exact-simulator candidate is verified and better: keep it
-        sol, nlp = win.solution, dict(problem.limits)
-        iterations = win.solution.iterations if win.source != "start" else iterations
-        extra["result_from"] = RESULT_FROM.get(win.source, "global phase (shooting)")
-    elif local is None:  # nothing verified: the global phase's best, judged as it is
-        sol, nlp = gs.best.solution, dict(problem.limits)
-        iterations = sol.iterations
-        extra["result_from"] = "global phase (shooting)"
-    # the record counts every solve of the back-off
-    sol = replace(sol, iterations=int(iterations))
-    extra["solution"] = sol
-    res = verify(problem, sol, tolerance, simulation=simulation(sol.values), active_limits=nlp,
-                 optimum=OPTIMUM_OF.get(extra["result_from"], "SLSQP"))
-    status, msg = res.status, res.message
-    if status == "optimal" and extra["result_from"] == "start":
-        lost = ("" if local is None else f" (the local solve's verified objective: {f_local:.6g})"
-                if f_local is not None else " (the local solve's result did not verify)")
-        msg = ("the start design is the best verified candidate: it meets every limit on exact "
-               "re-simulation, and no solve from it found a better verified design" + lost)
-    if problem.statistic == "stationary":
-        from .statistic import simulation_check
+        its = win.solution.iterations if win.source != "start" else iterations
+        return (win.solution, dict(problem.limits), its,
+                RESULT_FROM.get(win.source, "global phase (shooting)"), f_local)
+    if local is None:  # nothing verified: the global phase's best, judged as it is
+        sol = gs.best.solution
+        return sol, dict(problem.limits), sol.iterations, "global phase (shooting)", f_local
+    return sol, nlp, iterations, None, f_local
 
-        check = simulation_check(problem.model, [problem.base, problem.params_for(sol.values)],
-                                 problem.scenario)
-        extra["simulation_check"] = check
-        if status == "optimal" and not check["ok"]:
-            worst = max(((k, v["rel_error"]) for d in check["designs"] for k, v in d.items()),
-                        key=lambda kv: kv[1])
-            status, msg = "failed", (
-                f"the long simulation ({check['duration_s']:.0f} s, one road period) differs from the "
-                f"Lyapunov value of {worst[0]} by {100 * worst[1]:.2f}% (tolerance "
-                f"{100 * check['tolerance']:g}%): the road's band (nmin, nmax) is too narrow for the "
-                "stationary idealisation; use the default band or --statistic record")
-    if validate and problem.statistic == "record" and status == "optimal":
-        if problem.road.random:
-            from .validation import validate as run_validation
 
-            f_nom = problem.objective_value(problem.nominal)
-            gain = 100.0 * (1.0 - res.objective_resim / f_nom) if f_nom else 0.0
-            extra["validation"] = run_validation(problem, sol.values, validate, gain)
-        else:
-            extra["validation"] = {"skipped": f"the road '{problem.scenario.road}' is deterministic: "
-                                              "there are no unseen seeds"}
-    fields_ = {k: getattr(res, k) for k in VerifiedResult.__dataclass_fields__}
-    fields_.update(status=status, message=msg)
-    return OptimizationResult(**fields_, method=method, wall_s=time.perf_counter() - t0,
-                              build_s=m.build_s, nlp_variables=m.nlp_variables, extra=extra)
+def _stationary_check(problem: DesignProblem, sol: Solution, status: str, msg: str):
+    """The stationary statistic's long simulation of the nominal and the optimal design
+    (:func:`optimizer.statistic.simulation_check`): ``(check, status, message)``, an
+    ``optimal`` status ``failed`` when the simulation differs from the Lyapunov values."""
+    from .statistic import simulation_check
+
+    check = simulation_check(problem.model, [problem.base, problem.params_for(sol.values)],
+                             problem.scenario)
+    if status == "optimal" and not check["ok"]:
+        worst = max(((k, v["rel_error"]) for d in check["designs"] for k, v in d.items()),
+                    key=lambda kv: kv[1])
+        status, msg = "failed", (
+            f"the long simulation ({check['duration_s']:.0f} s, one road period) differs from the "
+            f"Lyapunov value of {worst[0]} by {100 * worst[1]:.2f}% (tolerance "
+            f"{100 * check['tolerance']:g}%): the road's band (nmin, nmax) is too narrow for the "
+            "stationary idealisation; use the default band or --statistic record")
+    return check, status, msg
+
+
+def _validation(problem: DesignProblem, sol: Solution, res: VerifiedResult, validate: int) -> dict[str, Any]:
+    """The record optimum checked on ``validate`` unseen road seeds (:mod:`optimizer.validation`);
+    a deterministic road has none."""
+    if not problem.road.random:
+        return {"skipped": f"the road '{problem.scenario.road}' is deterministic: "
+                           "there are no unseen seeds"}
+    from .validation import validate as run_validation
+
+    f_nom = problem.objective_value(problem.nominal)
+    gain = 100.0 * (1.0 - res.objective_resim / f_nom) if f_nom else 0.0
+    return run_validation(problem, sol.values, validate, gain)
 
 
 def _infeasible(problem: DesignProblem, gs: globalsearch.GlobalSearch, method: str, tolerance: float,
-                extra: dict[str, Any], t0: float) -> OptimizationResult:
+                record: dict[str, Any], t0: float) -> OptimizationResult:
     """The ``infeasible`` result of a global phase whose infeasibility search found the
     limits out of reach: the design of the tightest value found, verified exactly."""
     sol = gs.best.solution
-    extra.update(infeasibility=gs.infeasibility, solution=sol, backoff_rounds=0,
-                 result_from="global phase (infeasibility search)", simulations=gs.simulations)
     res = verify(problem, sol, tolerance)
     fields_ = {k: getattr(res, k) for k in VerifiedResult.__dataclass_fields__}
     fields_.update(status="infeasible", message=infeasibility_message(gs.infeasibility))
     return OptimizationResult(**fields_, method=method, wall_s=time.perf_counter() - t0,
-                              build_s=0.0, nlp_variables=0, extra=extra)
+                              build_s=0.0, nlp_variables=0, infeasibility=gs.infeasibility, backoff_rounds=0,
+                              result_from="global phase (infeasibility search)",
+                              simulations=gs.simulations, **record)
 
 
 def _design_key(values) -> tuple:

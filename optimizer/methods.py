@@ -1,4 +1,5 @@
-"""Solution methods behind one protocol: ``solve(limits, start) -> Solution``.
+"""Solution methods behind one protocol (:class:`Method`): ``guess``, ``solve``, ``measure``,
+``warm`` and ``record``.
 
 A method is built once for a :class:`optimizer.problem.DesignProblem` and then
 solved as often as needed, with other limits (a Pareto sweep, a back-off
@@ -19,6 +20,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping
+from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -30,25 +32,87 @@ from .process import check_interrupt, deferred
 from .shooting import Shooting as _SLSQP
 from .solution import Solution, converged
 
+
+@dataclass(frozen=True)
+class Guess:
+    """A start built from a design by :meth:`Method.guess`: the design, and the method's
+    own point there (collocation: the decision vector of its trajectory; None for a
+    method that starts from the design itself). A solve from a guess starts near it
+    (collocation: with :data:`optimizer.collocation.STARTED_OPTIONS`)."""
+
+    design: dict[str, float]
+    point: np.ndarray | None = field(default=None, repr=False)
+
+
 #: A start: None (the nominal design), an earlier :class:`Solution` (a warm start
-#: where the method can use one), or a design ``{name: value}`` (SI).
-Start = Solution | Mapping[str, float] | None
+#: where the method can use one, :meth:`Method.warm`), a :class:`Guess`, or a design
+#: ``{name: value}`` (SI).
+Start = Solution | Guess | Mapping[str, float] | None
+
+
+@dataclass(frozen=True)
+class MethodRecord:
+    """What ``optimum.json``'s ``solver`` section records of a method (no wall times);
+    None where the method has no such thing.
+
+    Attributes
+    ----------
+    grid : dict or None
+        The collocation grid (:meth:`Collocation.grid_record`).
+    nlp_constraints : int or None
+        Constraints of the NLP (collocation, Lyapunov).
+    simulations : int or None
+        Designs the method simulated itself, gradients included (shooting).
+    """
+
+    grid: dict[str, Any] | None = None
+    nlp_constraints: int | None = None
+    simulations: int | None = None
 
 
 @runtime_checkable
 class Method(Protocol):
-    """What the driver and the sweeps need of a method."""
+    """What the driver and the sweeps need of a method (every class of :data:`METHODS`).
+
+    Attributes
+    ----------
+    name : str
+        The method's name (:data:`optimizer.spec.METHODS`).
+    problem : DesignProblem
+        The problem it was built for.
+    build_s : float
+        Wall time of its build (the NLP's), 0 for none.
+    nlp_variables : int
+        Size of its decision vector.
+    exact : bool
+        Whether its measures are the exact verifier's (shooting, the Lyapunov NLP):
+        then a solve needs no calibration of its limits and no back-off.
+    """
 
     name: str
     problem: DesignProblem
+    build_s: float
+    nlp_variables: int
+    exact: bool
 
     def limits(self) -> dict[str, float]:
         """The limits to hold the problem to with this method (its defaults resolved)."""
 
+    def guess(self, values: Mapping[str, float]) -> Guess:
+        """A start of :meth:`solve` at the design ``values`` (SI, clipped to the bounds)."""
+
     def solve(self, limits: Mapping[str, float], start: Start = None) -> Solution:
         """Minimise the objective under ``limits`` from ``start``."""
 
-    def record(self) -> dict[str, Any]:
+    def measure(self, start: Start = None) -> dict[str, float]:
+        """The method's own values of every measure at ``start`` (None: the nominal design):
+        what :func:`optimizer.driver.calibrated_limits` compares with the exact ones."""
+
+    def warm(self, solution: Solution) -> Start:
+        """The start of the next solve from an earlier ``solution`` of this method (primal
+        and dual where the method keeps them): a back-off round, a sweep's next point."""
+
+    def record(self) -> MethodRecord:
         """What ``optimum.json``'s ``solver`` section records of the method (no wall times)."""
 
 
@@ -130,6 +194,8 @@ class Collocation:
         a design (or another method's solution) from its own trajectory with
         :data:`optimizer.collocation.STARTED_OPTIONS`."""
         tr = self.transcription
+        if isinstance(start, Guess):  # a design's trajectory, IPOPT kept near it
+            return tr.solve(dict(limits), start=self._point(start))
         if isinstance(start, Solution) and start.w is not None and start.lam_x is not None:
             return tr.solve(dict(limits), start.w, start.lam_x, start.lam_g)
         if isinstance(start, Solution):  # another method's design: IPOPT kept near it
@@ -144,10 +210,27 @@ class Collocation:
         """The smallest feasible value of constraint ``name`` (:func:`minimise_limit`)."""
         return minimise_limit(self.transcription, self.problem, limits, name)
 
+    exact = False  # its peaks are read at the collocation points: calibrated and backed off
+
+    def guess(self, values: Mapping[str, float]) -> Guess:
+        """The design's decision vector and collocation trajectory (:meth:`Transcription.guess`)."""
+        return Guess(dict(values), self.transcription.guess(dict(values)))
+
+    def warm(self, solution: Solution) -> Start:
+        """The solution itself: its primal point and multipliers start the next solve."""
+        return solution
+
     def measure(self, start: Start = None) -> dict[str, float]:
-        """The collocation's values of every measure at the nominal design (``start`` None)."""
+        """The collocation's values of every measure at ``start``: a guess, a decision
+        vector, or the nominal design (None)."""
         tr = self.transcription
+        if isinstance(start, Guess):
+            start = self._point(start)
         return tr.measure(tr.w_nominal if start is None else start)
+
+    def _point(self, guess: Guess) -> np.ndarray:
+        """The decision vector of ``guess`` (built from its design if it has none)."""
+        return self.transcription.guess(guess.design) if guess.point is None else guess.point
 
     def grid_record(self) -> dict[str, Any]:
         """The grid, as result files record it."""
@@ -155,10 +238,9 @@ class Collocation:
         return {"intervals_per_s": tr.grid.intervals_per_s, "degree": tr.grid.degree,
                 "scheme": "radau", "intervals": tr.k, "lead_in_intervals": tr.k_lead}
 
-    def record(self) -> dict[str, Any]:
-        """Grid, NLP size and IPOPT options."""
-        return {"grid": self.grid_record(), "nlp_constraints": int(self.transcription.nlp_constraints),
-                "ipopt_options": ipopt_options()}
+    def record(self) -> MethodRecord:
+        """Grid and NLP size (the IPOPT options are :func:`ipopt_options`)."""
+        return MethodRecord(grid=self.grid_record(), nlp_constraints=int(self.transcription.nlp_constraints))
 
 
 class Shooting:
@@ -177,14 +259,33 @@ class Shooting:
         """The problem's limits, as they are (the simulator is the verifier's own)."""
         return dict(self.problem.limits)
 
+    exact = True  # it solves on the exact simulator itself
+
+    def guess(self, values: Mapping[str, float]) -> Guess:
+        """The design itself: SLSQP starts there."""
+        return Guess(dict(values))
+
+    def warm(self, solution: Solution) -> Start:
+        """The solution's design (SLSQP keeps no multipliers between runs)."""
+        return dict(solution.values)
+
+    def measure(self, start: Start = None) -> dict[str, float]:
+        """The exact measures at ``start`` (None: the nominal design): the verifier's own."""
+        if isinstance(start, Guess):
+            start = start.design
+        values = start.values if isinstance(start, Solution) else (dict(start) if start else {})
+        return self.problem.evaluate(values)
+
     def solve(self, limits: Mapping[str, float], start: Start = None) -> Solution:
-        """One SLSQP run from ``start`` (a solution's design, a design, or nominal)."""
+        """One SLSQP run from ``start`` (a guess, a solution's design, a design, or nominal)."""
+        if isinstance(start, Guess):
+            start = start.design
         values = start.values if isinstance(start, Solution) else (dict(start) if start else None)
         return self._slsqp.solve(dict(limits), values, progress=self._progress)
 
-    def record(self) -> dict[str, Any]:
+    def record(self) -> MethodRecord:
         """Designs simulated by the method (gradients included)."""
-        return {"simulations": self._slsqp.evaluations}
+        return MethodRecord(simulations=self._slsqp.evaluations)
 
 
 class Lyapunov:
@@ -207,7 +308,9 @@ class Lyapunov:
         return dict(self.problem.limits)
 
     def solve(self, limits: Mapping[str, float], start: Start = None) -> Solution:
-        """One IPOPT solve from an earlier solution's point, a design, or the nominal design."""
+        """One IPOPT solve from an earlier solution's point, a guess, a design, or the nominal design."""
+        if isinstance(start, Guess):
+            start = start.design
         if isinstance(start, Solution) and start.w is not None:
             return self.nlp.solve(dict(limits), start.w)
         if isinstance(start, np.ndarray):
@@ -219,17 +322,30 @@ class Lyapunov:
         """The smallest feasible value of constraint ``name`` (:func:`minimise_limit`)."""
         return minimise_limit(self.nlp, self.problem, limits, name)
 
+    exact = True  # the covariance's Lyapunov equation, solved exactly
+
+    def guess(self, values: Mapping[str, float]) -> Guess:
+        """The design: the NLP starts from it (:meth:`LyapunovNLP.solve`'s ``start``)."""
+        return Guess(dict(values))
+
+    def warm(self, solution: Solution) -> Start:
+        """The solution itself: its primal point starts the next solve."""
+        return solution
+
     def measure(self, start: Start = None) -> dict[str, float]:
-        """The NLP's values of every measure at the nominal design (``start`` None)."""
+        """The NLP's values of every measure at ``start``: a decision vector, or the
+        nominal design (None); a guess is measured exactly (:meth:`DesignProblem.evaluate`)."""
+        if isinstance(start, Guess):
+            return self.problem.evaluate(start.design)
         return self.nlp.measure(self.nlp.w_nominal if start is None else start)
 
     def grid_record(self) -> None:
         """No grid: the stationary NLP has no time axis."""
         return None
 
-    def record(self) -> dict[str, Any]:
-        """NLP size and IPOPT options."""
-        return {"nlp_constraints": int(self.nlp.nlp_constraints), "ipopt_options": ipopt_options(self.name)}
+    def record(self) -> MethodRecord:
+        """NLP size (the IPOPT options are :func:`ipopt_options`)."""
+        return MethodRecord(nlp_constraints=int(self.nlp.nlp_constraints))
 
 
 def grid_of(keys: Mapping[str, Any]) -> Grid:
@@ -238,7 +354,7 @@ def grid_of(keys: Mapping[str, Any]) -> Grid:
                 degree=keys.get("degree", Grid.degree))
 
 
-#: Methods by name (the names are :data:`optimizer.spec.METHODS`).
+#: Methods by name (the names are :data:`optimizer.spec.METHODS`); each implements :class:`Method`.
 METHODS: dict[str, type] = {"collocation": Collocation, "shooting": Shooting, "lyapunov": Lyapunov}
 
 

@@ -30,7 +30,7 @@ def optimize_cases(problem, method: str, tolerance: float, classify, result_type
     record (passed in: the driver calls this module, not the other way round).
     ``grid`` is the collocation grid of a record problem.
     Returns a ``result_type`` whose ``problem`` is the worst case's
-    single-scenario problem and whose ``extra["cases"]`` holds every case's
+    single-scenario problem and whose ``cases`` holds every case's
     nominal, solver and verified values.
     """
     from .objectives import objective_value
@@ -38,7 +38,7 @@ def optimize_cases(problem, method: str, tolerance: float, classify, result_type
     t0 = time.perf_counter()
     cases = problem.cases
     weights = [lc.weight for lc in cases]
-    extra: dict[str, Any] = {}
+    record: dict[str, Any] = {}  # the result's record fields
     if method not in ("collocation", "lyapunov"):
         raise UsageError(f"--method {method} takes one scenario; load cases are solved by one "
                          "collocation NLP (record) or one Lyapunov NLP (stationary)")
@@ -60,11 +60,10 @@ def optimize_cases(problem, method: str, tolerance: float, classify, result_type
         sol = nlp.solve()
         method = "collocation"
         g = nlp.grid
-        extra["grid"] = {"intervals_per_s": g.intervals_per_s, "degree": g.degree, "scheme": "radau",
+        record["grid"] = {"intervals_per_s": g.intervals_per_s, "degree": g.degree, "scheme": "radau",
                          "intervals": [tr.k for tr in nlp.trs],
                          "lead_in_intervals": [tr.k_lead for tr in nlp.trs]}
-    extra.update(nlp_constraints=nlp.nlp_constraints, solve_s=sol.wall_s, transcription=nlp,
-                 solution=sol)
+    record.update(nlp_constraints=nlp.nlp_constraints, solve_s=sol.wall_s, transcription=nlp)
     solver_cases = nlp.case_measures(sol.w)
     resim_cases = [lc.problem.evaluate(sol.values) for lc in cases]
     f_opt = [objective_value(lc.problem.objective, m) for lc, m in zip(cases, resim_cases)]
@@ -89,8 +88,8 @@ def optimize_cases(problem, method: str, tolerance: float, classify, result_type
                                  + ": the road band is too narrow for the stationary idealisation")
     worst = max(range(len(cases)), key=lambda i: f_opt[i])
     wp = cases[worst].problem
-    extra["worst_case"] = cases[worst].name
-    extra["cases"] = [{
+    record["worst_case"] = cases[worst].name
+    record["cases"] = [{
         "name": lc.name, "weight": lc.weight, "parameters": dict(lc.overrides),
         "scenario": lc.problem.scenario.to_dict(),
         "objective": {"nominal": f_nom[i], "optimal": f_opt[i],
@@ -104,8 +103,8 @@ def optimize_cases(problem, method: str, tolerance: float, classify, result_type
         **({"simulation_check": checks[i]} if problem.statistic == "stationary" else {}),
     } for i, lc in enumerate(cases)]
     if problem.statistic == "stationary":
-        extra["simulation_check"] = checks[worst]
-    extra["aggregate"] = {"how": problem.aggregate, "nominal": obj_nom, "optimal": obj_resim}
+        record["simulation_check"] = checks[worst]
+    record["aggregate"] = {"how": problem.aggregate, "nominal": obj_nom, "optimal": obj_resim}
     solver_w = {n: solver_cases[worst][n] for n in wp.measures if n in solver_cases[worst]}
     active = {c: bool(solver_w.get(c, resim_cases[worst][c]) >= lim * (1 - 1e-3))
               for c, lim in wp.limits.items()}
@@ -114,7 +113,7 @@ def optimize_cases(problem, method: str, tolerance: float, classify, result_type
         solver_values=solver_w, objective_resim=obj_resim, active=active,
         simulation=wp.simulate(sol.values), tolerance=tolerance, method=method,
         wall_s=time.perf_counter() - t0, build_s=nlp.build_s, nlp_variables=int(nlp.nlp_variables),
-        extra=extra)
+        **record)
 
 
 def add_cases(doc: dict[str, Any], res) -> dict[str, Any]:
@@ -124,7 +123,7 @@ def add_cases(doc: dict[str, Any], res) -> dict[str, Any]:
     The top-level ``objective`` becomes the aggregate; ``constraints`` and
     ``measures`` stay the worst case's.
     """
-    agg = res.extra["aggregate"]
+    agg = res.aggregate
     ok = doc["status"] == "optimal"
     doc["objective"].update(aggregate=agg["how"], nominal=agg["nominal"],
                             optimal=agg["optimal"] if ok else None,
@@ -132,13 +131,13 @@ def add_cases(doc: dict[str, Any], res) -> dict[str, Any]:
                                              if ok and agg["nominal"] else None))
     if not ok and "last_iterate" in doc:
         doc["last_iterate"]["objective"] = agg["optimal"]
-    cases = [dict(c) for c in res.extra["cases"]]
+    cases = [dict(c) for c in res.cases]
     if not ok:  # nothing may look like an optimum
         for c in cases:
             c["objective"] = dict(c["objective"], optimal=None, improvement_pct=None)
             c["constraints"] = [dict(k, optimal=None) for k in c["constraints"]]
             c["measures"] = {"nominal": c["measures"]["nominal"]}
     doc["aggregate"] = agg["how"]
-    doc["worst_case"] = res.extra["worst_case"]
+    doc["worst_case"] = res.worst_case
     doc["scenarios"] = cases
     return doc

@@ -101,8 +101,9 @@ def optimum_document(res: OptimizationResult, versions: dict[str, str] | None = 
               "nlp_variables": res.nlp_variables, "status": res.solver_status}
     for key in ("grid", "nlp_constraints", "simulations", "backoff_rounds", "backoff",
                 "nlp_limits", "result_from", "global"):
-        if key in res.extra:
-            solver[key] = res.extra[key]
+        value = getattr(res, "global_search" if key == "global" else key)
+        if value is not None:
+            solver[key] = value
     if res.method in ("collocation", "lyapunov"):
         from .methods import ipopt_options  # deferred: only NLP results need CasADi
 
@@ -117,7 +118,7 @@ def optimum_document(res: OptimizationResult, versions: dict[str, str] | None = 
     if prob.statistic == "stationary":
         verification["simulator"] = ("numpy Lyapunov equation of models/stationary.py (eigendecomposition), "
                                      "and one exact simulation over a full road period")
-        verification["simulation"] = res.extra.get("simulation_check")
+        verification["simulation"] = res.simulation_check
     doc = {
         "status": res.status,
         "message": res.message,
@@ -140,11 +141,11 @@ def optimum_document(res: OptimizationResult, versions: dict[str, str] | None = 
         "measures": {"nominal": dict(prob.nominal), "optimal": dict(res.resim)},
     }
     if prob.statistic == "record":
-        doc["validation"] = res.extra.get("validation")
-    if "infeasibility" in res.extra:
+        doc["validation"] = res.validation
+    if res.infeasibility is not None:
         # what the infeasibility search found: the tightest value of a limit out of reach
-        doc["infeasibility"] = res.extra["infeasibility"]
-    if "cases" in res.extra:
+        doc["infeasibility"] = res.infeasibility
+    if res.cases is not None:
         from .multicase import add_cases
 
         add_cases(doc, res)
@@ -169,8 +170,8 @@ def timings(res: OptimizationResult) -> dict[str, Any]:
     figures that differ between two runs of the same inputs."""
     doc: dict[str, Any] = {"wall_s": res.wall_s, "build_s": res.build_s}
     for key in ("solve_s", "global_s"):
-        if key in res.extra:
-            doc[key] = res.extra[key]
+        if getattr(res, key) is not None:
+            doc[key] = getattr(res, key)
     return doc
 
 

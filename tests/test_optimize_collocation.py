@@ -113,4 +113,4 @@ def test_the_driver_builds_one_solver_for_a_started_run():
     prob = build_problem(scenario=Scenario(duration_s=1.0, lead_in_s=0.5))
     res = optimize(prob, grid=Grid(intervals_per_s=100), starts=1)
     assert res.ok
-    assert set(res.extra["transcription"]._solvers) <= {"started", "warm"}  # warm: re-centring, back-off
+    assert set(res.transcription._solvers) <= {"started", "warm"}  # warm: re-centring, back-off

@@ -33,7 +33,7 @@ def shooting_run():
 def test_validation_recomputed_on_unseen_seeds(shooting_run):
     prob, res = shooting_run
     assert res.status == "optimal", res.message
-    v = res.extra["validation"]
+    v = res.validation
     assert v["seeds"] == [5, 6, 7] and SHORT.seed not in v["seeds"]
     gains = []
     for entry, seed in zip(v["per_seed"], v["seeds"]):

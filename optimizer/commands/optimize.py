@@ -255,7 +255,7 @@ def run(args: argparse.Namespace) -> int:
             line.close()
         doc = optimum_document(res, versions())
         if start:
-            doc["start"] = {"file": str(args.start), "values": start, **res.extra.get("start", {})}
+            doc["start"] = {"file": str(args.start), "values": start, **(res.start or {})}
         shown = res.problem  # with load cases, the worst case
         found = findings(shown, doc, rattle)
         doc["warnings"] = validity.records(found)
