@@ -174,6 +174,7 @@ class Collocation:
     """Direct collocation: the NLP built once (:class:`optimizer.collocation.Transcription`)."""
 
     name = "collocation"
+    exact = False  # its peaks are read at the collocation points: calibrated and backed off
 
     def __init__(self, problem: DesignProblem, grid: Grid | None = None, progress=None,
                  started: bool = False) -> None:
@@ -210,8 +211,6 @@ class Collocation:
         """The smallest feasible value of constraint ``name`` (:func:`minimise_limit`)."""
         return minimise_limit(self.transcription, self.problem, limits, name)
 
-    exact = False  # its peaks are read at the collocation points: calibrated and backed off
-
     def guess(self, values: Mapping[str, float]) -> Guess:
         """The design's decision vector and collocation trajectory (:meth:`Transcription.guess`)."""
         return Guess(dict(values), self.transcription.guess(dict(values)))
@@ -247,6 +246,7 @@ class Shooting:
     """SLSQP over the exact simulator, central-difference gradients (the reference)."""
 
     name = "shooting"
+    exact = True  # it solves on the exact simulator itself
 
     def __init__(self, problem: DesignProblem, grid: Grid | None = None, progress=None) -> None:
         self.problem = problem
@@ -258,8 +258,6 @@ class Shooting:
     def limits(self) -> dict[str, float]:
         """The problem's limits, as they are (the simulator is the verifier's own)."""
         return dict(self.problem.limits)
-
-    exact = True  # it solves on the exact simulator itself
 
     def guess(self, values: Mapping[str, float]) -> Guess:
         """The design itself: SLSQP starts there."""
@@ -293,6 +291,7 @@ class Lyapunov:
     (:class:`optimizer.lyapunov.LyapunovNLP`), built once."""
 
     name = "lyapunov"
+    exact = True  # the covariance's Lyapunov equation, solved exactly
 
     def __init__(self, problem: DesignProblem, grid: Grid | None = None, progress=None) -> None:
         from .lyapunov import LyapunovNLP  # deferred: only stationary problems need it
@@ -321,8 +320,6 @@ class Lyapunov:
     def minimise_limit(self, limits: Mapping[str, float], name: str) -> tuple[float, np.ndarray, dict]:
         """The smallest feasible value of constraint ``name`` (:func:`minimise_limit`)."""
         return minimise_limit(self.nlp, self.problem, limits, name)
-
-    exact = True  # the covariance's Lyapunov equation, solved exactly
 
     def guess(self, values: Mapping[str, float]) -> Guess:
         """The design: the NLP starts from it (:meth:`LyapunovNLP.solve`'s ``start``)."""
