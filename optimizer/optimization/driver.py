@@ -19,12 +19,14 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import replace
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
 from functools import partial
 from typing import Any
 
 import numpy as np
-from qcar.models.linear import Simulation
+from qcar.models.linear import Simulation, simulate
+from qcar.models.metrics import METRIC_SIGNALS, batch_metrics, metric_rows
 from qcar.models.validity import LIFT_OFF
 
 from ..formulation.objectives import CONSTRAINTS, applies, measure_simulation
@@ -38,6 +40,38 @@ from ..solvers.solution import Solution, is_active
 from .result import TOLERANCE, OptimizationRun, VerifiedResult
 
 INFEASIBLE_STATUSES = ("Infeasible_Problem_Detected", "Restoration_Failed", "Local_Infeasibility")
+
+
+@dataclass
+class LocalSolve:
+    """The local solve of ``qcar optimize``: what the method returned from the best start.
+
+    Attributes
+    ----------
+    solution : Solution
+        The method's result (the last back-off round's).
+    resim : dict or None
+        Its exact measures, where they were measured on the record (None under the
+        stationary statistic: it is not weighed against the candidates).
+    nlp_limits : dict
+        The limits the method saw (calibrated, backed off).
+    iterations : int
+        Solver iterations of every round.
+    solve_s : float
+        Wall time of every round (s).
+    backoff_rounds : int or None
+        Back-off rounds (0 for a method on the exact simulator; None under the stationary statistic).
+    backoff : list of dict or None
+        Each round's NLP limits, excess and iterations (a method that backs off).
+    """
+
+    solution: Solution
+    resim: dict[str, float] | None
+    nlp_limits: dict[str, float]
+    iterations: int
+    solve_s: float
+    backoff_rounds: int | None = None
+    backoff: list[dict[str, Any]] | None = None
 
 
 #: ``limit_source`` of the lift-off hard limit in ``optimum.json``.
@@ -68,8 +102,13 @@ def hold_lift_off(problem: DesignProblem, tolerance: float = TOLERANCE) -> Desig
     return problem
 
 
+#: What a status message calls the optimum of each method (``the SLSQP optimum violates ...``).
+OPTIMUM_OF = {"collocation": "collocation", "shooting": "SLSQP", "lyapunov": "Lyapunov"}
+
+
 def classify(converged: bool, solver_status: str, resim: dict[str, float],
-             limits: dict[str, float], tolerance: float = TOLERANCE) -> tuple[str, str]:
+             limits: dict[str, float], tolerance: float = TOLERANCE,
+             optimum: str = "collocation") -> tuple[str, str]:
     """Status and message of a solve from its re-simulated constraint values.
 
     ``optimal`` only when the solver converged and every limit holds on exact
@@ -77,7 +116,9 @@ def classify(converged: bool, solver_status: str, resim: dict[str, float],
     solver reports infeasibility or stopped with a limit violated; ``failed``
     otherwise. Never optimistic. A design whose tyre lifts off (one-sided
     unloading ratio ``lift_off`` = max f / W >= 1) is never ``optimal``, whatever
-    the limits.
+    the limits. ``optimum`` names what found the design in the message of a
+    converged design over a limit (``the collocation optimum violates ...``;
+    :data:`OPTIMUM_OF`), so that no caller rewrites the message.
     """
     excess = {c: resim[c] / lim - 1.0 for c, lim in limits.items()}
     violated = [c for c, e in excess.items() if e > tolerance]
@@ -89,7 +130,7 @@ def classify(converged: bool, solver_status: str, resim: dict[str, float],
     if converged and not violated:
         return "optimal", "converged; the re-simulated design meets every limit"
     if converged:
-        return "failed", ("the collocation optimum violates " + ", ".join(
+        return "failed", (f"the {optimum} optimum violates " + ", ".join(
             f"{c} by {100 * excess[c]:.2f}%" for c in violated) +
             " on exact re-simulation; refine the grid (--grid-rate) or tighten that limit")
     if any(s in solver_status for s in INFEASIBLE_STATUSES) or violated:
@@ -100,51 +141,137 @@ def classify(converged: bool, solver_status: str, resim: dict[str, float],
                       "--limit values or another --grid-rate")
 
 
-def verify(problem: DesignProblem, solution: Solution, tolerance: float = TOLERANCE,
-           compare_nominal: bool = True, simulation=None,
-           active_limits: dict[str, float] | None = None) -> VerifiedResult:
-    """Re-simulate ``solution``'s design once with the exact stepper and decide its status.
+def resimulate(problem: DesignProblem, designs: Sequence[Mapping[str, float]]
+               ) -> tuple[list[dict[str, float]], list[dict[str, float]]]:
+    """Exact-simulator measures and flattened record metrics of many designs (one batch).
+
+    Under the stationary statistic the measures are the numpy Lyapunov values
+    (:meth:`DesignProblem.evaluate`); the metrics stay those of the scenario's record.
+    """
+    _, measures, metrics = _simulate_batch(problem, designs)
+    return measures, metrics
+
+
+def _simulate_batch(problem: DesignProblem, designs: Sequence[Mapping[str, float]]):
+    """(the batch's simulation, every design's exact measures, its metrics rows)."""
+    full = [problem.params_for(d) for d in designs]
+    arrays = {k: np.array([p[k] for p in full], float) for k in full[0]}
+    outputs = tuple(dict.fromkeys(METRIC_SIGNALS + ("seat_acc", "seat_defl", "susp_defl", "tire_force")))
+    sim = simulate(problem.model, arrays, problem.scenario, outputs=outputs)
+    metrics = metric_rows(batch_metrics(sim), sim.static_load)
+    for row in metrics:
+        row["tire_load_rms_ratio"] = row["tire_load_rms"] / row["tire_static_load"]
+    if problem.statistic == "stationary":
+        measures = [problem.evaluate(d) for d in designs]
+    else:
+        measures = [measure_simulation(sim, MEASURES, index=i) for i in range(len(designs))]
+    return sim, measures, metrics
+
+
+def _one_of(sim: Simulation, i: int) -> Simulation:
+    """Design ``i`` of a batch's simulation, as a simulation of one design (views, no copy)."""
+    params = {k: (v[i:i + 1] if np.ndim(v) else v) for k, v in sim.params.items()}
+    return replace(sim, signals={k: v[i:i + 1] for k, v in sim.signals.items()}, params=params,
+                   static_load=None if sim.static_load is None else sim.static_load[i:i + 1])
+
+
+def verify_batch(problem: DesignProblem, solutions: Sequence[Solution],
+                 limits: Sequence[Mapping[str, float]] | None = None, tolerance: float = TOLERANCE,
+                 *, compare_nominal: bool = False, simulations: Sequence[Simulation] | None = None,
+                 resim: Sequence[Mapping[str, float]] | None = None,
+                 metrics: Sequence[Mapping[str, float]] | None = None,
+                 active_limits: Sequence[Mapping[str, float]] | None = None,
+                 optimum: str = "collocation") -> list[VerifiedResult]:
+    """Verify many designs at once: re-simulate them (one batch), classify, margins.
+
+    The one verification path of ``qcar optimize`` (:func:`verify`) and the three
+    front methods (their points): every design is judged by :func:`classify` on
+    its exact measures against its own limits, exactly as it would be alone.
 
     Parameters
     ----------
     problem : DesignProblem
-        The problem with the limits the solution was held to.
-    solution : Solution
-        A method's result.
+        The problem (its model, scenario, statistic and objective).
+    solutions : sequence of Solution
+        What the method returned, one per design.
+    limits : sequence of dict, optional
+        The limits each design is held to (a front point's own); default the
+        problem's for every design.
     tolerance : float
         Relative excess over a limit accepted on re-simulation.
     compare_nominal : bool
         A converged design worse than a feasible nominal design is ``failed``
-        (``qcar optimize``); a sweep point that costs comfort by design is not.
-    simulation : Simulation, optional
-        The design's exact simulation if one was already run for this check
+        (``qcar optimize``); a front point that costs comfort by design is not.
+    simulations : sequence of Simulation, optional
+        Each design's exact simulation if one was already run for this check
         (the back-off's): it is not simulated again.
-    active_limits : dict, optional
+    resim, metrics : sequence of dict, optional
+        Each design's exact measures (and metrics rows) if the caller already
+        re-simulated them in a batch of its own (a sweep's back-off and seeding
+        read them before the verdict): nothing is simulated here.
+    active_limits : sequence of dict, optional
         The limits the method saw (calibrated or backed off): a constraint is
         active when its method value is within 0.1 % of these (default the true ones).
+    optimum : str
+        What found the designs, as :func:`classify`'s messages name it (:data:`OPTIMUM_OF`).
+
+    Returns
+    -------
+    list of VerifiedResult
+        One per design, in order.
+    """
+    n = len(solutions)
+    held = [dict(problem.limits)] * n if limits is None else [dict(lim) for lim in limits]
+    sims: list[Simulation | None] = [None] * n
+    rows: list[dict[str, float]] = [{}] * n if metrics is None else [dict(r) for r in metrics]
+    if resim is not None:
+        measured = [dict(m) for m in resim]
+    elif simulations is not None:
+        sims = list(simulations)
+        measured = [problem.evaluate(s.values) if problem.statistic == "stationary"  # numpy Lyapunov
+                    else measure_simulation(sim, MEASURES) for s, sim in zip(solutions, sims)]
+    elif n:
+        batch, measured, rows = _simulate_batch(problem, [s.values for s in solutions])
+        sims = [_one_of(batch, i) for i in range(n)]
+    else:
+        measured = []
+    f_nominal = problem.objective_value(problem.nominal) if compare_nominal else math.nan
+    out = []
+    for i, (sol, m, lim) in enumerate(zip(solutions, measured, held)):
+        obj = problem.objective_value(m)
+        solver_vals = {k: sol.measures[k] for k in problem.measures if k in sol.measures}
+        seen = active_limits[i] if active_limits is not None else lim
+        active = {c: is_active(solver_vals.get(c, m[c]), seen[c]) for c in lim}
+        status, msg = classify(sol.success, sol.status, m, lim, tolerance, optimum)
+        if compare_nominal:
+            nominal_ok = all(problem.nominal[c] <= v * (1 + tolerance) for c, v in lim.items())
+            if status == "optimal" and nominal_ok and obj > f_nominal * (1 + 1e-9):
+                # a converged local optimum worse than a feasible start is not a success
+                status, msg = "failed", "the solver converged to a design worse than nominal"
+            elif status == "optimal" and not nominal_ok:
+                # limits tighter than the nominal design's own values: the optimum may cost comfort
+                msg += " (the nominal design does not meet these limits, so the optimum may be worse than it)"
+        out.append(VerifiedResult(problem=problem, solution=sol, status=status, message=msg, resim=m,
+                                  solver_values=solver_vals, objective_resim=obj, active=active,
+                                  simulation=sims[i], tolerance=tolerance, limits=lim,
+                                  margins=margins(m, lim), metrics=rows[i]))
+    return out
+
+
+def verify(problem: DesignProblem, solution: Solution, tolerance: float = TOLERANCE,
+           compare_nominal: bool = True, simulation=None,
+           active_limits: dict[str, float] | None = None,
+           optimum: str = "collocation") -> VerifiedResult:
+    """Re-simulate ``solution``'s design once with the exact stepper (every output
+    signal, for the files) and decide its status: :func:`verify_batch` of one design.
+
+    ``simulation``: the design's exact simulation if one was already run for this
+    check (the back-off's). The other parameters are :func:`verify_batch`'s.
     """
     sim = simulation if simulation is not None else problem.simulate(solution.values)
-    if problem.statistic == "stationary":
-        resim = problem.evaluate(solution.values)  # the numpy Lyapunov values
-    else:
-        resim = measure_simulation(sim, MEASURES)
-    obj_resim = problem.objective_value(resim)
-    solver_vals = {n: solution.measures[n] for n in problem.measures if n in solution.measures}
-    seen = active_limits if active_limits is not None else problem.limits
-    active = {c: is_active(solver_vals.get(c, resim[c]), seen[c]) for c in problem.limits}
-    status, msg = classify(solution.success, solution.status, resim, problem.limits, tolerance)
-    if compare_nominal:
-        nominal_ok = all(problem.nominal[c] <= lim * (1 + tolerance) for c, lim in problem.limits.items())
-        worse = obj_resim > problem.objective_value(problem.nominal) * (1 + 1e-9)
-        if status == "optimal" and nominal_ok and worse:
-            # a converged local optimum worse than a feasible start is not a success
-            status, msg = "failed", "the solver converged to a design worse than nominal"
-        elif status == "optimal" and not nominal_ok:
-            # limits tighter than the nominal design's own values: the optimum may cost comfort
-            msg += " (the nominal design does not meet these limits, so the optimum may be worse than it)"
-    return VerifiedResult(problem=problem, solution=solution, status=status, message=msg, resim=resim,
-                          solver_values=solver_vals, objective_resim=obj_resim, active=active,
-                          simulation=sim, tolerance=tolerance)
+    return verify_batch(problem, [solution], None, tolerance, compare_nominal=compare_nominal,
+                        simulations=[sim], optimum=optimum,
+                        active_limits=None if active_limits is None else [active_limits])[0]
 
 
 def calibrated_limits(limits: dict[str, float], solver: dict[str, float],
@@ -298,10 +425,10 @@ def optimize(problem: DesignProblem, method: str | None = None, grid: Grid | Non
     ----------
     problem : DesignProblem
         The resolved problem (see :func:`optimizer.problem.resolve`); it is not changed.
-    method : {"collocation", "shooting", "lyapunov"}, optional
-        Direct collocation with IPOPT (the default), or SLSQP over the exact simulator,
-        for the record statistic. A stationary problem is solved by the Lyapunov NLP
-        (:mod:`optimizer.lyapunov`, its default); the rule is :func:`optimizer.spec.solving_method`.
+    method : {"collocation", "shooting", "lyapunov"}
+        Direct collocation with IPOPT, or SLSQP over the exact simulator, for
+        the record statistic. A stationary problem is always solved by the
+        Lyapunov NLP (:mod:`optimizer.lyapunov`); ``collocation`` then means it.
     grid : Grid, optional
         Collocation grid (intervals per second, degree).
     tolerance : float
@@ -336,22 +463,70 @@ def optimize(problem: DesignProblem, method: str | None = None, grid: Grid | Non
         # a grid too fine is a usage error before any work (the global phase's simulations)
         grid_intervals(problem.scenario.duration_s, grid or Grid())
     t0 = time.perf_counter()
-    extra: dict[str, Any] = {}
     problem = hold_lift_off(problem, tolerance)
     gs = (globalsearch.search(problem, globalsearch.DEFAULT_STARTS if starts is None else starts,
                               extra=start or None,
                               infeasible=partial(infeasibility_search, problem, tolerance=tolerance))
           if global_phase else None)
+    record: dict[str, Any] = {}  # the OptimizationRun's record fields
     if gs is not None:
-        extra["global"] = {k: v for k, v in gs.describe().items() if k != "wall_s"}  # timings.json
-        extra["global_s"] = gs.wall_s
+        record.update(global_search={k: v for k, v in gs.describe().items() if k != "wall_s"},
+                      global_s=gs.wall_s)  # the wall time is for timings.json only
     if gs is not None and gs.infeasibility is not None:
         # the screen and the epigraph search found the limits out of reach: said in seconds,
         # before any long local solve (nothing is built)
-        return _infeasible(problem, gs, method, tolerance, extra, t0)
-    # every exact simulation of a design, every output signal: the back-off's checks and
-    # the verification share them, and the files are written from them
-    sims: dict[tuple, Any] = {}
+        return _infeasible(problem, gs, method, tolerance, record, t0)
+    simulation, evaluate = _shared_simulations(problem)
+    # the candidates besides the local solve: the global phase's, and the start design as it is
+    cands = list(gs.candidates) if gs is not None else []
+    if start:
+        cands.append(start_candidate(problem, start, evaluate))
+        # what optimum.json's "start" records of it: its exact objective and largest excess
+        record["start"] = {"objective": cands[-1].objective, "max_excess": cands[-1].excess}
+    # the local solve starts from the best verified candidate (else the global phase's best)
+    first = best_verified(cands, tolerance) or (gs.best if gs is not None else None)
+    if first is None and cands:
+        first = cands[0]  # the start design, whatever its limits
+    m = make_method(method, problem, grid, progress, started=first is not None)
+    local = _local_solve(m, problem, first, start, evaluate, tolerance, gs)
+    mrec = m.record()
+    record.update(grid=mrec.grid, nlp_constraints=mrec.nlp_constraints,
+                  simulations=gs.simulations if gs is not None and m.exact else mrec.simulations,
+                  transcription=getattr(m, "transcription", None))
+    if local is not None:
+        record.update(backoff_rounds=local.backoff_rounds, backoff=local.backoff, solve_s=local.solve_s,
+                      result_from=m.name)
+        if local.backoff is not None:  # the limits the back-off left the NLP with
+            record["nlp_limits"] = local.nlp_limits
+    elif problem.statistic == "record":
+        record["backoff_rounds"] = 0  # the global phase's local solves are on the exact simulator
+    sol, nlp, iterations, result_from, f_local = _choose(problem, local, cands, gs, tolerance)
+    record["result_from"] = result_from or record.get("result_from")
+    # the record counts every solve of the back-off
+    sol = replace(sol, iterations=int(iterations))
+    res = verify(problem, sol, tolerance, simulation=simulation(sol.values), active_limits=nlp,
+                 optimum=OPTIMUM_OF.get(record["result_from"], "SLSQP"))
+    status, msg = res.status, res.message
+    if status == "optimal" and record["result_from"] == "start":
+        lost = ("" if local is None else f" (the local solve's verified objective: {f_local:.6g})"
+                if f_local is not None else " (the local solve's result did not verify)")
+        msg = ("the start design is the best verified candidate: it meets every limit on exact "
+               "re-simulation, and no solve from it found a better verified design" + lost)
+    if problem.statistic == "stationary":
+        record["simulation_check"], status, msg = _stationary_check(problem, sol, status, msg)
+    if validate and problem.statistic == "record" and status == "optimal":
+        record["validation"] = _validation(problem, sol, res, validate)
+    fields_ = {k: getattr(res, k) for k in VerifiedResult.__dataclass_fields__}
+    fields_.update(status=status, message=msg)
+    return OptimizationRun(**fields_, method=method, wall_s=time.perf_counter() - t0,
+                              build_s=m.build_s, nlp_variables=m.nlp_variables, **record)
+
+
+def _shared_simulations(problem: DesignProblem):
+    """``(simulation, evaluate)``: every exact simulation of a design, every output signal,
+    run once and kept: the back-off's checks and the verification share them, and the
+    files are written from them."""
+    sims: dict[tuple, Simulation] = {}
 
     def simulation(values) -> Simulation:
         key = _design_key(values)
@@ -362,130 +537,112 @@ def optimize(problem: DesignProblem, method: str | None = None, grid: Grid | Non
     def evaluate(values):
         return measure_simulation(simulation(values), MEASURES)
 
-    # the candidates besides the local solve: the global phase's, and the start design as it is
-    cands = list(gs.candidates) if gs is not None else []
-    if start:
-        cands.append(start_candidate(problem, start, evaluate))
-        # what optimum.json's "start" records of it: its exact objective and largest excess
-        extra["start"] = {"objective": cands[-1].objective, "max_excess": cands[-1].excess}
-    # the local solve starts from the best verified candidate (else the global phase's best)
-    first = best_verified(cands, tolerance) or (gs.best if gs is not None else None)
-    if first is None and cands:
-        first = cands[0]  # the start design, whatever its limits
-    m = make_method(method, problem, grid, progress, started=first is not None)
-    local = None  # the local solve's result, its exact measures and NLP limits
-    if method == "collocation":
-        tr = m.transcription
-        w_start, nlp0 = None, None
-        if first is not None:
-            # start from the best candidate, with the limits corrected by the
-            # collocation's bias measured there; back-off handles what remains
-            w_start = tr.guess(first.solution.values)
-            nlp0 = calibrated_limits(problem.limits, tr.measure(w_start), first.solution.measures)
+    return simulation, evaluate
+
+
+def _local_solve(m, problem: DesignProblem, first: globalsearch.Candidate | None,
+                 start: dict[str, float] | None, evaluate, tolerance: float,
+                 gs: globalsearch.GlobalSearch | None) -> LocalSolve | None:
+    """The local solve of method ``m`` (:class:`optimizer.methods.Method`), through its protocol.
+
+    A method whose measures are not the exact ones (collocation) starts from the first
+    candidate's guess, with the limits calibrated by its bias there, and is backed off
+    until the exact re-simulation holds them (:func:`optimizer.backoff.solve_with_backoff`).
+    An exact method solves once from the start design (or the nominal one); after the
+    global phase, whose local solves were already its own (shooting), it solves no more
+    (None).
+    """
+    if not m.exact:
+        point = m.guess(first.solution.values) if first is not None else None
+        nlp0 = (calibrated_limits(problem.limits, m.measure(point), first.solution.measures)
+                if first is not None else None)
 
         def solve(nlp_limits, previous):
-            if previous is None:
-                return tr.solve(nlp_limits, start=w_start)
-            return m.solve(nlp_limits, previous)  # warm: primal and dual
+            return m.solve(nlp_limits, point if previous is None else m.warm(previous))
 
         bo = solve_with_backoff(solve, evaluate, problem.limits, tolerance, nlp_limits=nlp0)
-        local = (bo.solution, bo.resim, bo.nlp_limits)
-        iterations = sum(h["iterations"] for h in bo.history)
-        extra["backoff_rounds"] = bo.rounds
-        extra["backoff"] = [{k: h[k] for k in ("nlp_limits", "excess", "iterations")} for h in bo.history]
-        extra["nlp_limits"] = bo.nlp_limits
-        extra.update({k: v for k, v in m.record().items() if k != "ipopt_options"})
-        extra["solve_s"] = sum(h["wall_s"] for h in bo.history)
-        extra["transcription"] = tr
-        extra["result_from"] = "collocation"
-    elif method == "lyapunov":
-        sol = m.solve(problem.limits)
-        local = (sol, None, dict(problem.limits))
-        iterations = sol.iterations
-        extra.update({k: v for k, v in m.record().items() if k != "ipopt_options"})
-        extra["solve_s"] = sol.wall_s
-        extra["transcription"] = m.nlp
-        extra["result_from"] = "lyapunov"
-    else:
-        extra["backoff_rounds"] = 0  # it solves on the exact simulator itself
-        if gs is None:  # without the global phase, SLSQP from the start (or the nominal design)
-            sol = m.solve(problem.limits, start)
-            local = (sol, evaluate(sol.values), dict(problem.limits))
-            iterations = sol.iterations
-            extra["simulations"] = m.record()["simulations"]
-            extra["result_from"] = "shooting"
-        else:  # the global phase's local solves are the shooting method's
-            extra["simulations"] = gs.simulations
-            iterations = 0
-    # the best verified of the local solve's result and the candidates is reported
+        return LocalSolve(bo.solution, bo.resim, bo.nlp_limits,
+                          iterations=sum(h["iterations"] for h in bo.history),
+                          solve_s=sum(h["wall_s"] for h in bo.history), backoff_rounds=bo.rounds,
+                          backoff=[{k: h[k] for k in ("nlp_limits", "excess", "iterations")}
+                                   for h in bo.history])
+    if gs is not None:
+        return None  # the global phase's local solves are the method's own
+    sol = m.solve(problem.limits, m.guess(start) if start else None)
+    record = problem.statistic == "record"
+    return LocalSolve(sol, evaluate(sol.values) if record else None, dict(problem.limits),
+                      iterations=sol.iterations, solve_s=sol.wall_s, backoff_rounds=0 if record else None)
+
+
+def _choose(problem: DesignProblem, local: LocalSolve | None, cands: list[globalsearch.Candidate],
+            gs: globalsearch.GlobalSearch | None, tolerance: float):
+    """The reported design: the best verified of the local solve's result and the candidates.
+
+    Returns ``(solution, the limits its method saw, iterations, result_from or None for
+    the local solve's, the local solve's verified objective or None)``.
+    """
     if local is not None:
-        sol, resim, nlp = local
+        sol, resim, nlp, iterations = local.solution, local.resim, local.nlp_limits, local.iterations
         local_ok = resim is not None and sol.success and not over(resim, problem.limits, tolerance)
         f_local = problem.objective_value(resim) if local_ok else None
     else:
-        local_ok, f_local = False, None
+        local_ok, f_local, iterations = False, None, 0
     win = best_verified(cands, tolerance)
     if win is not None and (not local_ok or win.objective < f_local * (1 - 1e-9)):
         # an exact-simulator candidate is verified and better: keep it
-        sol, nlp = win.solution, dict(problem.limits)
-        iterations = win.solution.iterations if win.source != "start" else iterations
-        extra["result_from"] = RESULT_FROM.get(win.source, "global phase (shooting)")
-    elif local is None:  # nothing verified: the global phase's best, judged as it is
-        sol, nlp = gs.best.solution, dict(problem.limits)
-        iterations = sol.iterations
-        extra["result_from"] = "global phase (shooting)"
-    # the record counts every solve of the back-off
-    sol = replace(sol, iterations=int(iterations))
-    extra["solution"] = sol
-    res = verify(problem, sol, tolerance, simulation=simulation(sol.values), active_limits=nlp)
-    status, msg = res.status, res.message
-    if status == "optimal" and extra["result_from"] == "start":
-        lost = ("" if local is None else f" (the local solve's verified objective: {f_local:.6g})"
-                if f_local is not None else " (the local solve's result did not verify)")
-        msg = ("the start design is the best verified candidate: it meets every limit on exact "
-               "re-simulation, and no solve from it found a better verified design" + lost)
-    if problem.statistic == "stationary":
-        from ..formulation.statistic import simulation_check
+        its = win.solution.iterations if win.source != "start" else iterations
+        return (win.solution, dict(problem.limits), its,
+                RESULT_FROM.get(win.source, "global phase (shooting)"), f_local)
+    if local is None:  # nothing verified: the global phase's best, judged as it is
+        sol = gs.best.solution
+        return sol, dict(problem.limits), sol.iterations, "global phase (shooting)", f_local
+    return sol, nlp, iterations, None, f_local
 
-        check = simulation_check(problem.model, [problem.base, problem.params_for(sol.values)],
-                                 problem.scenario)
-        extra["simulation_check"] = check
-        if status == "optimal" and not check["ok"]:
-            worst = max(((k, v["rel_error"]) for d in check["designs"] for k, v in d.items()),
-                        key=lambda kv: kv[1])
-            status, msg = "failed", (
-                f"the long simulation ({check['duration_s']:.0f} s, one road period) differs from the "
-                f"Lyapunov value of {worst[0]} by {100 * worst[1]:.2f}% (tolerance "
-                f"{100 * check['tolerance']:g}%): the road's band (nmin, nmax) is too narrow for the "
-                "stationary idealisation; use the default band or --statistic record")
-    if validate and problem.statistic == "record" and status == "optimal":
-        if problem.road.random:
-            from .validation import validate as run_validation
 
-            f_nom = problem.objective_value(problem.nominal)
-            gain = 100.0 * (1.0 - res.objective_resim / f_nom) if f_nom else 0.0
-            extra["validation"] = run_validation(problem, sol.values, validate, gain)
-        else:
-            extra["validation"] = {"skipped": f"the road '{problem.scenario.road}' is deterministic: "
-                                              "there are no unseen seeds"}
-    fields_ = {k: getattr(res, k) for k in VerifiedResult.__dataclass_fields__}
-    fields_.update(status=status, message=msg)
-    return OptimizationRun(**fields_, method=method, wall_s=time.perf_counter() - t0,
-                              build_s=m.build_s, nlp_variables=m.nlp_variables, extra=extra)
+def _stationary_check(problem: DesignProblem, sol: Solution, status: str, msg: str):
+    """The stationary statistic's long simulation of the nominal and the optimal design
+    (:func:`optimizer.statistic.simulation_check`): ``(check, status, message)``, an
+    ``optimal`` status ``failed`` when the simulation differs from the Lyapunov values."""
+    from ..formulation.statistic import simulation_check
+
+    check = simulation_check(problem.model, [problem.base, problem.params_for(sol.values)],
+                             problem.scenario)
+    if status == "optimal" and not check["ok"]:
+        worst = max(((k, v["rel_error"]) for d in check["designs"] for k, v in d.items()),
+                    key=lambda kv: kv[1])
+        status, msg = "failed", (
+            f"the long simulation ({check['duration_s']:.0f} s, one road period) differs from the "
+            f"Lyapunov value of {worst[0]} by {100 * worst[1]:.2f}% (tolerance "
+            f"{100 * check['tolerance']:g}%): the road's band (nmin, nmax) is too narrow for the "
+            "stationary idealisation; use the default band or --statistic record")
+    return check, status, msg
+
+
+def _validation(problem: DesignProblem, sol: Solution, res: VerifiedResult, validate: int) -> dict[str, Any]:
+    """The record optimum checked on ``validate`` unseen road seeds (:mod:`optimizer.validation`);
+    a deterministic road has none."""
+    if not problem.road.random:
+        return {"skipped": f"the road '{problem.scenario.road}' is deterministic: "
+                           "there are no unseen seeds"}
+    from .validation import validate as run_validation
+
+    f_nom = problem.objective_value(problem.nominal)
+    gain = 100.0 * (1.0 - res.objective_resim / f_nom) if f_nom else 0.0
+    return run_validation(problem, sol.values, validate, gain)
 
 
 def _infeasible(problem: DesignProblem, gs: globalsearch.GlobalSearch, method: str, tolerance: float,
-                extra: dict[str, Any], t0: float) -> OptimizationRun:
+                record: dict[str, Any], t0: float) -> OptimizationRun:
     """The ``infeasible`` result of a global phase whose infeasibility search found the
     limits out of reach: the design of the tightest value found, verified exactly."""
     sol = gs.best.solution
-    extra.update(infeasibility=gs.infeasibility, solution=sol, backoff_rounds=0,
-                 result_from="global phase (infeasibility search)", simulations=gs.simulations)
     res = verify(problem, sol, tolerance)
     fields_ = {k: getattr(res, k) for k in VerifiedResult.__dataclass_fields__}
     fields_.update(status="infeasible", message=infeasibility_message(gs.infeasibility))
     return OptimizationRun(**fields_, method=method, wall_s=time.perf_counter() - t0,
-                              build_s=0.0, nlp_variables=0, extra=extra)
+                              build_s=0.0, nlp_variables=0, infeasibility=gs.infeasibility, backoff_rounds=0,
+                              result_from="global phase (infeasibility search)",
+                              simulations=gs.simulations, **record)
 
 
 def _design_key(values) -> tuple:

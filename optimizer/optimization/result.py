@@ -32,7 +32,7 @@ class VerifiedResult:
     solution : Solution
         What the method returned.
     status, message : str
-        ``optimal``, ``infeasible`` or ``failed`` and why (:func:`.driver.classify`).
+        ``optimal``, ``infeasible`` or ``failed`` and why (:func:`classify`).
     resim : dict
         Every objective and constraint measure of the design, re-simulated.
     solver_values : dict
@@ -46,8 +46,17 @@ class VerifiedResult:
         signal: the files are written from it, nothing simulates the design
         again (under the stationary statistic the verification's measures are
         the numpy Lyapunov values; this record is for the files).
+        ``None`` when the caller measured the design in a batch of its own
+        (:func:`verify_batch` with ``resim``).
     tolerance : float
         The relative excess over a limit that was accepted.
+    limits : dict
+        The limits the design was held to (the problem's, or a front point's own).
+    margins : dict
+        Per limit, ``1 - value / limit`` on re-simulation (:func:`optimizer.backoff.margins`).
+    metrics : dict
+        The design's flattened record metrics, when its simulation was a batch of
+        :func:`verify_batch` (the fronts' files); else empty.
     """
 
     problem: DesignProblem
@@ -58,8 +67,11 @@ class VerifiedResult:
     solver_values: dict[str, float]     # the same as the method saw them
     objective_resim: float
     active: dict[str, bool]
-    simulation: Simulation = field(repr=False)
+    simulation: Simulation | None = field(repr=False)
     tolerance: float = TOLERANCE
+    limits: dict[str, float] = field(default_factory=dict)
+    margins: dict[str, float] = field(default_factory=dict)
+    metrics: dict[str, float] = field(default_factory=dict, repr=False)
 
     @property
     def ok(self) -> bool:
@@ -89,11 +101,68 @@ class VerifiedResult:
 
 @dataclass
 class OptimizationRun(VerifiedResult):
-    """A verified result and what ``optimum.json`` records of the method that found it
-    (:func:`optimizer.optimization.driver.optimize` returns one)."""
+    """A verified result and what ``optimum.json`` records of the method that found it.
+
+    Every field below ``nlp_variables`` is None where the run has no such thing (the
+    files then leave the key out): ``optimum.json``'s ``solver`` section records
+    ``grid``, ``nlp_constraints``, ``simulations``, ``backoff_rounds``, ``backoff``,
+    ``nlp_limits``, ``result_from`` and ``global_search`` (key ``global``);
+    ``timings.json`` records ``solve_s`` and ``global_s``.
+
+    Attributes
+    ----------
+    grid : dict or None
+        The collocation grid (:meth:`optimizer.methods.Collocation.grid_record`).
+    nlp_constraints : int or None
+        Constraints of the NLP.
+    simulations : int or None
+        Designs simulated by the shooting method (or the global phase) itself.
+    backoff_rounds : int or None
+        Back-off rounds of the local solve (:mod:`optimizer.backoff`); 0 for a method
+        on the exact simulator; None under the stationary statistic.
+    backoff : list of dict or None
+        Each back-off round's NLP limits, excess and iterations.
+    nlp_limits : dict or None
+        The limits the NLP saw in its last solve (calibrated, backed off).
+    result_from : str or None
+        What found the reported design: the method, ``start``, ``global phase (shooting)``.
+    global_search : dict or None
+        The global phase's record (:meth:`optimizer.globalsearch.GlobalSearch.describe`, no wall time).
+    solve_s, global_s : float or None
+        Wall times of the local solves and of the global phase (s).
+    start : dict or None
+        Of a ``--start`` design: its exact ``objective`` and ``max_excess``.
+    simulation_check : dict or None
+        The stationary statistic's long-simulation check (:func:`optimizer.statistic.simulation_check`).
+    validation : dict or None
+        The unseen-seed validation (:mod:`optimizer.validation`).
+    infeasibility : dict or None
+        The infeasibility search's record (:func:`infeasibility_search`).
+    cases, worst_case, aggregate : list, str, dict or None
+        Load cases (:mod:`optimizer.multicase`): every case's values, the worst case, the aggregate.
+    transcription : object or None
+        The NLP that was solved (collocation, Lyapunov, load cases), for inspection.
+    """
 
     method: str = ""
     wall_s: float = 0.0
     build_s: float = 0.0
     nlp_variables: int = 0
-    extra: dict[str, Any] = field(default_factory=dict)
+    grid: dict[str, Any] | None = None
+    nlp_constraints: int | None = None
+    simulations: int | None = None
+    backoff_rounds: int | None = None
+    backoff: list[dict[str, Any]] | None = None
+    nlp_limits: dict[str, float] | None = None
+    result_from: str | None = None
+    global_search: dict[str, Any] | None = None
+    solve_s: float | None = None
+    global_s: float | None = None
+    start: dict[str, float] | None = None
+    simulation_check: dict[str, Any] | None = None
+    validation: dict[str, Any] | None = None
+    infeasibility: dict[str, Any] | None = None
+    cases: list[dict[str, Any]] | None = None
+    worst_case: str | None = None
+    aggregate: dict[str, Any] | None = None
+    transcription: Any = field(default=None, repr=False)

@@ -101,8 +101,9 @@ def optimum_document(res: OptimizationRun, versions: dict[str, str] | None = Non
               "nlp_variables": res.nlp_variables, "status": res.solver_status}
     for key in ("grid", "nlp_constraints", "simulations", "backoff_rounds", "backoff",
                 "nlp_limits", "result_from", "global"):
-        if key in res.extra:
-            solver[key] = res.extra[key]
+        value = getattr(res, "global_search" if key == "global" else key)
+        if value is not None:
+            solver[key] = value
     if res.method in ("collocation", "lyapunov"):
         from ..solvers.methods import ipopt_options  # deferred: only NLP results need CasADi
 
@@ -117,7 +118,7 @@ def optimum_document(res: OptimizationRun, versions: dict[str, str] | None = Non
     if prob.statistic == "stationary":
         verification["simulator"] = ("numpy Lyapunov equation of models/stationary.py (eigendecomposition), "
                                      "and one exact simulation over a full road period")
-        verification["simulation"] = res.extra.get("simulation_check")
+        verification["simulation"] = res.simulation_check
     doc = {
         "status": res.status,
         "message": res.message,
@@ -140,11 +141,11 @@ def optimum_document(res: OptimizationRun, versions: dict[str, str] | None = Non
         "measures": {"nominal": dict(prob.nominal), "optimal": dict(res.resim)},
     }
     if prob.statistic == "record":
-        doc["validation"] = res.extra.get("validation")
-    if "infeasibility" in res.extra:
+        doc["validation"] = res.validation
+    if res.infeasibility is not None:
         # what the infeasibility search found: the tightest value of a limit out of reach
-        doc["infeasibility"] = res.extra["infeasibility"]
-    if "cases" in res.extra:
+        doc["infeasibility"] = res.infeasibility
+    if res.cases is not None:
         add_cases(doc, res)
     if not res.ok:
         # nothing may look like an optimum: the solver's last point is kept apart
@@ -167,8 +168,8 @@ def timings(res: OptimizationRun) -> dict[str, Any]:
     figures that differ between two runs of the same inputs."""
     doc: dict[str, Any] = {"wall_s": res.wall_s, "build_s": res.build_s}
     for key in ("solve_s", "global_s"):
-        if key in res.extra:
-            doc[key] = res.extra[key]
+        if getattr(res, key) is not None:
+            doc[key] = getattr(res, key)
     return doc
 
 
@@ -285,7 +286,7 @@ def add_cases(doc: dict[str, Any], res) -> dict[str, Any]:
     The top-level ``objective`` becomes the aggregate; ``constraints`` and
     ``measures`` stay the worst case's.
     """
-    agg = res.extra["aggregate"]
+    agg = res.aggregate
     ok = doc["status"] == "optimal"
     doc["objective"].update(aggregate=agg["how"], nominal=agg["nominal"],
                             optimal=agg["optimal"] if ok else None,
@@ -293,13 +294,13 @@ def add_cases(doc: dict[str, Any], res) -> dict[str, Any]:
                                              if ok and agg["nominal"] else None))
     if not ok and "last_iterate" in doc:
         doc["last_iterate"]["objective"] = agg["optimal"]
-    cases = [dict(c) for c in res.extra["cases"]]
+    cases = [dict(c) for c in res.cases]
     if not ok:  # nothing may look like an optimum
         for c in cases:
             c["objective"] = dict(c["objective"], optimal=None, improvement_pct=None)
             c["constraints"] = [dict(k, optimal=None) for k in c["constraints"]]
             c["measures"] = {"nominal": c["measures"]["nominal"]}
     doc["aggregate"] = agg["how"]
-    doc["worst_case"] = res.extra["worst_case"]
+    doc["worst_case"] = res.worst_case
     doc["scenarios"] = cases
     return doc
