@@ -39,6 +39,18 @@ STRICTLY_POSITIVE = frozenset({"mp", "ms", "mu", "kt"})
 G0 = 9.80665
 
 
+def _finite(name: str, value: Any) -> np.ndarray:
+    """``value`` of parameter ``name`` as a float array, every entry finite (else a
+    :class:`ParameterError` that names the parameter)."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(f"parameter {name} must be a number, got {value!r}") from None
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError(f"parameter {name} must be finite, got {value!r}")
+    return arr
+
+
 def validate(values: Mapping[str, Any], allowed: tuple[str, ...]) -> dict[str, Any]:
     """Check a parameter mapping and return it as floats or float arrays.
 
@@ -66,12 +78,7 @@ def validate(values: Mapping[str, Any], allowed: tuple[str, ...]) -> dict[str, A
             raise ParameterError(
                 f"unknown vehicle parameter '{name}' (known: {', '.join(allowed)})"
             )
-        try:
-            arr = np.asarray(value, dtype=float)
-        except (TypeError, ValueError):
-            raise ParameterError(f"parameter {name} must be a number, got {value!r}") from None
-        if not np.all(np.isfinite(arr)):
-            raise ParameterError(f"parameter {name} must be finite, got {value!r}")
+        arr = _finite(name, value)
         if name in STRICTLY_POSITIVE and np.any(arr <= 0):
             raise ParameterError(f"parameter {name} must be > 0 {UNITS[name]}, got {_show(arr)}")
         if np.any(arr < 0):
@@ -134,12 +141,7 @@ def validate_nonlinear(values: Mapping[str, Any], seat: bool = True) -> dict[str
         if name == "damper_curve":
             out[name] = _curve(value)
             continue
-        try:
-            arr = np.asarray(value, dtype=float)
-        except (TypeError, ValueError):
-            raise ParameterError(f"parameter {name} must be a number, got {value!r}") from None
-        if not np.all(np.isfinite(arr)):
-            raise ParameterError(f"parameter {name} must be finite, got {value!r}")
+        arr = _finite(name, value)
         if name == "tire_lift_off":
             if arr.ndim or float(arr) not in (0.0, 1.0):
                 raise ParameterError(f"parameter tire_lift_off must be 0 or 1, got {value!r}")
