@@ -92,7 +92,10 @@ def case_name(entry: Mapping[str, Any], index: int) -> str:
     if "road" in entry:
         parts.append(str(entry["road"]))
     if "speed_kmh" in entry:
-        parts.append(f"{entry['speed_kmh']:g} km/h")
+        v = entry["speed_kmh"]
+        # a label only: a value of the wrong type is reported by the checks that follow, by key
+        parts.append(f"{v:g} km/h" if isinstance(v, (int, float)) and not isinstance(v, bool)
+                     else f"{v!r} km/h")
     if "seed" in entry:
         parts.append(f"seed {entry['seed']}")
     return ", ".join(parts) or f"scenario {index}"

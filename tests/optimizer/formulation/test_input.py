@@ -301,3 +301,19 @@ def test_starts_is_capped_before_any_work(cli, tmp_path, no_work, command):
     rejected(cli, tmp_path, *command, "--starts", "1001", "--out", tmp_path / "o", needles=["--starts"])
     with pytest.raises(Reached):  # the cap itself is allowed
         cli(*command, "--starts", "1000", "--duration", "0.5", "--lead-in", "0.2", "--out", tmp_path / "o")
+
+
+@pytest.mark.parametrize("speed", ['"30"', "true"])
+def test_a_load_case_speed_that_is_no_number_is_exit_2_naming_the_key(tmp_path, capsys, speed):
+    """Found by the fuzz in CI: a quoted speed in a load case crashed the label of the
+    message (``{speed:g}``) instead of naming the key."""
+    from qcar.optimizer.cli import main
+
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(f'[[scenarios]]\nroad = "iso8608:C"\nspeed_kmh = {speed}\n')
+    out = tmp_path / "o"
+    assert main(["optimize", "--config", str(cfg), "--duration", "0.5", "--lead-in", "0.2",
+                 "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "speed_kmh" in err and "internal error" not in err, err
+    assert not out.exists()
