@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..formulation.options import add_model, add_out, add_scenario
+from ..formulation.options import add_model, add_out, add_scenario, input_files
 from ..formulation.spec import RECORD_METHODS
 
 DESCRIPTION = (
@@ -220,7 +220,7 @@ def run(args: argparse.Namespace) -> int:
     out_dir = args.out if args.out is not None else default_out("optimize")
     from ..execution import progress
 
-    with OutputDir(out_dir, args.overwrite) as out:  # checked and locked before the solve
+    with OutputDir(out_dir, args.overwrite, inputs=input_files(args)) as out:  # checked and locked first
         line, report = progress.bar(f"qcar optimize ({method})", args.quiet)
         try:
             res = optimize(prob, method=method, grid=grid,

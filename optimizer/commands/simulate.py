@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..formulation.options import add_model, add_out, add_scenario
+from ..formulation.options import add_model, add_out, add_scenario, input_files
 from ..outputs.writers import TIMESERIES_COLUMNS as COLUMNS
 from ..outputs.writers import timeseries_columns
 
@@ -177,7 +177,7 @@ def run(args: argparse.Namespace) -> int:
     model, params = model_and_params(args, *design_params(args))
     rattle = rattle_from(args)
     out_dir = args.out if args.out is not None else default_out("simulate")
-    with OutputDir(out_dir, args.overwrite) as out:
+    with OutputDir(out_dir, args.overwrite, inputs=input_files(args, args.design)) as out:
         sim = simulate(model, params, scenario)
         doc, findings = document(sim, params, rattle)
         write_files(out, sim, doc)

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import operator
+import os
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
@@ -161,3 +162,13 @@ def split_parameters(values: Mapping[str, Any]) -> tuple[dict[str, float], dict[
 def rattle_from(args: argparse.Namespace) -> dict[str, float]:
     """The ``rattle_space`` / ``seat_rattle_space`` limits (m) given with ``--set``."""
     return split_sets(args)[1]
+
+
+def input_files(args: argparse.Namespace, *more: str | None) -> tuple[str, ...]:
+    """The files a run reads, named on its command line (``--config``, ``--start``, a
+    ``csv:`` road, and ``more``, e.g. ``qcar simulate --design FILE``): ``--overwrite`` of a
+    folder that holds one of them is refused (:func:`optimizer.outputs.output.check_out`)."""
+    road = getattr(args, "road", None) or ""
+    names = [getattr(args, "config", None), getattr(args, "start", None),
+             road[len("csv:"):] if road.startswith("csv:") else None, *more]
+    return tuple(str(n) for n in names if n and os.path.exists(n))

@@ -155,7 +155,8 @@ def _nearest_existing(path: Path) -> Path:
     return p
 
 
-def check_out(target: str | os.PathLike, overwrite: bool = True, option: str = "--out") -> Path:
+def check_out(target: str | os.PathLike, overwrite: bool = True, option: str = "--out",
+              inputs: tuple[str | os.PathLike, ...] = ()) -> Path:
     """Check an output folder before any work; return it as a Path.
 
     :class:`UsageError` (exit 2) if ``target`` is empty or ends in ``.``/``..``/``/``,
@@ -163,7 +164,9 @@ def check_out(target: str | os.PathLike, overwrite: bool = True, option: str = "
     a name too long for them, is a symbolic link (``--overwrite`` would replace the link,
     not the folder), exists and is not a folder, is a mount point (it cannot be renamed),
     lies under a file, cannot be created or written, or (unless ``overwrite``) is a
-    folder that is not empty.
+    folder that is not empty; with ``overwrite``, a folder that must never be replaced
+    whole, or that holds one of the run's ``inputs`` (files it reads: ``--config``,
+    ``--start``, a ``csv:`` road ...), which the swap would delete.
     """
     if not str(target).strip():
         raise _usage(f"{option} must name a folder, got ''")
@@ -183,12 +186,12 @@ def check_out(target: str | os.PathLike, overwrite: bool = True, option: str = "
         raise _usage(f"{option} {str(path)[:40]}...: the path is {full - _SIBLING_EXTRA} bytes long, at most "
                      f"{_PATH_MAX - 1 - _SIBLING_EXTRA} with qcar's hidden siblings beside it")
     try:
-        return _check_folder(path, target, overwrite, option)
+        return _check_folder(path, target, overwrite, option, inputs)
     except OSError as exc:  # a path the file system refuses (a loop of links, a component too long...)
         raise _usage(f"{option} {str(path)[:80]}: {exc.strerror or exc}") from None
 
 
-def _check_replaceable(path: Path, option: str) -> None:
+def _check_replaceable(path: Path, option: str, inputs=()) -> None:
     """:class:`UsageError` for a folder that ``--overwrite`` must never replace whole (and
     delete): the root or a folder directly in it (``/tmp``, ``/home``), a shared folder
     (sticky bit, as ``/tmp``), the working folder or the home folder or one that holds
@@ -210,9 +213,13 @@ def _check_replaceable(path: Path, option: str) -> None:
     if why:
         raise _usage(f"{option} {path} is {why}; --overwrite replaces a folder whole and deletes "
                      "the old one, so it replaces only a result folder: give a folder of its own")
+    for f in inputs:  # a file the run reads, inside the folder the swap deletes
+        if real in Path(os.path.realpath(f)).parents:
+            raise _usage(f"{option} {path} holds {f}, an input of this run; --overwrite replaces the "
+                         "folder whole and would delete it: copy it elsewhere or give another folder")
 
 
-def _check_folder(path: Path, target, overwrite: bool, option: str) -> Path:
+def _check_folder(path: Path, target, overwrite: bool, option: str, inputs=()) -> Path:
     """The checks of :func:`check_out` that ask the file system."""
     if path.is_symlink():
         raise _usage(f"{option} {path} is a symbolic link (to {os.readlink(path)}); give the "
@@ -226,7 +233,7 @@ def _check_folder(path: Path, target, overwrite: bool, option: str) -> Path:
         raise _usage(f"{option} {path} is not empty; use --overwrite to replace it "
                      f"(or another {option})")
     if path.is_dir() and overwrite and any(path.iterdir()):
-        _check_replaceable(path, option)
+        _check_replaceable(path, option, inputs)
     base = _nearest_existing(path.absolute().parent)
     if not base.is_dir():
         raise _usage(f"{option} {path}: {base} is not a folder")
@@ -495,8 +502,9 @@ class OutputDir:
     checks and the clean-up are the same.
     """
 
-    def __init__(self, target: str | os.PathLike, overwrite: bool = False, stage: bool = True) -> None:
-        self.target = check_out(target, overwrite)
+    def __init__(self, target: str | os.PathLike, overwrite: bool = False, stage: bool = True,
+                 inputs: tuple[str | os.PathLike, ...] = ()) -> None:
+        self.target = check_out(target, overwrite, inputs=inputs)
         self._made = missing_parents(self.target)
         self.lock: FolderLock | None = None
         self.stage: Path | None = None
@@ -511,7 +519,7 @@ class OutputDir:
             for d in self._made:
                 follow_umask(d, directory=True)
             self.lock = FolderLock(self.target)
-            check_out(self.target, overwrite)  # again, now that we own it
+            check_out(self.target, overwrite, inputs=inputs)  # again, now that we own it
             _check_ancestors(self.target)
             self._held = _hold_nested(self.target)
             clean_stale(self.target.parent, own=self.lock)

@@ -208,3 +208,29 @@ def test_the_console_table_of_a_failed_load_case_run_has_no_internal_error():
                             "active": False, "ok": True}]}
     text = improvement_table(doc)
     assert "n/a" in text.splitlines()[1] and "1400" in text
+
+
+@pytest.mark.parametrize("how", ["design", "config", "start", "csv road"])
+def test_overwrite_never_deletes_an_input_of_the_run(tmp_path, capsys, how):
+    """``qcar simulate --design res/design.toml --out res --overwrite`` replaced ``res`` whole and
+    deleted the design file it had just read; the same for --config, --start and csv: roads."""
+    res = tmp_path / "res"
+    res.mkdir()
+    (res / "old.txt").write_text("an earlier result\n")
+    if how == "design":
+        (res / "design.toml").write_text('model = "seat3"\n[parameters]\nb2 = 1500.0\n')
+        args = ["simulate", *QUICK, "--design", str(res / "design.toml")]
+    elif how == "config":
+        (res / "c.toml").write_text("[scenario]\nduration_s = 1.0\n")
+        args = ["optimize", "--method", "shooting", *QUICK, "--config", str(res / "c.toml")]
+    elif how == "start":
+        (res / "design.toml").write_text('model = "seat3"\n[parameters]\nb1 = 700.0\nb2 = 1500.0\n'
+                                         'k1 = 8000.0\nk2 = 23000.0\n')
+        args = ["optimize", "--method", "shooting", *QUICK, "--start", str(res / "design.toml")]
+    else:
+        (res / "road.csv").write_text("x,z\n0,0\n10,0.001\n20,0\n30,0.001\n40,0\n")
+        args = ["simulate", "--road", f"csv:{res / 'road.csv'}", "--duration", "1", "--lead-in", "0"]
+    before = {p.name: p.read_bytes() for p in res.iterdir()}
+    assert main([*args, "--out", str(res), "--overwrite"]) == 2
+    one_line_error(capsys, "input of this run")
+    assert {p.name: p.read_bytes() for p in res.iterdir()} == before
