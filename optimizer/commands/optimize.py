@@ -29,7 +29,7 @@ def add_problem_arguments(p: argparse.ArgumentParser) -> None:
                    help="bounds of a design variable in SI (N s/m or N/m); default 0.5x to 2x nominal")
     p.add_argument("--limit", metavar="NAME=VALUE", action="append", default=[],
                    help="absolute limit: susp_defl (m), seat_defl (m), tire_load (ratio to static load), "
-                        "lift_off (peak unloading tyre force / static load, always <= 0.999), "
+                        "lift_off (peak unloading tyre force / static load, always held below 1), "
                         "or r.m.s. variants susp_defl_rms, seat_defl_rms (m), tire_load_rms (ratio); "
                         "default: the nominal design's own peak")
     p.add_argument("--statistic", metavar="NAME", default=None,
