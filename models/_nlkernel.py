@@ -27,6 +27,18 @@ def _horner(c, n, s):
     return out
 
 
+def _series(tz, nterm, m, x, z):
+    """``z[a] = sum_q tz[q, a] x**q`` for the ``m`` state entries: the state at the step
+    fraction ``x`` from its Taylor terms ``tz``."""
+    for a in range(m):
+        acc = 0.0
+        pw = 1.0
+        for q in range(nterm):
+            acc += tz[q, a] * pw
+            pw *= x
+        z[a] = acc
+
+
 def _dhorner(c, n, s):
     out = 0.0
     for j in range(n - 1, 0, -1):
@@ -175,13 +187,7 @@ def _run(P, T, J, W, rcode, rindex, rcount, hist, road, h, k0, code0, flips, nfl
                         if row >= 0:
                             break
                 if row < 0:
-                    for a in range(m):
-                        acc = 0.0
-                        pw = 1.0
-                        for q in range(nterm):
-                            acc += tz[q, a] * pw
-                            pw *= ratio
-                        z[a] = acc
+                    _series(tz, nterm, m, ratio, z)
                     tau += width
                     continue
                 sa = row / grid
@@ -199,13 +205,7 @@ def _run(P, T, J, W, rcode, rindex, rcount, hist, road, h, k0, code0, flips, nfl
                             roots[s_] = _root(cj, nterm, sa, sb)
                         smin = min(smin, roots[s_])
                 x = smin * ratio
-                for a in range(m):
-                    acc = 0.0
-                    pw = 1.0
-                    for q in range(nterm):
-                        acc += tz[q, a] * pw
-                        pw *= x
-                    z[a] = acc
+                _series(tz, nterm, m, x, z)
                 tau += smin * width
                 for s_ in range(ns):
                     if roots[s_] <= smin + 1e-14:
@@ -242,6 +242,7 @@ def _run(P, T, J, W, rcode, rindex, rcount, hist, road, h, k0, code0, flips, nfl
 
 if AVAILABLE:
     _horner = njit(cache=True)(_horner)
+    _series = njit(cache=True)(_series)
     _dhorner = njit(cache=True)(_dhorner)
     _root = njit(cache=True)(_root)
     _find = njit(cache=True)(_find)
