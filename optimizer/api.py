@@ -34,6 +34,7 @@ from pathlib import Path
 from typing import Any
 
 from qcar.models import validity
+from qcar.models.control import check_simulable
 from qcar.models.linear import Simulation as _Simulation
 from qcar.models.linear import simulate as _simulate
 from qcar.models.scenario import Scenario
@@ -206,7 +207,8 @@ def _check_out(out_dir: Any, overwrite: Any) -> None:
 
 
 def simulate(model: str | None = None, parameters: Mapping[str, float] | None = None,
-             scenario: Scenario | Mapping[str, Any] | None = None, **scenario_fields: Any) -> Simulation:
+             scenario: Scenario | Mapping[str, Any] | None = None, control: Any = None,
+             **scenario_fields: Any) -> Simulation:
     """Simulate one design with the exact LTI stepper, as ``qcar simulate`` does.
 
     Parameters
@@ -218,6 +220,8 @@ def simulate(model: str | None = None, parameters: Mapping[str, float] | None = 
         ``rattle_space`` / ``seat_rattle_space`` (m) to check, as ``--set`` takes them.
     scenario : Scenario or mapping, optional
         The scenario (default the paper's: ISO 8608 class C, 40 km/h, 4 s).
+    control : str or models.control.ControlSpec, optional
+        The control law, as ``--control`` takes it (default ``passive``).
     **scenario_fields
         ``road``, ``speed_kmh`` (km/h), ``duration_s`` (s), ``seed``, ``dt`` (s),
         ``lead_in_s`` (s), over ``scenario``.
@@ -234,7 +238,8 @@ def simulate(model: str | None = None, parameters: Mapping[str, float] | None = 
     NonFiniteResult
         A metric overflowed (the command line's exit status 1).
     """
-    spec, rattle = _spec(model, parameters, scenario, scenario_fields)
+    spec, rattle = _spec(model, parameters, scenario, scenario_fields, control=control)
+    check_simulable(spec.control)
     mdl = spec.vehicle()
     sim = Simulation(_simulate(mdl, mdl.params(spec.parameters), spec.make_scenario()), rattle=rattle)
     _warn(sim.findings)
@@ -338,7 +343,7 @@ def optimize(model: str | None = None, parameters: Mapping[str, Any] | None = No
              bounds: Mapping[str, Any] | None = None, limits: Mapping[str, Any] | None = None,
              method: str | None = None, grid: Grid | Mapping[str, Any] | None = None,
              statistic: str | None = None, sigma: float | None = None, validate: int | None = None,
-             scenarios: list | None = None, aggregate: str | None = None,
+             scenarios: list | None = None, aggregate: str | None = None, control: Any = None,
              **scenario_fields: Any) -> OptimizationResult:
     """Solve one design problem, as ``qcar optimize`` does.
 
@@ -377,6 +382,8 @@ def optimize(model: str | None = None, parameters: Mapping[str, Any] | None = No
         Load cases (``[[scenarios]]`` entries, see :mod:`optimizer.scenarios`).
     aggregate : {"mean", "max"}, optional
         Weighted mean (default) or worst case of the load cases' objectives.
+    control : str or models.control.ControlSpec, optional
+        The control law, as ``--control`` takes it (default ``passive``).
 
     Returns
     -------
@@ -391,7 +398,8 @@ def optimize(model: str | None = None, parameters: Mapping[str, Any] | None = No
     """
     spec, rattle = _spec(model, parameters, scenario, scenario_fields, objective=objective, design=design,
                          bounds=bounds, limits=limits, method=method, grid=_grid_keys(grid),
-                         statistic=statistic, sigma=sigma, scenarios=scenarios, aggregate=aggregate)
+                         statistic=statistic, sigma=sigma, scenarios=scenarios, aggregate=aggregate,
+                         control=control)
     count = seeds(validate, spec.statistic)
     prob = resolve(spec)
     res = run_driver(prob, method=spec.method, grid=grid_of(spec.grid), validate=count)
@@ -474,7 +482,7 @@ def pareto(tradeoff: str, points: int | None = None, range: tuple[float, float] 
            design: tuple[str, ...] | list[str] | str | None = None,
            bounds: Mapping[str, Any] | None = None, limits: Mapping[str, Any] | None = None,
            grid: Grid | Mapping[str, Any] | None = None, method: str | None = None,
-           **scenario_fields: Any) -> Front:
+           control: Any = None, **scenario_fields: Any) -> Front:
     """The trade-off front of the objective against constraint ``tradeoff``, as ``qcar pareto``.
 
     ``points`` (default 15), ``range`` (``(lo, hi)`` in the trade-off's unit; default found
@@ -489,7 +497,7 @@ def pareto(tradeoff: str, points: int | None = None, range: tuple[float, float] 
 
     jobs = check_jobs(jobs)
     spec, _ = _spec(model, parameters, scenario, scenario_fields, objective=objective, design=design,
-                    bounds=bounds, limits=limits, grid=_grid_keys(grid))
+                    bounds=bounds, limits=limits, grid=_grid_keys(grid), control=control)
     fs = FrontSpec(tradeoff=tradeoff, points=points, range=range, method=method).validate(
         spec.model, spec.limits, spec.statistic, spec.scenarios is not None)
     prob = resolve(spec)

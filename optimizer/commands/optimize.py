@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..formulation.options import add_model, add_out, add_scenario, input_files
+from ..formulation.options import add_control, add_model, add_out, add_scenario, input_files
 from ..formulation.spec import RECORD_METHODS
 
 DESCRIPTION = (
@@ -41,6 +41,7 @@ def add_problem_arguments(p: argparse.ArgumentParser) -> None:
                         "response exceeds 3 sigma 0.27%% of the time)")
     add_scenario(p)
     add_model(p)
+    add_control(p)
     p.add_argument("--config", metavar="FILE.toml", default=None,
                    help="read options from a TOML file (command-line options override it)")
     p.add_argument("--grid-rate", metavar="PER_S", type=float, default=None,
@@ -130,7 +131,7 @@ def spec_from_args(args: argparse.Namespace, cfg: dict | None = None):
         limits={k: parse_float(v, f"--limit {k}")
                 for k, v in parse_assignments(args.limit, "--limit").items()} or None,
         method=getattr(args, "method", None),
-        grid=grid or None, statistic=args.statistic, sigma=arg_sigma)
+        grid=grid or None, statistic=args.statistic, sigma=arg_sigma, control=args.control)
     # [parameters] and --set without the travel limits (rattle_space), which are no vehicle parameters
     return replace(spec, parameters=rattle_split(args, cfg)[0])
 

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..formulation.options import add_model, add_out, add_scenario, input_files
+from ..formulation.options import add_control, add_model, add_out, add_scenario, input_files
 from ..outputs.writers import TIMESERIES_COLUMNS as COLUMNS
 from ..outputs.writers import timeseries_columns
 
@@ -21,6 +21,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     """Options of ``qcar simulate``."""
     add_scenario(p)
     add_model(p)
+    add_control(p)
     p.add_argument("--design", metavar="FILE", default=None,
                    help="simulate the design in FILE (design.toml from qcar optimize: model and "
                         "[parameters], SI); --set overrides it")
@@ -168,12 +169,14 @@ def run(args: argparse.Namespace) -> int:
     import sys
 
     from qcar.models import validity
+    from qcar.models.control import check_simulable, parse
     from qcar.models.linear import simulate
 
     from ..formulation.options import model_and_params, rattle_from, scenario_from
     from ..outputs.output import OutputDir, default_out
 
     scenario = scenario_from(args)
+    check_simulable(parse(args.control or "passive"))
     model, params = model_and_params(args, *design_params(args))
     rattle = rattle_from(args)
     out_dir = args.out if args.out is not None else default_out("simulate")

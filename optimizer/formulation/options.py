@@ -79,6 +79,16 @@ def add_out(parser: argparse.ArgumentParser, default: str = "a new folder under 
                              "one is complete, then the whole folder is swapped; never merged)")
 
 
+def add_control(parser: argparse.ArgumentParser) -> None:
+    """``--control SPEC``: the suspension's control law (models.control)."""
+    parser.add_argument("--control", metavar="SPEC", default=None,
+                        help="control law (SI gains): passive (default) | skyhook:c_sky=2500,c_min=300,"
+                             "c_max=4000 (N s/m) | groundhook:c_ground=..,c_min=..,c_max=.. | "
+                             "hybrid:c_sky=..,c_ground=..,c_min=..,c_max=.. | lqr:w_susp=..,w_tire=..,"
+                             "w_force=..[,force_max=N] | active-bound:force_max=N[,rate_max=N/s] | "
+                             "semi-active-bound:c_min=..,c_max=..")
+
+
 def add_model(parser: argparse.ArgumentParser, with_set: bool = True) -> None:
     """``--model`` and ``--set NAME=VALUE``."""
     parser.add_argument("--model", choices=tuple(MODELS), default=None,

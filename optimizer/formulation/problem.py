@@ -18,6 +18,7 @@ from qcar.models.road import Road
 from qcar.models.scenario import Scenario
 from qcar.models.vehicle import VehicleModel
 
+from .errors import UsageError
 from .objectives import (
     CONSTRAINTS,
     DEFAULT_CONSTRAINTS,
@@ -166,6 +167,9 @@ def resolve(spec: ProblemSpec, default_constraints: tuple[str, ...] = DEFAULT_CO
         From :meth:`optimizer.spec.ProblemSpec.validate`.
     """
     spec = spec.validate()
+    if not spec.control.passive:
+        raise UsageError(f"--control {spec.control.law}: qcar optimize and qcar pareto tune passive cars "
+                         "only in this version; simulate a controlled car with qcar simulate --control")
     if spec.scenarios is not None:
         return _with_cases(spec, default_constraints)
     mdl = spec.vehicle()

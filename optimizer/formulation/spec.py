@@ -26,6 +26,7 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
+from qcar.models import control as control_laws
 from qcar.models.parameters import ParameterError
 from qcar.models.road import RoadError
 from qcar.models.scenario import Scenario, ScenarioError
@@ -152,6 +153,10 @@ class ProblemSpec:
     aggregate: str = key("mean", "mean | max of the load cases' objectives")
     grid: dict[str, Any] = key(dict, "collocation grid: intervals_per_s (1/s), degree",
                                table=GRID_FIELDS, study=False)
+    control: Any = key("passive", "the suspension's control law: passive | skyhook:c_sky=..,c_min=..,"
+                                  "c_max=.. | groundhook:.. | hybrid:.. | lqr:w_susp=..,w_tire=..,"
+                                  "w_force=..[,force_max=..] | active-bound:force_max=..[,rate_max=..] | "
+                                  "semi-active-bound:c_min=..,c_max=.. (models.control)")
 
     # ----------------------------------------------------------------- building
     @classmethod
@@ -181,7 +186,8 @@ class ProblemSpec:
                 for kk in v if sub else ():
                     if kk not in sub:
                         raise UsageError(f"{pre}unknown key '{kk}' in [{k}]{suggest(kk, sub)}")
-            elif isinstance(default, str) and not isinstance(v, str):
+            elif isinstance(default, str) and not isinstance(v, str) and not (
+                    k == "control" and isinstance(v, control_laws.ControlSpec)):
                 raise UsageError(f"{pre}{k} must be a string")
         return cls(**{k: (dict(v) if isinstance(v, Mapping) else v) for k, v in data.items()})
 
@@ -206,6 +212,7 @@ class ProblemSpec:
             doc["design"] = list(doc["design"])
         if doc["scenarios"] is not None:
             doc["scenarios"] = [dict(e) for e in doc["scenarios"]]
+        doc["control"] = str(self.control)  # the spec text (a validated spec holds a ControlSpec)
         return doc
 
     # --------------------------------------------------------------- validation
@@ -258,11 +265,33 @@ class ProblemSpec:
         if self.grid and method != RECORD_METHODS[0]:  # shooting solves on the exact simulator
             raise UsageError("--grid-rate, --degree and [grid] set the collocation grid: they apply to "
                              f"--method {RECORD_METHODS[0]}, not {method}")
+        control = self._control(statistic)
         out = replace(self, parameters=params, scenario=scenario, design=design, method=method,
                       bounds=bounds, limits=limits, grid=grid, statistic=statistic, sigma=sigma,
-                      scenarios=scenarios, aggregate=aggregate)
+                      scenarios=scenarios, aggregate=aggregate, control=control)
         out.__dict__["_validated"] = True  # not a field: replace() and asdict() leave it behind
         return out
+
+    def _control(self, statistic: str) -> control_laws.ControlSpec:
+        """:attr:`control` parsed (:func:`models.control.parse`) and its cross-field rules: a bound
+        over one record or a semi-active (nonlinear) law has no stationary statistic; a
+        semi-active damper replaces b2, so b2 is no design variable; the active bound keeps the
+        scenario's passive elements (no ``design``)."""
+        control = control_laws.parse(self.control)
+        flag = f"--control {control.law}"
+        if statistic == "stationary" and (control.bound or control.semi_active):
+            why = ("a bound over one record has no stationary meaning" if control.bound else
+                   "a semi-active damper is nonlinear, so there is no Lyapunov statistic")
+            raise UsageError(f"{flag} applies to --statistic record only: {why}")
+        names = self.design.split(",") if isinstance(self.design, str) else (self.design or ())
+        if (control.semi_active or control.law == "semi-active-bound") and "b2" in [
+                str(n).strip() for n in names]:
+            raise UsageError(f"--design b2 with {flag}: the controlled damper replaces b2 (its force is "
+                             "c(t) v, c in [c_min, c_max])")
+        if control.law == "active-bound" and self.design is not None:
+            raise UsageError(f"--design with {flag}: the bound keeps the scenario's passive elements "
+                             "(set them with --set); the force trajectory is the only unknown")
+        return control
 
     def vehicle(self) -> VehicleModel:
         """The model named by :attr:`model`."""

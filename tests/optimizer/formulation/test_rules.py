@@ -81,6 +81,24 @@ CROSS = {
         None, None,  # --validate is an option of the run, not of the problem
         {"statistic": "stationary", "validate": 3},
         "--validate applies to --statistic record only"),
+    "the active bound with the stationary statistic": (
+        ["--statistic", "stationary", "--control", "active-bound:force_max=500"],
+        'statistic = "stationary"\ncontrol = "active-bound:force_max=500"\n',
+        'kind = "optimize"\n[optimize]\nstatistic = "stationary"\ncontrol = "active-bound"\n',
+        {"statistic": "stationary", "control": "active-bound"},
+        "a bound over one record has no stationary meaning"),
+    "b2 as a design variable of a semi-active car": (
+        ["--control", "skyhook", "--design", "b1,b2"],
+        'control = "skyhook"\ndesign = ["b2"]\n',
+        'kind = "optimize"\n[optimize]\ncontrol = "skyhook"\ndesign = "b2,k2"\n',
+        {"control": "skyhook", "design": ("b2",)},
+        "the controlled damper replaces b2"),
+    "a control spec with c_min above c_max": (
+        ["--control", "skyhook:c_min=5000"],
+        'control = "skyhook:c_min=5000"\n',
+        'kind = "optimize"\n[optimize]\ncontrol = "skyhook:c_min=5000"\n',
+        {"control": "skyhook:c_min=5000"},
+        "c_min must be <= c_max"),
 }
 
 
