@@ -15,6 +15,7 @@ import numpy as np
 
 from . import comfort
 from .linear import Simulation, simulate
+from .parameters import NONLINEAR_UNITS
 from .road import ISO8608Road
 from .scenario import Scenario
 from .stationary import stationary_rms
@@ -131,6 +132,8 @@ def evaluate(model: VehicleModel, params: Mapping[str, Any] | None, scenario: Sc
     -------
     dict of ndarray (N,)
     """
+    if any(k in NONLINEAR_UNITS for k in (params or {})):
+        return _evaluate_nonlinear(model, params, scenario, road_samples, chunk)
     p = model.params(params)
     nd = max([np.size(v) for v in p.values()] + [1])
     full = {k: np.broadcast_to(np.asarray(v, float), (nd,)) for k, v in p.items()}
@@ -147,6 +150,23 @@ def evaluate(model: VehicleModel, params: Mapping[str, Any] | None, scenario: Sc
     return out
 
 
+def _evaluate_nonlinear(model, params, scenario, road_samples, chunk) -> dict[str, np.ndarray]:
+    """:func:`evaluate` of a car with nonlinear elements (:func:`models.nonlinear.simulate`); it
+    has no stationary values."""
+    from .nonlinear import simulate as simulate_any
+
+    p = model.car_params(params)
+    shared = ("damper_curve", "tire_lift_off")  # what elements the car has: one for every design
+    nd = max([np.size(v) for k, v in p.items() if k not in shared] + [1])
+    full = {k: (v if k in shared else np.broadcast_to(np.asarray(v, float), (nd,))) for k, v in p.items()}
+    u = scenario.road_samples() if road_samples is None else road_samples
+    parts = []
+    for lo in range(0, nd, chunk):
+        sub = {k: (v if k in shared else v[lo:lo + chunk]) for k, v in full.items()}
+        parts.append(batch_metrics(simulate_any(model, sub, scenario, METRIC_SIGNALS, u)))
+    return {k: np.concatenate([pt[k] for pt in parts]) for k in parts[0]}
+
+
 def _f(x) -> float | None:
     v = float(x)
     return v if np.isfinite(v) else None
@@ -156,7 +176,7 @@ def metrics_document(sim: Simulation, index: int = 0) -> dict:
     """The nested ``metrics.json`` sections for one design of ``sim``.
 
     Sections ``seat``, ``body``, ``seat_suspension``, ``suspension``,
-    ``tire`` and, on ISO 8608 roads, ``stationary``; non-finite values are
+    ``tire`` and, on ISO 8608 roads for a linear car, ``stationary``; non-finite values are
     written as null.
     """
     flat = {k: v[index] for k, v in batch_metrics(sim).items()}
@@ -172,6 +192,8 @@ def metrics_document(sim: Simulation, index: int = 0) -> dict:
                  ("defl_max", "defl_rms", "load_max", "load_rms", "load_ratio_max", "lift_off_ratio")},
     }
     doc["tire"]["static_load"] = float(sim.static_load[index])
+    if any(k in NONLINEAR_UNITS for k in sim.params):
+        return doc  # no stationary (Gaussian, linear) response of a nonlinear car
     params = {k: float(np.broadcast_to(v, (sim.n_designs,))[index]) for k, v in sim.params.items()}
     st = stationary_metrics(sim.model, params, sim.scenario)
     if st:

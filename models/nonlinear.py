@@ -44,7 +44,7 @@ import numpy as np
 from . import weighting
 from .linear import Simulation
 from .linear import simulate as _linear_simulate
-from .parameters import NONLINEAR_UNITS, validate_nonlinear
+from .parameters import NONLINEAR_UNITS
 from .scenario import Scenario
 from .vehicle import NONLINEAR_OUTPUTS, OUTPUTS, VehicleModel, arm_kinematics
 
@@ -86,14 +86,30 @@ def split_params(model: VehicleModel, params: Mapping[str, Any] | None) -> tuple
     models.parameters.ParameterError
         On an unknown name or a bad value, naming the parameter.
     """
-    params = dict(params or {})
-    nl = {k: params.pop(k) for k in list(params) if k in NONLINEAR_UNITS}
-    return model.params(params), validate_nonlinear(nl, seat=model.seat_elements)
+    p = model.car_params(params)
+    return ({k: v for k, v in p.items() if k not in NONLINEAR_UNITS},
+            {k: v for k, v in p.items() if k in NONLINEAR_UNITS})
 
 
 def is_nonlinear(params: Mapping[str, Any] | None) -> bool:
     """Whether ``params`` names any nonlinear element's parameter."""
     return any(k in NONLINEAR_UNITS for k in (params or {}))
+
+
+def compression_rates(model: VehicleModel, params: Mapping[str, Any]) -> dict[str, Any]:
+    """The model's own parameters of the car linearised about its static state with the
+    compression rates: ``b2`` (and ``b1``) as given, a dual-rate damper's compression value;
+    with a damper table, ``b2`` is the table's slope just below 0 m/s times
+    ``curve_compression_scale``. Stops and lift-off are idle at the static state (the gaps are
+    free travel), so they drop out. ``params`` are validated car parameters (scalars)."""
+    out = {k: v for k, v in params.items() if k in model.parameters}
+    table = params.get("damper_curve")
+    if table is not None:
+        vs, fs = (np.asarray(a, float) for a in table)
+        j = int(np.clip(np.searchsorted(vs, 0.0) - 1, 0, vs.size - 2))
+        slope = (fs[j + 1] - fs[j]) / (vs[j + 1] - vs[j])
+        out["b2"] = float(slope) * float(params.get("curve_compression_scale", 1.0))
+    return out
 
 
 def simulate(model: VehicleModel, params: Mapping[str, Any] | None = None,

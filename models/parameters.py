@@ -130,8 +130,8 @@ def validate_nonlinear(values: Mapping[str, Any], seat: bool = True) -> dict[str
     ------
     ParameterError
         On an unknown name, a value that is not finite or out of range, a gap without
-        ``stop_k``, ``b2_rebound`` with a table, or a table that is not monotone increasing or
-        does not pass through (0, curve_offset).
+        ``stop_k``, an ``arm_length`` not larger than a stop gap, ``b2_rebound`` with a table,
+        or a table that is not monotone increasing or does not pass through (0, curve_offset).
     """
     out: dict[str, Any] = {}
     for name, value in values.items():
@@ -139,7 +139,7 @@ def validate_nonlinear(values: Mapping[str, Any], seat: bool = True) -> dict[str
             known = [n for n in NONLINEAR_UNITS if seat or n != "b1_rebound"]
             raise ParameterError(f"unknown nonlinear parameter '{name}' (known: {', '.join(known)})")
         if name == "damper_curve":
-            out[name] = _curve(value)
+            out[name] = curve_arrays(value)
             continue
         arr = _finite(name, value)
         if name == "tire_lift_off":
@@ -154,6 +154,12 @@ def validate_nonlinear(values: Mapping[str, Any], seat: bool = True) -> dict[str
     gaps = [g for g in ("stop_gap_compression", "stop_gap_rebound") if g in out]
     if gaps and "stop_k" not in out:
         raise ParameterError(f"{gaps[0]} needs stop_k (N/m), the bump-stop stiffness")
+    if "arm_length" in out:
+        for gap in gaps:
+            if np.any(np.asarray(out["arm_length"]) <= np.asarray(out[gap])):
+                raise ParameterError(f"arm_length ({_show(np.asarray(out['arm_length']))} m) must be larger "
+                                     f"than {gap} ({_show(np.asarray(out[gap]))} m): the arm cannot "
+                                     "swing that far")
     curve_keys = [k for k in ("curve_offset", "curve_rebound_scale", "curve_compression_scale") if k in out]
     if "damper_curve" not in out:
         if curve_keys:
@@ -173,8 +179,9 @@ def validate_nonlinear(values: Mapping[str, Any], seat: bool = True) -> dict[str
     return out
 
 
-def _curve(value) -> tuple[np.ndarray, np.ndarray]:
-    """A damper table as (velocities, forces): pairs (v, F) or two sequences, checked."""
+def curve_arrays(value) -> tuple[np.ndarray, np.ndarray]:
+    """A damper table as (velocities, forces): pairs (v, F) or two sequences, checked (a
+    :class:`ParameterError` otherwise)."""
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
@@ -193,3 +200,17 @@ def _curve(value) -> tuple[np.ndarray, np.ndarray]:
     if np.any(np.diff(fs) < 0):
         raise ParameterError("damper_curve forces must be monotone increasing with velocity")
     return vs, fs
+
+
+def check_travel(params: Mapping[str, Any], rattle: Mapping[str, float]) -> None:
+    """The lower control arm against the travel limits: ``arm_length`` (m) must be larger than
+    a given ``rattle_space`` (m; the suspension travel it must swing through), else
+    :class:`ParameterError`. ``params`` are the vehicle parameters as given, ``rattle`` the
+    travel limits (:data:`models.validity.RATTLE_PARAMETERS`)."""
+    arm, space = params.get("arm_length"), rattle.get("rattle_space")
+    if arm is None or space is None:
+        return
+    length = _finite("arm_length", arm)
+    if np.any(length <= space):
+        raise ParameterError(f"arm_length ({_show(length)} m) must be larger than rattle_space "
+                             f"({space:g} m): the arm cannot swing through that travel")

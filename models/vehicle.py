@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from .parameters import G0, UNITS, validate
+from .parameters import G0, NONLINEAR_UNITS, UNITS, validate, validate_nonlinear
 
 Params = Mapping[str, Any]
 
@@ -332,6 +332,21 @@ class VehicleModel:
         merged = dict(self.nominal)
         merged.update(overrides or {})
         return validate(merged, self.parameters)
+
+    def car_params(self, overrides: Params | None = None) -> dict[str, Any]:
+        """Nominal parameters updated with ``overrides``, which may also hold the nonlinear
+        elements' parameters (:data:`models.parameters.NONLINEAR_UNITS`), validated: the
+        model's parameters by :meth:`params`, the elements' by
+        :func:`models.parameters.validate_nonlinear` (only those given are in the result).
+
+        Raises
+        ------
+        models.parameters.ParameterError
+            On an unknown name or a value out of range, naming the parameter.
+        """
+        over = dict(overrides or {})
+        nl = {k: over.pop(k) for k in list(over) if k in NONLINEAR_UNITS}
+        return {**self.params(over), **validate_nonlinear(nl, seat=self.seat_elements)}
 
     def total_mass(self, p: Params):
         """Mass carried by the tyre (kg)."""

@@ -33,10 +33,11 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from qcar.models import validity
 from qcar.models.control import check_simulable
 from qcar.models.linear import Simulation as _Simulation
-from qcar.models.linear import simulate as _simulate
+from qcar.models.nonlinear import simulate as _simulate
 from qcar.models.scenario import Scenario
 
 from .commands.optimize import findings as optimize_findings
@@ -71,14 +72,15 @@ def _warn(findings, stacklevel: int = 3) -> None:
 
 
 def _spec(model: Any, parameters: Any, scenario: Any, scenario_fields: Mapping[str, Any],
-          **keys: Any) -> tuple[ProblemSpec, dict[str, float]]:
+          damper_curve: Any = None, **keys: Any) -> tuple[ProblemSpec, dict[str, float]]:
     """The validated spec of an API call and its travel limits (``rattle_space``, m).
 
     ``scenario_fields`` (road=..., speed_kmh=...) update ``scenario`` (a
     Scenario or a mapping of its fields); a key given as None takes the
     spec's default. Every check is the config files' and the command line's:
     :meth:`ProblemSpec.from_mapping` (keys and types), then
-    :meth:`ProblemSpec.validate` (values).
+    :meth:`ProblemSpec.validate` (values). ``damper_curve`` (a CSV file's path, or the pair
+    ``(velocities, forces)``) is the ``damper_curve`` parameter.
     """
     unknown = [k for k in scenario_fields if k not in SCENARIO_FIELDS]
     if unknown:
@@ -86,6 +88,16 @@ def _spec(model: Any, parameters: Any, scenario: Any, scenario_fields: Mapping[s
     sc = scenario.to_dict() if isinstance(scenario, Scenario) else ({} if scenario is None else scenario)
     if scenario_fields and isinstance(sc, Mapping):
         sc = {**sc, **scenario_fields}
+    if damper_curve is not None:
+        if not isinstance(parameters, (Mapping, type(None))):
+            raise UsageError(f"parameters must be a mapping of name to value, got {parameters!r}")
+        if parameters and "damper_curve" in parameters:
+            raise UsageError("the damper table is given twice (damper_curve and parameters['damper_curve'])")
+        if isinstance(damper_curve, (str, os.PathLike)):
+            from .formulation.dampercurve import read
+
+            damper_curve = read(damper_curve)
+        parameters = {**(parameters or {}), "damper_curve": damper_curve}
     data = {"parameters": {} if parameters is None else parameters, "scenario": sc,
             **{k: v for k, v in {"model": model, **keys}.items() if v is not None}}
     if isinstance(data.get("scenarios"), tuple):
@@ -128,7 +140,7 @@ class Simulation:
         self.t = raw.t
         self.signals = {k: v[index] for k, v in raw.signals.items()}
         self.model, self.scenario = raw.model, raw.scenario
-        self.parameters = {k: float(v if getattr(v, "ndim", 0) == 0 else v[index])
+        self.parameters = {k: (v if k == "damper_curve" else float(v if np.ndim(v) == 0 else v[index]))
                            for k, v in raw.params.items()}
         self._doc, self.findings = simulation_document(raw, self.parameters, rattle, index)
         self.warnings = self._doc["warnings"]
@@ -206,18 +218,24 @@ def _check_out(out_dir: Any, overwrite: Any) -> None:
         raise UsageError(f"overwrite must be true or false, got {overwrite!r}")
 
 
-def simulate(model: str | None = None, parameters: Mapping[str, float] | None = None,
+def simulate(model: str | None = None, parameters: Mapping[str, Any] | None = None,
              scenario: Scenario | Mapping[str, Any] | None = None, control: Any = None,
-             **scenario_fields: Any) -> Simulation:
-    """Simulate one design with the exact LTI stepper, as ``qcar simulate`` does.
+             damper_curve: Any = None, **scenario_fields: Any) -> Simulation:
+    """Simulate one design exactly, as ``qcar simulate`` does: a linear car with the exact LTI
+    stepper, a car with nonlinear elements with the event-located exact stepper.
 
     Parameters
     ----------
     model : str
         A model name (default the paper's 3-DOF car with seat).
     parameters : mapping, optional
-        Vehicle parameter overrides (SI: kg, N/m, N s/m), and the travel limits
+        Vehicle parameter overrides (SI: kg, N/m, N s/m), the nonlinear elements'
+        parameters (``b2_rebound``, ``stop_gap_compression``, ``tire_lift_off``,
+        ``arm_length``, ...; ``qcar model`` lists them) and the travel limits
         ``rattle_space`` / ``seat_rattle_space`` (m) to check, as ``--set`` takes them.
+    damper_curve : str, path or pair of sequences, optional
+        A measured damper curve replacing ``b2 v``: a CSV file ``velocity,force`` (m/s, N),
+        as ``--damper-curve`` takes it, or the table ``(velocities, forces)`` itself.
     scenario : Scenario or mapping, optional
         The scenario (default the paper's: ISO 8608 class C, 40 km/h, 4 s).
     control : str or models.control.ControlSpec, optional
@@ -238,10 +256,10 @@ def simulate(model: str | None = None, parameters: Mapping[str, float] | None = 
     NonFiniteResult
         A metric overflowed (the command line's exit status 1).
     """
-    spec, rattle = _spec(model, parameters, scenario, scenario_fields, control=control)
+    spec, rattle = _spec(model, parameters, scenario, scenario_fields, damper_curve, control=control)
     check_simulable(spec.control)
     mdl = spec.vehicle()
-    sim = Simulation(_simulate(mdl, mdl.params(spec.parameters), spec.make_scenario()), rattle=rattle)
+    sim = Simulation(_simulate(mdl, mdl.car_params(spec.parameters), spec.make_scenario()), rattle=rattle)
     _warn(sim.findings)
     return sim
 
@@ -344,6 +362,7 @@ def optimize(model: str | None = None, parameters: Mapping[str, Any] | None = No
              method: str | None = None, grid: Grid | Mapping[str, Any] | None = None,
              statistic: str | None = None, sigma: float | None = None, validate: int | None = None,
              scenarios: list | None = None, aggregate: str | None = None, control: Any = None,
+             damper_curve: Any = None,
              **scenario_fields: Any) -> OptimizationResult:
     """Solve one design problem, as ``qcar optimize`` does.
 
@@ -384,6 +403,8 @@ def optimize(model: str | None = None, parameters: Mapping[str, Any] | None = No
         Weighted mean (default) or worst case of the load cases' objectives.
     control : str or models.control.ControlSpec, optional
         The control law, as ``--control`` takes it (default ``passive``).
+    damper_curve : str, path or pair of sequences, optional
+        A measured damper curve, as :func:`simulate` takes it.
 
     Returns
     -------
@@ -396,7 +417,8 @@ def optimize(model: str | None = None, parameters: Mapping[str, Any] | None = No
     optimizer.errors.UsageError
         On bad options (the messages of the command line), before any solve.
     """
-    spec, rattle = _spec(model, parameters, scenario, scenario_fields, objective=objective, design=design,
+    spec, rattle = _spec(model, parameters, scenario, scenario_fields, damper_curve, objective=objective,
+                         design=design,
                          bounds=bounds, limits=limits, method=method, grid=_grid_keys(grid),
                          statistic=statistic, sigma=sigma, scenarios=scenarios, aggregate=aggregate,
                          control=control)
@@ -482,7 +504,7 @@ def pareto(tradeoff: str, points: int | None = None, range: tuple[float, float] 
            design: tuple[str, ...] | list[str] | str | None = None,
            bounds: Mapping[str, Any] | None = None, limits: Mapping[str, Any] | None = None,
            grid: Grid | Mapping[str, Any] | None = None, method: str | None = None,
-           control: Any = None, **scenario_fields: Any) -> Front:
+           control: Any = None, damper_curve: Any = None, **scenario_fields: Any) -> Front:
     """The trade-off front of the objective against constraint ``tradeoff``, as ``qcar pareto``.
 
     ``points`` (default 15), ``range`` (``(lo, hi)`` in the trade-off's unit; default found
@@ -496,8 +518,8 @@ def pareto(tradeoff: str, points: int | None = None, range: tuple[float, float] 
     from .pareto.settings import FrontSpec
 
     jobs = check_jobs(jobs)
-    spec, _ = _spec(model, parameters, scenario, scenario_fields, objective=objective, design=design,
-                    bounds=bounds, limits=limits, grid=_grid_keys(grid), control=control)
+    spec, _ = _spec(model, parameters, scenario, scenario_fields, damper_curve, objective=objective,
+                    design=design, bounds=bounds, limits=limits, grid=_grid_keys(grid), control=control)
     fs = FrontSpec(tradeoff=tradeoff, points=points, range=range, method=method).validate(
         spec.model, spec.limits, spec.statistic, spec.scenarios is not None)
     prob = resolve(spec)

@@ -55,3 +55,21 @@ def grid_study(extra: str = "", batch: int | None = None) -> str:
     head = 'name = "g"\nkind = "grid"\n' + (f"batch = {batch}\n" if batch is not None else "")
     return (head + '[scenario]\nduration_s = 1.0\nlead_in_s = 0.5\n'
             '[[vary]]\nname = "b2"\nvalues = [1000, 1550, 2100]\n' + extra)
+
+
+def nonlinear_reference():
+    """The independent reference of the nonlinear car (``tests/models/test_nonlinear.py``: LSODA at
+    rtol 1e-11 on the first-order-hold road, the element laws written from the issue's equations
+    apart from the model code), loaded as a module: ``reference(model, P, scenario)`` gives
+    ``(signals after the lead-in, W)``; ``CURVE``, ``DUAL``, ``STOPS``, ``LIFT`` are its cases."""
+    import importlib.util
+    from pathlib import Path
+
+    name = "nonlinear_reference_module"
+    if name not in sys.modules:
+        path = Path(__file__).parent / "models" / "test_nonlinear.py"
+        spec = importlib.util.spec_from_file_location(name, path)
+        mod = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(mod)
+        sys.modules[name] = mod
+    return sys.modules[name]

@@ -9,7 +9,10 @@ DESCRIPTION = (
     "Print a model's parameters with their units, nominal values (the paper's) and the default "
     "optimisation bounds of the tunable ones, as qcar optimize uses them for the design shown "
     "(0.5x-2x the value in use; 0 to 2x nominal for a value of 0), then the undamped and damped "
-    "eigenfrequencies (Hz) and damping ratios of the design (nominal, or --design FILE / --set)."
+    "eigenfrequencies (Hz) and damping ratios of the design (nominal, or --design FILE / --set); "
+    "then the nonlinear elements (dual-rate dampers, damper curve, bump stops, tyre lift-off, lower "
+    "control arm) with their units and the values set. A car with nonlinear elements shows the "
+    "modes of the car linearised with its compression rates, labelled so."
 )
 
 
@@ -41,24 +44,51 @@ def modes(model, params) -> list[tuple[float, float, float]]:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``qcar model``."""
-    from qcar.models.parameters import DESCRIPTIONS, UNITS
+    from qcar.models.nonlinear import compression_rates, is_nonlinear
+    from qcar.models.parameters import DESCRIPTIONS, NONLINEAR_DESCRIPTIONS, NONLINEAR_UNITS, UNITS
 
     from ..formulation.options import model_and_params
     from ..formulation.spec import default_bounds
     from .simulate import design_params
 
     model, params = model_and_params(args, *design_params(args))
-    found = modes(model, params)  # before printing: a model that overflows prints nothing
+    nonlinear = is_nonlinear({k: v for k, v in params.items() if k != "tire_lift_off" or v})
+    linear = compression_rates(model, params)
+    found = modes(model, linear)  # before printing: a model that overflows prints nothing
+    table = params.get("damper_curve")
     print(f"{model.name}: {model.title}")
     print(f"  {'name':<5s} {'unit':<6s} {'nominal':>10s} {'value':>12s} {'bounds':>20s}  meaning")
     for n in model.parameters:
         nom = model.nominal[n]
+        if n == "b2" and table is not None:
+            print(f"  {n:<5s} {UNITS[n]:<6s} {nom:>10g} {'table':>12s} {'fixed':>20s}  {DESCRIPTIONS[n]}: "
+                  "replaced by the damper curve")
+            continue
         # the bounds qcar optimize uses for this design (from the value in use, as it starts there)
         bounds = ("{:g}:{:g}".format(*default_bounds(model, n, params[n])) if n in model.tunable
                   else "fixed")
         print(f"  {n:<5s} {UNITS[n]:<6s} {nom:>10g} {params[n]:>12.6g} {bounds:>20s}  {DESCRIPTIONS[n]}")
     print(f"  static wheel load {float(model.static_wheel_load(params)):.6g} N")
-    print("modes (|lambda|/2pi, damped Im(lambda)/2pi, damping ratio):")
+    print("nonlinear elements (absent: not fitted; --set NAME=VALUE, [parameters], --damper-curve FILE):")
+    print(f"  {'name':<23s} {'unit':<7s} {'value':>12s}  meaning")
+    for n, unit in NONLINEAR_UNITS.items():
+        if n == "b1_rebound" and not model.seat_elements:
+            continue
+        if n == "damper_curve":
+            shown = "-" if table is None else f"{len(table[0])} points"
+        else:
+            shown = f"{float(params[n]):.6g}" if n in params else "-"
+        print(f"  {n:<23s} {unit:<7s} {shown:>12s}  {NONLINEAR_DESCRIPTIONS[n]}")
+    if table is not None:
+        print(f"  damper curve: {float(table[0][0]):g} to {float(table[0][-1]):g} m/s, "
+              f"{float(table[1][0]):g} to {float(table[1][-1]):g} N; compression slope at 0 m/s "
+              f"{linear['b2']:.6g} N s/m (with curve_compression_scale)")
+    if nonlinear:
+        print("modes of the car linearised about its static state with the compression rates "
+              "(b1, b2 as in compression; stops and lift-off idle):")
+        print("  (|lambda|/2pi, damped Im(lambda)/2pi, damping ratio)")
+    else:
+        print("modes (|lambda|/2pi, damped Im(lambda)/2pi, damping ratio):")
     for i, (fn, fd, zeta) in enumerate(found, 1):
         zeta = 0.0 if abs(zeta) < 5e-5 else zeta  # an undamped mode: 0, never -0.0000
         print(f"  {i}: {fn:8.4f} Hz  {fd:8.4f} Hz  zeta {zeta:.4f}")

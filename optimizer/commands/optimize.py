@@ -103,6 +103,15 @@ def load_config(args: argparse.Namespace, allow_pareto: bool = False) -> dict:
     return load(args.config, allow_pareto) if args.config else {}
 
 
+def curve_file(cfg: dict) -> str | None:
+    """The damper-curve file a ``--config``'s ``[damper]`` names (None without one): an input
+    of the run, never deleted by ``--overwrite``."""
+    from ..formulation.dampercurve import source
+
+    params = cfg.get("parameters")
+    return source(params) if isinstance(params, dict) else None
+
+
 def model_name(args: argparse.Namespace, cfg: dict) -> str:
     """``--model`` if given (an explicit command line wins), else the file's
     ``model``, else the default model."""
@@ -222,7 +231,8 @@ def run(args: argparse.Namespace) -> int:
     out_dir = args.out if args.out is not None else default_out("optimize")
     from ..execution import progress
 
-    with OutputDir(out_dir, args.overwrite, inputs=input_files(args)) as out:  # checked and locked first
+    inputs = input_files(args, curve_file(cfg))
+    with OutputDir(out_dir, args.overwrite, inputs=inputs) as out:  # checked and locked first
         line, report = progress.bar(f"qcar optimize ({method})", args.quiet)
         try:
             res = optimize(prob, method=method, grid=grid,

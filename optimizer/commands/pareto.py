@@ -71,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
     from ..formulation.errors import UsageError
     from ..formulation.options import check_jobs, input_files
     from ..outputs.output import OutputDir, default_out, versions
-    from .optimize import resolve
+    from .optimize import curve_file, resolve
 
     cfg = load_config(args, allow_pareto=True)
     front_spec = settings(args, cfg)
@@ -85,7 +85,8 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("--starts and --global set the global phase of --method shooting and "
                          "collocation; --method nsga2 has none")
     out_dir = args.out if args.out is not None else default_out("pareto")
-    with OutputDir(out_dir, args.overwrite, inputs=input_files(args)) as out:  # checked and locked first
+    inputs = input_files(args, curve_file(cfg))
+    with OutputDir(out_dir, args.overwrite, inputs=inputs) as out:  # checked and locked first
         bar, tick = pareto.progress_bar(points + (0 if rng else 2), "pareto", args.quiet)
         try:
             front = pareto.compute_front(prob, tradeoff, points, rng, method, grid, progress=tick,

@@ -31,6 +31,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def write_plots(out, sim, label_suffix: str = "") -> None:
     """Road against distance, seat (body) displacement and acceleration, tyre deflection with the
     lift-off line, transmissibility, road PSD against its ISO 8608 class, acceleration PSD."""
+    from qcar.models.nonlinear import compression_rates, is_nonlinear
+
     from ..outputs import figures, plots
 
     t, i = sim.t, 0
@@ -46,16 +48,26 @@ def write_plots(out, sim, label_suffix: str = "") -> None:
                                          (weighted, sim.signals["seat_wacc"][i])]),
         (f"{word} displacement (mm)", [(word, sim.signals["seat_disp"][i] * 1e3)]),
     ], f"{title} response")
-    kt = float(sim.params["kt"])
+    kt = float(_one(sim.params["kt"]))
     # the unloading side: kt (x3 - xr) = +W lifts the tyre off (the road pushes with W - f)
-    lift = float(sim.static_load[i]) / kt * 1e3 if not sim.params.get("bt") else None
+    lift = float(sim.static_load[i]) / kt * 1e3 if not _one(sim.params.get("bt", 0.0)) else None
     figures.with_limits(out.path("tire_deflection.png"), t, [("tyre", sim.signals["tire_defl"][i] * 1e3)],
                         "tyre deflection x3 - xr (mm)", "Tyre deflection", lift_off=lift,
                         lift_label="lift-off (x3 - xr = +static load / kt)")
-    figures.transmissibility(out.path("transmissibility.png"), sim.model,
-                             [("design", {k: float(v) for k, v in sim.params.items()})])
+    if is_nonlinear(sim.params):  # the frequency response of the car linearised, named so
+        lin = compression_rates(sim.model, {k: _one(v) for k, v in sim.params.items()})
+        figures.transmissibility(out.path("transmissibility.png"), sim.model,
+                                 [("linearised, compression rates", lin)])
+    else:
+        figures.transmissibility(out.path("transmissibility.png"), sim.model,
+                                 [("design", {k: float(v) for k, v in sim.params.items()})])
     figures.road_psd(out.path("road_psd.png"), sim.scenario, sim.road)
     figures.acceleration_psd(out.path("seat_acceleration_psd.png"), sim.model, [("design", sim)])
+
+
+def _one(v):
+    """Design 0's value of a simulation's parameter (the damper table and scalars as they are)."""
+    return v[0] if getattr(v, "ndim", 0) == 1 else v
 
 
 def number(v, fmt: str = ".5g") -> str:
@@ -170,17 +182,20 @@ def run(args: argparse.Namespace) -> int:
 
     from qcar.models import validity
     from qcar.models.control import check_simulable, parse
-    from qcar.models.linear import simulate
+    from qcar.models.nonlinear import simulate
 
+    from ..formulation.dampercurve import source
     from ..formulation.options import model_and_params, rattle_from, scenario_from
     from ..outputs.output import OutputDir, default_out
 
     scenario = scenario_from(args)
     check_simulable(parse(args.control or "passive"))
-    model, params = model_and_params(args, *design_params(args))
+    base, base_model = design_params(args)
+    model, params = model_and_params(args, base, base_model)
     rattle = rattle_from(args)
     out_dir = args.out if args.out is not None else default_out("simulate")
-    with OutputDir(out_dir, args.overwrite, inputs=input_files(args, args.design)) as out:
+    inputs = input_files(args, args.design, source(base))
+    with OutputDir(out_dir, args.overwrite, inputs=inputs) as out:
         sim = simulate(model, params, scenario)
         doc, findings = document(sim, params, rattle)
         write_files(out, sim, doc)

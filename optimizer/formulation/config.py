@@ -4,7 +4,8 @@ Keys: ``model``, ``objective``, ``design`` (list or comma string), ``method``,
 ``statistic`` (record or stationary), ``sigma`` (K of the stationary K sigma limits),
 ``[[scenarios]]`` load cases and ``aggregate`` (mean or max; see :mod:`optimizer.scenarios`),
 ``[scenario]`` (road, speed_kmh, duration_s, seed, dt, lead_in_s),
-``[parameters]`` (vehicle overrides, SI), ``[bounds]`` (name = [lo, hi]),
+``[parameters]`` (vehicle overrides, SI, the nonlinear elements' too), ``[damper]``
+(``curve = "FILE.csv"``, relative to the config file), ``[bounds]`` (name = [lo, hi]),
 ``[limits]`` (name = value), ``[grid]`` (intervals_per_s, degree) and, for
 pareto, ``[pareto]`` (tradeoff, points, range = [lo, hi], method = shooting,
 collocation or nsga2; ``qcar pareto`` also reads a top-level ``method``, as
@@ -28,10 +29,21 @@ def load(path: str, allow_pareto: bool = False) -> dict[str, Any]:
     """
     p = Path(path)
     data = read_toml(p)
-    top = ProblemSpec.keys() + (("pareto",) if allow_pareto else ())
+    top = ProblemSpec.keys() + ("damper",) + (("pareto",) if allow_pareto else ())
     for k in data:
         if k not in top:
             raise UsageError(f"{p}: unknown key '{k}'{suggest(k, top)}")
+    if "damper" in data:  # the curve file, read now (relative to this file): a table of parameters
+        from . import dampercurve
+
+        table = data.pop("damper")
+        params = data.get("parameters", {})
+        if not isinstance(params, dict):
+            raise UsageError(f"{p}: [parameters] must be a table")
+        if "damper_curve" in params:
+            raise UsageError(f"{p}: the damper table is given twice ([damper] curve and "
+                             "[parameters] damper_curve)")
+        data["parameters"] = {**params, "damper_curve": dampercurve.from_table(table, p.parent, str(p))}
     spec_of(data, str(p))  # the problem's keys and types now; its values and rules: ProblemSpec.validate
     return data
 

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any
 from qcar.models.vehicle import DEFAULT_MODEL, MODELS, VehicleModel, get_model, model_help
 
 from .errors import UsageError
-from .spec import ProblemSpec, to_float
+from .spec import TABLE_PARAMETER, ProblemSpec, parameter_value, to_float
 
 __all__ = ["add_model", "add_scenario", "check_jobs", "model_and_params", "parse_assignments",
            "parse_float", "parse_float_pair", "scenario_from", "to_float"]
@@ -98,7 +98,15 @@ def add_model(parser: argparse.ArgumentParser, with_set: bool = True) -> None:
                             help="override a vehicle parameter, SI units: masses mp ms mu (kg), "
                                  "stiffnesses k1 k2 kt (N/m), dampings b1 b2 bt (N s/m); or set a "
                                  "travel to check, rattle_space (suspension) and seat_rattle_space (m); "
-                                 "repeatable")
+                                 "or a nonlinear element: b2_rebound b1_rebound (N s/m), "
+                                 "stop_gap_compression stop_gap_rebound (m), stop_k (N/m), "
+                                 "tire_lift_off (0 or 1), arm_length (m), curve_offset (N), "
+                                 "curve_rebound_scale curve_compression_scale (-); repeatable "
+                                 "(qcar model lists them all)")
+        parser.add_argument("--damper-curve", metavar="FILE", default=None, dest="damper_curve",
+                            help="measured damper curve replacing b2 v: a CSV with the header "
+                                 "velocity,force (m/s, N, extension positive), monotone, linear between "
+                                 "points and extrapolated beyond")
 
 
 def parse_assignments(items: list[str], option: str) -> dict[str, str]:
@@ -140,11 +148,14 @@ def model_and_params(args: argparse.Namespace, base: dict[str, float] | None = N
 
     ``base_model`` (a design file's model) applies when ``--model`` is not
     given. The travel limits ``rattle_space`` and ``seat_rattle_space`` (m)
-    are not vehicle parameters: see :func:`rattle_from`.
+    are not vehicle parameters: see :func:`rattle_from`. ``--damper-curve FILE``
+    gives the damper table (over one in ``base``).
     """
+    from .spec import car_parameters
+
     model = get_model(args.model or base_model or DEFAULT_MODEL)
-    over, _ = split_sets(args)
-    return model, model.params({**(base or {}), **over})
+    over, _ = split_sets(args, base)
+    return model, car_parameters(model, over)
 
 
 def split_sets(args: argparse.Namespace, base: Mapping[str, Any] | None = None,
@@ -152,21 +163,35 @@ def split_sets(args: argparse.Namespace, base: Mapping[str, Any] | None = None,
     """``--set`` over ``base`` (a config's ``[parameters]``) as (vehicle parameter
     overrides, travel limits in m)."""
     # command-line text becomes numbers here; a file's values must already be numbers
-    sets = {k: parse_float(v, f"--set {k}")
-            for k, v in parse_assignments(getattr(args, "set", []) or [], "--set").items()}
-    return split_parameters({**(base or {}), **sets})
+    sets = {}
+    for k, v in parse_assignments(getattr(args, "set", []) or [], "--set").items():
+        if k == TABLE_PARAMETER:
+            raise UsageError("--set damper_curve is not a number: give the table with --damper-curve "
+                             "FILE (a CSV velocity,force)")
+        sets[k] = parse_float(v, f"--set {k}")
+    table = {}
+    if getattr(args, "damper_curve", None):
+        from . import dampercurve
+
+        table[TABLE_PARAMETER] = dampercurve.read(args.damper_curve)
+    return split_parameters({**(base or {}), **sets, **table})
 
 
-def split_parameters(values: Mapping[str, Any]) -> tuple[dict[str, float], dict[str, float]]:
-    """Parameter values (``--set``, ``[parameters]``, the API's ``parameters``) as numbers,
-    split into (vehicle parameter overrides, travel limits in m)."""
+def split_parameters(values: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, float]]:
+    """Parameter values (``--set``, ``[parameters]``, the API's ``parameters``) as numbers (the
+    damper table as given), split into (vehicle parameter overrides, travel limits in m); the
+    lower control arm must be longer than a given ``rattle_space``
+    (:func:`models.parameters.check_travel`)."""
+    from qcar.models.parameters import check_travel
     from qcar.models.validity import split_rattle
 
-    over = {k: to_float(v, f"parameter {k}") for k, v in values.items()}
+    over = {k: parameter_value(k, v) for k, v in values.items()}
     try:
-        return split_rattle(over)
+        vehicle, rattle = split_rattle(over)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
+    check_travel(vehicle, rattle)
+    return vehicle, rattle
 
 
 def rattle_from(args: argparse.Namespace) -> dict[str, float]:
@@ -176,9 +201,11 @@ def rattle_from(args: argparse.Namespace) -> dict[str, float]:
 
 def input_files(args: argparse.Namespace, *more: str | None) -> tuple[str, ...]:
     """The files a run reads, named on its command line (``--config``, ``--start``, a
-    ``csv:`` road, and ``more``, e.g. ``qcar simulate --design FILE``): ``--overwrite`` of a
+    ``csv:`` road, ``--damper-curve``, and ``more``, e.g. ``qcar simulate --design FILE`` or
+    a TOML file's ``[damper] curve``): ``--overwrite`` of a
     folder that holds one of them is refused (:func:`optimizer.outputs.output.check_out`)."""
     road = getattr(args, "road", None) or ""
     names = [getattr(args, "config", None), getattr(args, "start", None),
-             road[len("csv:"):] if road.startswith("csv:") else None, *more]
+             road[len("csv:"):] if road.startswith("csv:") else None,
+             getattr(args, "damper_curve", None), *more]
     return tuple(str(n) for n in names if n and os.path.exists(n))

@@ -14,6 +14,8 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 from qcar.models.linear import Simulation, simulate
+from qcar.models.nonlinear import is_nonlinear
+from qcar.models.parameters import NONLINEAR_UNITS
 from qcar.models.road import Road
 from qcar.models.scenario import Scenario
 from qcar.models.vehicle import VehicleModel
@@ -173,7 +175,11 @@ def resolve(spec: ProblemSpec, default_constraints: tuple[str, ...] = DEFAULT_CO
     if spec.scenarios is not None:
         return _with_cases(spec, default_constraints)
     mdl = spec.vehicle()
-    base = mdl.params(spec.parameters)
+    base = mdl.car_params(spec.parameters)
+    if is_nonlinear({k: v for k, v in base.items() if k != "tire_lift_off" or v}):
+        # until the methods handle the nonlinear elements: refused, never solved as a linear car
+        raise UsageError("the optimizer does not take the nonlinear elements yet "
+                         f"({', '.join(k for k in base if k in NONLINEAR_UNITS)}); qcar simulate does")
     scenario = spec.make_scenario()
     road = scenario.make_road()
     terms = parse_objective(spec.objective)

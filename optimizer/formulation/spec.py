@@ -234,8 +234,8 @@ class ProblemSpec:
         if self.__dict__.get("_validated"):
             return self
         model = self.vehicle()
-        params = {k: to_float(v, f"parameter {k}") for k, v in self.parameters.items()}
-        base = model.params(params)  # ParameterError names the parameter
+        params = {k: parameter_value(k, v) for k, v in self.parameters.items()}
+        base = car_parameters(model, params)  # ParameterError names the parameter
         scenario = self.make_scenario()
         parse_objective(self.objective)
         design = self._design(model)
@@ -353,9 +353,9 @@ class ProblemSpec:
                 if k in design:
                     raise UsageError(f"{label}: parameters.{k} is a design variable, shared by every "
                                      "scenario")
-                over[k] = to_float(v, f"{label}: parameters.{k}")
+                over[k] = parameter_value(k, v, f"{label}: parameters.{k}")
             try:
-                model.params({**params, **over})
+                car_parameters(model, {**params, **over})
                 _limits(e.get("limits") or {}, model)
                 sc = {k: e[k] for k in FIELDS if k in e}
                 case_sc = Scenario(**{**scenario.to_dict(), **sc}) if sc else scenario
@@ -414,6 +414,37 @@ def _limits(given: Mapping[str, Any], model: VehicleModel) -> dict[str, float]:
         if val <= 0:
             raise UsageError(f"limit {c} must be > 0, got {val:g}")
         out[c] = val
+    return out
+
+
+#: The one parameter whose value is not a number: the measured damper table (v, F).
+TABLE_PARAMETER = "damper_curve"
+
+
+def parameter_value(name: str, value: Any, what: str | None = None) -> Any:
+    """A vehicle parameter's value from a file or the API: a finite number (:func:`to_float`),
+    or for :data:`TABLE_PARAMETER` the table as given (pairs ``(v, F)`` or the pair
+    ``(velocities, forces)``; its rules are :func:`models.parameters.validate_nonlinear`'s)."""
+    if name == TABLE_PARAMETER:
+        return value
+    return to_float(value, what or f"parameter {name}")
+
+
+def car_parameters(model: VehicleModel, given: Mapping[str, Any]) -> dict[str, Any]:
+    """The validated parameters of a car, ``given`` (overrides, numbers and the damper table)
+    over the model's nominal values: the model's and the nonlinear elements' parameters
+    (:meth:`models.vehicle.VehicleModel.car_params`), with the car's cross-field rule.
+
+    Raises
+    ------
+    models.parameters.ParameterError
+        A value out of range or a rule of the elements (naming the parameter); ``b2`` given
+        with a damper table, which replaces ``b2 v`` (``b2_rebound`` likewise, by the models).
+    """
+    out = model.car_params(given)
+    if TABLE_PARAMETER in out and "b2" in given:
+        raise ParameterError("b2 has no meaning with a damper curve: the measured table replaces b2 v "
+                             "(scale it with curve_compression_scale and curve_rebound_scale)")
     return out
 
 

@@ -10,7 +10,7 @@ import math
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from qcar.models.parameters import UNITS
+from qcar.models.parameters import UNITS, curve_arrays
 
 from ..formulation.objectives import CONSTRAINTS, OBJECTIVES
 from ..solvers.backoff import margins
@@ -67,7 +67,18 @@ def record(model, params, scenario) -> dict:
     from .output import versions
 
     return {"model": model.name, "scenario": scenario.to_dict(),
-            "parameters": {k: float(v) for k, v in params.items()}, "versions": versions()}
+            "parameters": parameter_record(params), "versions": versions()}
+
+
+def parameter_record(params) -> dict[str, Any]:
+    """Vehicle parameters as recorded (SI): numbers, and a damper table as its pairs
+    ``[[v m/s, F N], ...]`` (then without ``b2``, which the table replaces)."""
+    table = params.get("damper_curve")
+    if table is None:
+        return {k: float(v) for k, v in params.items()}
+    out = {k: float(v) for k, v in params.items() if k not in ("damper_curve", "b2")}
+    out["damper_curve"] = [[float(v), float(f)] for v, f in zip(*curve_arrays(table))]
+    return out
 
 
 def simulator_text(dt: float) -> str:

@@ -97,10 +97,16 @@ def _metrics_rows(model, params: list[dict], scenario) -> list[dict[str, Any]]:
     """Flattened metrics of many designs on one scenario, one vectorised call."""
     from qcar.models.metrics import evaluate
 
-    names = list(params[0])
-    arrays = {k: np.array([p[k] for p in params], float) for k in names}
+    names = list(dict.fromkeys(k for p in params for k in p))
+    if len(params) > 1 and any(len(p) != len(names) for p in params):
+        # an element some cases have and others not (a varied gap, its nominal case without):
+        # cars of different equations, one at a time
+        return [row for p in params for row in _metrics_rows(model, [p], scenario)]
+    shared = ("damper_curve", "tire_lift_off")  # the elements a car has: the study's, every case's
+    arrays = {k: (params[0][k] if k in shared else np.array([p[k] for p in params], float)) for k in names}
     m = evaluate(model, arrays, scenario)
-    return _with_warnings(metric_rows(m, model.static_wheel_load(model.params(arrays))), scenario)
+    masses = {k: arrays[k] for k in model.masses}
+    return _with_warnings(metric_rows(m, model.static_wheel_load(masses)), scenario)
 
 
 def _with_warnings(rows: list[dict[str, Any]], scenario) -> list[dict[str, Any]]:

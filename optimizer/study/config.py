@@ -15,14 +15,22 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from qcar.models.parameters import ParameterError
+from qcar.models.parameters import NONLINEAR_UNITS, ParameterError
 from qcar.models.road import RoadError
 from qcar.models.scenario import Scenario, ScenarioError
 from qcar.models.vehicle import DEFAULT_MODEL, MODELS
 
 from ..formulation.errors import INPUT_ERRORS, UsageError
 from ..formulation.errors import suggest as _suggest
-from ..formulation.spec import RECORD_METHODS, SCENARIO_FIELDS, ProblemSpec, describe, read_toml, to_float
+from ..formulation.spec import (
+    RECORD_METHODS,
+    SCENARIO_FIELDS,
+    ProblemSpec,
+    car_parameters,
+    describe,
+    read_toml,
+    to_float,
+)
 from ..formulation.statistic import stationary_road
 from ..pareto.settings import FrontSpec
 
@@ -36,7 +44,7 @@ SCENARIO_UNITS = {"road": "", "speed_kmh": "km/h", "duration_s": "s", "seed": "-
 #: Top-level keys, and the kinds each is valid for (None: every kind).
 TOP_KEYS: dict[str, tuple[str, ...] | None] = {
     "name": None, "kind": None, "model": None, "description": None,
-    "scenario": None, "parameters": None, "batch": None,
+    "scenario": None, "parameters": None, "damper": None, "batch": None,
     "vary": ("variation", "grid", "optimize"),
     "reference": ("variation",),
     "n": ("sample",), "method": ("sample",), "seed": ("sample",), "ranges": ("sample",),
@@ -88,6 +96,8 @@ class Study:
     #: The checked ``[optimize]`` spec over the study's model, parameters and scenario
     #: (defaults not filled in: each case's resolve fills them from its own design).
     spec: ProblemSpec | None = None
+    #: The damper-curve file ``[damper] curve`` names (None without one): an input of the run.
+    curve_file: str | None = None
 
     def resolved(self) -> dict[str, Any]:
         """The study as recorded in ``study.json`` (what a rerun needs)."""
@@ -180,7 +190,11 @@ def load_study(path: str | Path) -> Study:
         raise ctx.fail(f"unknown model '{model_name}'{_suggest(model_name, MODELS)}")
     model = MODELS[model_name]
     batch = ctx.integer(raw.get("batch", DEFAULT_BATCH), "batch", lo=1)
-    known_fields = tuple(model.parameters) + SCENARIO_FIELDS
+    # the model's parameters and the nonlinear elements' numbers (the damper table is [damper]'s)
+    vehicle = tuple(model.parameters) + tuple(n for n in NONLINEAR_UNITS if n != "damper_curve" and
+                                              (model.seat_elements or n != "b1_rebound"))
+    # tire_lift_off says which elements the car has: one value for the study, never varied
+    known_fields = tuple(n for n in vehicle if n != "tire_lift_off") + SCENARIO_FIELDS
 
     # [scenario]
     sc_raw = ctx.table(raw.get("scenario", {}), "[scenario]")
@@ -191,13 +205,26 @@ def load_study(path: str | Path) -> Study:
     # [parameters]
     p_raw = ctx.table(raw.get("parameters", {}), "[parameters]")
     for k in p_raw:
-        if k not in model.parameters:
+        if k not in vehicle:
+            hint = " (a damper table is [damper] curve = \"FILE.csv\")" if k == "damper_curve" else ""
             raise ctx.fail(f"unknown key '{k}' in [parameters]: not a {model_name} vehicle parameter"
-                           f"{_suggest(k, model.parameters)}")
-    overrides = {k: ctx.number(v, f"parameters.{k}") for k, v in p_raw.items()}
+                           f"{hint or _suggest(k, vehicle)}")
+    overrides: dict[str, Any] = {k: ctx.number(v, f"parameters.{k}") for k, v in p_raw.items()}
+    curve_file = None
+    if "damper" in raw:  # the measured table, from its CSV (relative to the study file)
+        from ..formulation.dampercurve import from_table
+
+        table = from_table(raw["damper"], path.parent, str(path))
+        overrides["damper_curve"] = [[v, f] for v, f in zip(*table)]
+        curve_file = str(table.path)
     base_params = _params(ctx, model, overrides, "[parameters]")
 
-    base = {**base_params, **base_scenario}
+    # an element's field absent from [parameters]: its neutral value (b2_rebound = b2, scales 1),
+    # else not fitted (an empty cell)
+    neutral = {"b2_rebound": base_params.get("b2"), "b1_rebound": base_params.get("b1"),
+               "curve_rebound_scale": 1.0, "curve_compression_scale": 1.0}
+    absent = {k: neutral.get(k) for k in known_fields if k in NONLINEAR_UNITS}
+    base = {**absent, **base_params, **base_scenario}
     vary: list[dict[str, Any]] = []
     sample = None
     optimize = None
@@ -233,8 +260,11 @@ def load_study(path: str | Path) -> Study:
 
     cases = []
     checked: set = set()
+    nonlinear = any(k in NONLINEAR_UNITS for k in (*base_params, *fields))
+    # a varied element's neutral value in the cases that do not vary it (b2_rebound = b2, scale 1)
+    filled = {k: base[k] for k in fields if k in NONLINEAR_UNITS and base.get(k) is not None}
     for i, (label, values) in enumerate(designs):
-        params = dict(base_params)
+        params = {**base_params, **filled}
         scenario = dict(base_scenario)
         for k, v in values.items():
             (scenario if k in SCENARIO_FIELDS else params)[k] = v
@@ -247,12 +277,15 @@ def load_study(path: str | Path) -> Study:
                 except UsageError as exc:
                     raise ctx.fail(f"case {i} ({_show(values)}): {exc}") from None
             checked.add(key)
+        if nonlinear:  # the elements' cross-field rules (a gap needs stop_k, ...) on each case's car
+            _params(ctx, model, {k: v for k, v in params.items() if k in overrides or k in values},
+                    f"case {i} ({_show(values)})")
         full = {k: (values[k] if k in values else base[k]) for k in fields}
         cases.append(Case(i, full, params, scenario, label))
     return Study(path=path, name=name, kind=kind, model=model_name, description=description,
                  scenario=base_scenario, parameters=base_params, overrides=overrides, vary=vary,
                  sample=sample, optimize=optimize, batch=batch, reference=reference,
-                 fields=fields, cases=cases, pareto=pareto, spec=spec)
+                 fields=fields, cases=cases, pareto=pareto, spec=spec, curve_file=curve_file)
 
 
 def _show(values: dict) -> str:
@@ -268,12 +301,15 @@ def _scenario(ctx: _Ctx, fields: dict, where: str) -> Scenario:
     return sc
 
 
-def _params(ctx: _Ctx, model, values: dict, where: str) -> dict[str, float]:
+def _params(ctx: _Ctx, model, values: dict, where: str) -> dict[str, Any]:
+    """The car's parameters (numbers; a damper table as its pairs [v, F]), checked by the one
+    rule of a car (:func:`optimizer.formulation.spec.car_parameters`)."""
     try:
-        p = model.params(values)
+        p = car_parameters(model, values)
     except ParameterError as exc:
         raise ctx.fail(f"{where}: {exc}") from None
-    return {k: float(v) for k, v in p.items()}
+    return {k: ([[float(v), float(f)] for v, f in zip(*val)] if k == "damper_curve" else float(val))
+            for k, val in p.items()}
 
 
 def _check_field(ctx: _Ctx, name: Any, known: tuple, model, where: str) -> str:
@@ -286,8 +322,8 @@ def _check_field(ctx: _Ctx, name: Any, known: tuple, model, where: str) -> str:
 
 def _check_values(ctx: _Ctx, model, name: str, values: list, where: str) -> None:
     """Validate the range of every value of a parameter or scenario field."""
-    if name in SCENARIO_FIELDS:
-        return  # each case's scenario is built (and its road parsed) while expanding
+    if name in SCENARIO_FIELDS or name in NONLINEAR_UNITS:
+        return  # each case's scenario, or car with nonlinear elements, is checked while expanding
     for v in values:
         _params(ctx, model, {name: v}, where)
 

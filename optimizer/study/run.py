@@ -97,6 +97,10 @@ def check_folder(study: Study, out: Path, resume: bool, overwrite: bool) -> None
         if Path(os.path.realpath(out)) in src.parents:  # replaced whole: the study file would go too
             raise UsageError(f"--overwrite: {out} holds the study file {src}, which replacing the "
                              "folder would delete; use another --out")
+        curve = Path(os.path.realpath(study.curve_file)) if study.curve_file else None
+        if curve is not None and Path(os.path.realpath(out)) in curve.parents:
+            raise UsageError(f"--overwrite: {out} holds the damper curve {curve}, which replacing the "
+                             "folder would delete; use another --out")
         return
     old = _old_record(out)
     if old is None:
