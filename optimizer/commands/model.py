@@ -69,8 +69,16 @@ def run(args: argparse.Namespace) -> int:
                   else "fixed")
         print(f"  {n:<5s} {UNITS[n]:<6s} {nom:>10g} {params[n]:>12.6g} {bounds:>20s}  {DESCRIPTIONS[n]}")
     print(f"  static wheel load {float(model.static_wheel_load(params)):.6g} N")
-    print("nonlinear elements (absent: not fitted; --set NAME=VALUE, [parameters], --damper-curve FILE):")
-    print(f"  {'name':<23s} {'unit':<7s} {'value':>12s}  meaning")
+    if nonlinear:
+        print("modes of the car linearised about its static state with the compression rates "
+              "(b1, b2 as in compression; stops and lift-off idle):")
+        print("  (|lambda|/2pi, damped Im(lambda)/2pi, damping ratio)")
+    else:
+        print("modes (|lambda|/2pi, damped Im(lambda)/2pi, damping ratio):")
+    for i, (fn, fd, zeta) in enumerate(found, 1):
+        zeta = 0.0 if abs(zeta) < 5e-5 else zeta  # an undamped mode: 0, never -0.0000
+        print(f"  {i}: {fn:8.4f} Hz  {fd:8.4f} Hz  zeta {zeta:.4f}")
+    print("nonlinear elements (- not fitted; --set NAME=VALUE, [parameters], --damper-curve FILE):")
     for n, unit in NONLINEAR_UNITS.items():
         if n == "b1_rebound" and not model.seat_elements:
             continue
@@ -83,13 +91,4 @@ def run(args: argparse.Namespace) -> int:
         print(f"  damper curve: {float(table[0][0]):g} to {float(table[0][-1]):g} m/s, "
               f"{float(table[1][0]):g} to {float(table[1][-1]):g} N; compression slope at 0 m/s "
               f"{linear['b2']:.6g} N s/m (with curve_compression_scale)")
-    if nonlinear:
-        print("modes of the car linearised about its static state with the compression rates "
-              "(b1, b2 as in compression; stops and lift-off idle):")
-        print("  (|lambda|/2pi, damped Im(lambda)/2pi, damping ratio)")
-    else:
-        print("modes (|lambda|/2pi, damped Im(lambda)/2pi, damping ratio):")
-    for i, (fn, fd, zeta) in enumerate(found, 1):
-        zeta = 0.0 if abs(zeta) < 5e-5 else zeta  # an undamped mode: 0, never -0.0000
-        print(f"  {i}: {fn:8.4f} Hz  {fd:8.4f} Hz  zeta {zeta:.4f}")
     return 0
