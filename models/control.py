@@ -33,7 +33,7 @@ LAWS: dict[str, dict[str, float | None]] = {
     "skyhook": {"c_sky": 2500.0, "c_min": 300.0, "c_max": 4000.0},
     "groundhook": {"c_ground": 2500.0, "c_min": 300.0, "c_max": 4000.0},
     "hybrid": {"c_sky": 2500.0, "c_ground": 1000.0, "c_min": 300.0, "c_max": 4000.0},
-    "lqr": {"w_susp": 1.0e4, "w_tire": 10.0, "w_force": 1.0e-6, "force_max": None},
+    "lqr": {"w_susp": 1.0e3, "w_tire": 1.0, "w_force": 1.0e-6, "force_max": None},
     "active-bound": {"force_max": 1000.0, "rate_max": None},
     "semi-active-bound": {"c_min": 300.0, "c_max": 4000.0},
 }
@@ -233,4 +233,40 @@ def check_simulable(spec: ControlSpec) -> ControlSpec:
 
 
 #: The laws the simulator runs.
-SIMULATED = ("passive",)
+SIMULATED = ("passive", *SEMI_ACTIVE, *ACTIVE)
+
+
+def element_parameters(spec: ControlSpec, given: dict, nonlinear: dict) -> dict:
+    """The semi-active damper's parameters for the vehicle model: the law's gains
+    (:meth:`ControlSpec.vehicle_parameters`) updated by ``given`` (design values, floats or one
+    per design), checked against each other and against the car's ``nonlinear`` elements.
+
+    Raises
+    ------
+    models.parameters.ParameterError
+        A gain given without a semi-active law, a negative or non-finite gain, ``c_min > c_max``,
+        or a semi-active law with ``b2_rebound`` or ``damper_curve`` (the controlled damper
+        replaces the damper).
+    """
+    import numpy as np
+
+    from .parameters import ParameterError, _finite
+
+    if not spec.semi_active:
+        if given:
+            raise ParameterError(f"parameter {next(iter(given))} is a semi-active law's gain: it needs "
+                                 "--control skyhook, groundhook or hybrid")
+        return {}
+    clash = [k for k in ("b2_rebound", "damper_curve") if k in nonlinear]
+    if clash:
+        raise ParameterError(f"{clash[0]} has no meaning with --control {spec.law}: the controlled damper "
+                             "replaces the suspension damper")
+    out = spec.vehicle_parameters()
+    for k, v in given.items():
+        arr = _finite(k, v)
+        if np.any(arr < 0):
+            raise ParameterError(f"parameter {k} must be >= 0 N s/m, got {float(arr.min()):g}")
+        out[k] = float(arr) if arr.ndim == 0 else arr.reshape(-1)
+    if np.any(np.asarray(out["c_min"]) > np.asarray(out["c_max"])):
+        raise ParameterError("c_min must be <= c_max (N s/m)")
+    return out

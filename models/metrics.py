@@ -192,12 +192,66 @@ def metrics_document(sim: Simulation, index: int = 0) -> dict:
                  ("defl_max", "defl_rms", "load_max", "load_rms", "load_ratio_max", "lift_off_ratio")},
     }
     doc["tire"]["static_load"] = float(sim.static_load[index])
+    control = getattr(sim, "control", None)
+    if control is not None and not control.passive:  # the law's own section; no passive statistic
+        doc["control"] = control_document(sim, index)
+        return doc
     if any(k in NONLINEAR_UNITS for k in sim.params):
         return doc  # no stationary (Gaussian, linear) response of a nonlinear car
     params = {k: float(np.broadcast_to(v, (sim.n_designs,))[index]) for k, v in sim.params.items()}
     st = stationary_metrics(sim.model, params, sim.scenario)
     if st:
         doc["stationary"] = {k.removeprefix("stationary_"): _f(v[0]) for k, v in st.items()}
+    return doc
+
+
+#: Relative tolerance at which a force counts as at its limit (``saturation_fraction``).
+SATURATION_RTOL = 1e-9
+
+
+def control_document(sim: Simulation, index: int = 0) -> dict:
+    """The ``control`` section of ``metrics.json`` for design ``index`` of a controlled car.
+
+    ``force`` is the actuator force d (N) of an active law, or the controlled damper's force
+    ``c v`` of a semi-active one; ``P = -force v`` (W) is the power delivered to the car (``v =
+    v2 - v3``); ``power_mean`` its mean, ``energy_supplied_J`` the integral of ``max(P, 0)``,
+    ``energy_net_J`` of ``P`` over ``0 <= t <= T`` (trapezoidal rule on the samples).
+    ``saturation_fraction``: the fraction of samples at the force limit (``lqr`` with
+    ``force_max``; 0 without) or with the damping at ``c_min`` or ``c_max`` (semi-active: the
+    desired force is out of reach). An ``lqr`` law adds ``gain`` (N per unit of each named
+    state) and ``stationary``, its closed loop's r.m.s. values on an ISO 8608 road from the
+    Lyapunov equation (``unsaturated``: true when ``force_max`` is set, which they ignore).
+    """
+    control = sim.control
+    s = {k: v[index] for k, v in sim.signals.items()}
+    v = s["body_vel"] - s["wheel_vel"]
+    force = s["actuator_force"] if control.active else s["damper_force"]
+    power = -force * v
+    t = sim.t
+    dt = sim.scenario.dt
+    if control.active:
+        fmax = control.get("force_max")
+        sat = 0.0 if fmax is None else float(np.mean(np.abs(force) >= fmax * (1 - SATURATION_RTOL)))
+    else:
+        lo, hi = control.get("c_min"), control.get("c_max")
+        c = s["damper_c"]
+        sat = float(np.mean((c <= lo * (1 + SATURATION_RTOL)) | (c >= hi * (1 - SATURATION_RTOL))))
+    doc: dict[str, Any] = {
+        "spec": str(control), "law": control.law, "parameters": control.parameters,
+        "force_rms": _f(comfort.rms(force, dt)), "force_peak": _f(np.abs(force).max()),
+        "power_mean": _f(np.trapezoid(power, t) / (t[-1] - t[0]) if t.size > 1 else power.mean()),
+        "energy_supplied_J": _f(np.trapezoid(np.maximum(power, 0.0), t)),
+        "energy_net_J": _f(np.trapezoid(power, t)),
+        "saturation_fraction": sat,
+    }
+    if control.active and sim.lqr:
+        design = sim.lqr[index]
+        doc["gain"] = {n: float(g) for n, g in zip(design.state_names, design.gain)}
+        road = sim.scenario.make_road()
+        if isinstance(road, ISO8608Road):
+            st = design.stationary(road.road_class, sim.scenario.speed)
+            doc["stationary"] = {**{k: _f(x) for k, x in st.items()},
+                                 "unsaturated": control.get("force_max") is not None}
     return doc
 
 

@@ -41,6 +41,7 @@ from typing import Any
 
 import numpy as np
 
+from . import control as control_laws
 from . import weighting
 from .linear import Simulation
 from .linear import simulate as _linear_simulate
@@ -75,20 +76,27 @@ class NonlinearSimulation(Simulation):
     """
 
     counts: dict = field(default_factory=dict)
+    control: control_laws.ControlSpec = control_laws.PASSIVE
+    lqr: list = field(default_factory=list)  # each design's models.lqr.LQRDesign (lqr laws)
 
 
-def split_params(model: VehicleModel, params: Mapping[str, Any] | None) -> tuple[dict, dict]:
+def split_params(model: VehicleModel, params: Mapping[str, Any] | None,
+                 control: control_laws.ControlSpec | None = None) -> tuple[dict, dict]:
     """``(linear, nonlinear)``: the model's parameters validated (nominal values filled in) and
-    the nonlinear elements' parameters validated (only those given).
+    the nonlinear elements' parameters validated (only those given), with a semi-active
+    ``control``'s gains (:func:`models.control.element_parameters`; ``params`` may override them).
 
     Raises
     ------
     models.parameters.ParameterError
         On an unknown name or a bad value, naming the parameter.
     """
+    params = dict(params or {})
+    gains = {k: params.pop(k) for k in list(params) if k in control_laws.SEMI_ACTIVE_PARAMETERS}
     p = model.car_params(params)
-    return ({k: v for k, v in p.items() if k not in NONLINEAR_UNITS},
-            {k: v for k, v in p.items() if k in NONLINEAR_UNITS})
+    nl = {k: v for k, v in p.items() if k in NONLINEAR_UNITS}
+    nl.update(control_laws.element_parameters(control or control_laws.PASSIVE, gains, nl))
+    return {k: v for k, v in p.items() if k not in NONLINEAR_UNITS}, nl
 
 
 def is_nonlinear(params: Mapping[str, Any] | None) -> bool:
@@ -114,26 +122,39 @@ def compression_rates(model: VehicleModel, params: Mapping[str, Any]) -> dict[st
 
 def simulate(model: VehicleModel, params: Mapping[str, Any] | None = None,
              scenario: Scenario | None = None, outputs: tuple[str, ...] = OUTPUTS,
-             road_samples: np.ndarray | None = None) -> Simulation:
-    """Simulate one or many designs, linear or not.
+             road_samples: np.ndarray | None = None,
+             control: control_laws.ControlSpec | str | None = None) -> Simulation:
+    """Simulate one or many designs, linear or not, passive or controlled.
 
     Same arguments as :func:`models.linear.simulate`; ``params`` may also hold the nonlinear
-    elements' parameters (:data:`NONLINEAR_PARAMETERS`). A linear car (none of them) is
-    :func:`models.linear.simulate` itself. A nonlinear car returns a
-    :class:`NonlinearSimulation` whose signals add :data:`models.vehicle.NONLINEAR_OUTPUTS`
-    (and :data:`models.vehicle.ARM_OUTPUTS` with ``arm_length``) to ``outputs``.
+    elements' parameters (:data:`NONLINEAR_PARAMETERS`) and a semi-active law's gains
+    (``c_sky``, ``c_ground``, ``c_min``, ``c_max``, one value per design), ``control`` a control
+    law (:mod:`models.control`; default passive). A passive linear car is
+    :func:`models.linear.simulate` itself. Any other returns a :class:`NonlinearSimulation` whose
+    signals add :data:`models.vehicle.NONLINEAR_OUTPUTS` (and :data:`models.vehicle.ARM_OUTPUTS`
+    with ``arm_length``; ``damper_c``, the damping ``c(t)`` (N s/m), with a semi-active law) to
+    ``outputs``.
     """
-    if not is_nonlinear(params):
+    control = control_laws.check_simulable(control_laws.parse(control or "passive"))
+    if control.passive and not is_nonlinear(params):
         return _linear_simulate(model, params, scenario, outputs, road_samples)
-    lin, nl = split_params(model, params)
+    lin, nl = split_params(model, params, control)
+    designs: list = []
+    if control.active:
+        from .lqr import gain_parameters
+
+        gains, designs = gain_parameters(model, lin, control)
+        nl.update(gains)
     if nl.get("tire_lift_off") == 0.0:
         del nl["tire_lift_off"]  # the default: no element
-    if not nl:
+    if not nl and control.passive:
         return _linear_simulate(model, lin, scenario, outputs, road_samples)
     scenario = scenario or Scenario()
     u = scenario.road_samples() if road_samples is None else np.asarray(road_samples, float)
     z0, v0 = scenario.start_road()
-    return _simulate(model, {**lin, **nl}, scenario, u, z0, v0, outputs)
+    sim = _simulate(model, {**lin, **nl}, scenario, u, z0, v0, outputs)
+    sim.control, sim.lqr = control, designs
+    return sim
 
 
 class _Regions:
@@ -141,10 +162,10 @@ class _Regions:
 
     def __init__(self, model: VehicleModel, p: dict, nd: int, names: tuple[str, ...], h: float):
         self.model, self.names, self.h, self.nd = model, names, h, nd
-        self.n2 = model.nstates
-        self.m = self.n2 + 3
         # one parameter set per design (scalars), for the per-design region matrices
         self.per = [{k: (v if _shared(k, v) else v[i]) for k, v in p.items()} for i in range(nd)]
+        self.n2 = model.state_count(self.per[0])  # with an actuator's filter states
+        self.m = self.n2 + 3
         self.W = np.stack([self._switch_matrix(self.per[i]) for i in range(nd)])  # (N, ns, m)
         self.cache: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
 
@@ -390,9 +411,9 @@ def _simulate(model: VehicleModel, p: dict, scenario: Scenario, u: np.ndarray, z
     nd = max([np.size(v) for k, v in p.items() if not _shared(k, v)] + [1])
     p = {k: (v if _shared(k, v) else np.broadcast_to(np.asarray(v, float), (nd,)).copy())
          for k, v in p.items()}
-    n, n2 = model.ndof, model.nstates
-    probe = model.switch_values({k: (v if _shared(k, v) else v[0]) for k, v in p.items()},
-                                [0.0] * n2, 0.0, 0.0)
+    p0 = {k: (v if _shared(k, v) else v[0]) for k, v in p.items()}
+    n, n2 = model.ndof, model.state_count(p0)
+    probe = model.switch_values(p0, [0.0] * n2, 0.0, 0.0)
     names = tuple(probe)
     ns = len(names)
     regions = _Regions(model, p, nd, names, h)
@@ -407,8 +428,8 @@ def _simulate(model: VehicleModel, p: dict, scenario: Scenario, u: np.ndarray, z
     road[:, 0] = u[:road.shape[0]]
     road[:, 1] = np.diff(u) / h if nt > 1 else 0.0
     zin = np.zeros((nd, n2 + 3))
-    zin[:, :n] = z0  # every mass at the road height, moving with the road
-    zin[:, n:n2] = v0
+    zin[:, :n] = z0  # every mass at the road height, moving with the road (a filter at rest)
+    zin[:, n:2 * n] = v0
     zin[:, n2 + 2] = 1.0
     hist = np.empty((nt, nd, n2))
     hist[0] = zin[:, :n2]
@@ -542,7 +563,7 @@ def _flagged(g: np.ndarray, d: np.ndarray, sgn: np.ndarray, ns: int) -> np.ndarr
 def _finish(model, p, scenario, u, hist, regions, names, stepper, outputs) -> NonlinearSimulation:
     h, lead = scenario.dt, scenario.lead_steps
     nd = hist.shape[1]
-    n2 = model.nstates
+    n2 = hist.shape[2]
     nt = u.size
     x = np.ascontiguousarray(hist.transpose(1, 2, 0))  # (N, n2, T)
     vr = np.gradient(u, h)  # as the linear stepper's road-velocity feedthrough
@@ -557,8 +578,16 @@ def _finish(model, p, scenario, u, hist, regions, names, stepper, outputs) -> No
         a = np.asarray(a, float)
         return a if a.shape == (nd, nt) else np.broadcast_to(a, (nd, nt)).copy()
 
-    want = tuple(dict.fromkeys(outputs + NONLINEAR_OUTPUTS))
+    want = tuple(dict.fromkeys(outputs + NONLINEAR_OUTPUTS + (("actuator_force",) if "actuator_force"
+                                                               in sig_all else ())))
     sig = {name: full(sig_all[name])[:, lead:] for name in want}
+    if "c_min" in p:  # the semi-active damping c = F / v (c_min where v = 0: no force either way)
+        rate = sig["body_vel"] - sig["wheel_vel"] if "body_vel" in sig else (
+            full(sig_all["body_vel"])[:, lead:] - full(sig_all["wheel_vel"])[:, lead:])
+        lo, hi = (np.broadcast_to(np.asarray(p[k], float), (nd,))[:, None] for k in ("c_min", "c_max"))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            c = np.where(rate != 0, sig["damper_force"] / np.where(rate != 0, rate, 1.0), lo)
+        sig["damper_c"] = np.clip(c, lo, hi)
     if "arm_length" in p:
         d = sig_all["susp_defl"]
         length = p["arm_length"] if np.ndim(p["arm_length"]) == 0 else p["arm_length"][:, None]

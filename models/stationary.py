@@ -53,7 +53,20 @@ def augmented(model: VehicleModel, params: Mapping[str, Any]):
     (N, ny) with outputs ``names``; ``D`` is the direct feed from road
     velocity.
     """
-    ss = model.matrices(params, _OUT)
+    return _augmented(model, params, False)[:5]
+
+
+def actuated(model: VehicleModel, params: Mapping[str, Any]):
+    """:func:`augmented` with an actuator force d (N) between body and wheel as a second input:
+    ``(A, B, C, D, names, Bd, Dd)``, ``Bd`` (N, n) its column of the state equation (the Wk
+    filter's rows included: the occupant's acceleration may feel d directly) and ``Dd`` (N, ny) its
+    direct feed into the outputs. The state is the vehicle's road-relative positions, its
+    velocities and the 8 Wk filter states (:data:`models.vehicle.ACTUATOR_GAIN` reads it so)."""
+    return _augmented(model, params, True)
+
+
+def _augmented(model: VehicleModel, params: Mapping[str, Any], force: bool):
+    ss = model.matrices(params, _OUT, force=force)
     nd, n, _ = ss.A.shape
     e = np.zeros(n)
     e[:model.ndof] = 1.0  # rigid lift of every mass with the road
@@ -64,17 +77,24 @@ def augmented(model: VehicleModel, params: Mapping[str, Any]):
     big = n + nf
     a = np.zeros((nd, big, big))
     b = np.zeros((nd, big))
+    bd = np.zeros((nd, big))
     a[:, :n, :n] = ss.A
     b[:, :n] = bw
+    if force:
+        bd[:, :n] = ss.B2
     names = list(_OUT)
     c_rows = [ss.C[:, i] for i in range(len(_OUT))]
     d_rows = [dw[:, i] for i in range(len(_OUT))]
+    dd_rows = [ss.D2[:, i] for i in range(len(_OUT))] if force else []
     for k, sig in enumerate(("seat_acc",)):
         i = _OUT.index(sig)
         sl = slice(n + k * nf, n + (k + 1) * nf)
         a[:, sl, :n] = bf[None, :, None] * ss.C[:, i][:, None, :]
         a[:, sl, sl] = af
         b[:, sl] = bf[None, :] * dw[:, i][:, None]
+        if force:
+            bd[:, sl] = bf[None, :] * ss.D2[:, i][:, None]
+            dd_rows.append(df * ss.D2[:, i])
         cw = np.zeros((nd, big))
         cw[:, :n] = df * ss.C[:, i]
         cw[:, sl] = cf
@@ -84,7 +104,8 @@ def augmented(model: VehicleModel, params: Mapping[str, Any]):
     c_full = np.zeros((nd, len(names), big))
     for i, row in enumerate(c_rows):
         c_full[:, i, :row.shape[-1]] = row
-    return a, b, c_full, np.stack(d_rows, -1), tuple(names)
+    out = (a, b, c_full, np.stack(d_rows, -1), tuple(names))
+    return (*out, bd, np.stack(dd_rows, -1)) if force else out
 
 
 def _output_variances(a: np.ndarray, b: np.ndarray, c: np.ndarray, q: float) -> np.ndarray:

@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from . import weighting
 from .parameters import G0, NONLINEAR_UNITS, UNITS, validate, validate_nonlinear
 
 Params = Mapping[str, Any]
@@ -77,19 +78,33 @@ def _curve(p: Params):
     return vs, fs, slopes
 
 
-def element_switches(p: Params, seat_rate, d, rate, tire_defl, tire_rate, load) -> dict:
+def _desired(p: Params, body_vel, wheel_vel):
+    """The semi-active damper's desired force ``c_sky v2 - c_ground v3`` (N)."""
+    return p["c_sky"] * body_vel - p["c_ground"] * wheel_vel
+
+
+def element_switches(p: Params, seat_rate, d, rate, tire_defl, tire_rate, load,
+                     body_vel=None, wheel_vel=None) -> dict:
     """Value of every switch the parameters ``p`` set: the element changes law where it crosses 0.
 
     ``seat_rate`` is the seat deflection velocity ``x1' - x2'`` (None for a car without a
     seat), ``d``/``rate`` the suspension deflection and its velocity, ``tire_defl``/``tire_rate``
-    ``x3 - xr`` and ``x3' - xr'``, ``load`` the static wheel load W (N).
+    ``x3 - xr`` and ``x3' - xr'``, ``load`` the static wheel load W (N), ``body_vel``/``wheel_vel``
+    ``v2`` and ``v3`` (the semi-active damper's desired force needs them).
+
+    The semi-active damper (``c_min`` in ``p``, see :mod:`models.control`) switches where the
+    rate ``v`` changes sign and where its desired force ``F*`` crosses ``c_min v`` or ``c_max v``.
     """
     s = {}
     if seat_rate is not None and "b1_rebound" in p:
         s["seat_rebound"] = seat_rate
     curve = _curve(p)
-    if "b2_rebound" in p or curve is not None:
+    if "b2_rebound" in p or curve is not None or "c_min" in p:
         s["rebound"] = rate
+    if "c_min" in p:
+        want = _desired(p, body_vel, wheel_vel)
+        s["semi_low"] = want - p["c_min"] * rate
+        s["semi_high"] = want - p["c_max"] * rate
     if curve is not None:
         for j in range(1, len(curve[0]) - 1):
             s[f"curve_{j}"] = rate - curve[0][j]
@@ -110,7 +125,7 @@ def seat_force(p: Params, s, rate, on):
     return f
 
 
-def element_forces(p: Params, d, rate, tire_defl, tire_rate, load, on) -> dict:
+def element_forces(p: Params, d, rate, tire_defl, tire_rate, load, on, body_vel=None, wheel_vel=None) -> dict:
     """Forces of the suspension and the tyre, with the nonlinear elements ``p`` sets.
 
     Returns ``spring`` ``k2 d``; ``damper``: ``b2 v`` in compression and ``b2_rebound v`` in
@@ -120,10 +135,21 @@ def element_forces(p: Params, d, rate, tire_defl, tire_rate, load, on) -> dict:
     stop_gap_compression)`` beyond the compression gap; ``susp`` their sum; ``tire``:
     ``kt (x3 - xr) + bt (x3' - xr')``, capped at W with ``tire_lift_off``; ``contact`` 1 on the
     road, 0 airborne.
+
+    With a semi-active damper (``c_min`` in ``p``) ``damper`` is the median of the desired force
+    ``F* = c_sky v2 - c_ground v3``, ``c_min v`` and ``c_max v``: the nearest force ``c v`` with
+    ``c`` in ``[c_min, c_max]`` (it replaces ``b2 v``; continuous in the state).
     """
     spring = p["k2"] * d
     curve = _curve(p)
-    if curve is None:
+    if "c_min" in p:
+        want = _desired(p, body_vel, wheel_vel)
+        lo, hi, pos = on["semi_low"], on["semi_high"], on["rebound"]
+        soft, hard = p["c_min"] * rate, p["c_max"] * rate  # hard > soft in extension (v > 0)
+        damper = (want * (lo + hi - 2.0 * lo * hi)  # between the two: the desired force
+                  + lo * hi * (pos * hard + (1.0 - pos) * soft)  # above both: the larger
+                  + (1.0 - lo) * (1.0 - hi) * (pos * soft + (1.0 - pos) * hard))  # below both
+    elif curve is None:
         damper = p["b2"] * rate
         if "b2_rebound" in p:
             damper = damper + (p["b2_rebound"] - p["b2"]) * rate * on["rebound"]
@@ -158,6 +184,59 @@ def arm_kinematics(length, d, rate, acc) -> dict:
             "arm_acc": acc / root + rate ** 2 * d / (c2 * root)}
 
 
+# ---- a state-feedback actuator (models/lqr.py designs its gain) ----------------------------
+#
+# The gain is the parameters ``lqr_k0``, ``lqr_k1``, ... (one value per design each), on the
+# state ``z = [positions - xr, velocities, Wk filter states]`` (the LQR's road-relative state);
+# ``force_max`` saturates the force. Written once, as the other elements: the saturation is two
+# switches, so the exact stepper steps a saturated controller exactly too.
+
+#: Prefix of the feedback gain's parameters (``lqr_k0`` ... one per state of :func:`feedback_state`).
+ACTUATOR_GAIN = "lqr_k"
+
+
+def feedback_state(q, v, xf, xr) -> list:
+    """The state the gain multiplies: positions relative to the road, velocities, filter states."""
+    return [qi - xr for qi in q] + list(v) + list(xf)
+
+
+def _unsaturated(p: Params, q, v, xf, xr):
+    z = feedback_state(q, v, xf, xr)
+    u = 0.0 * z[0]
+    for j, zj in enumerate(z):
+        u = u - p[f"{ACTUATOR_GAIN}{j}"] * zj
+    return u
+
+
+def actuator_switches(p: Params, q, v, xf, xr) -> dict:
+    """The saturation's switches (``force_max`` in ``p``): ``u - force_max`` and ``-u - force_max``."""
+    if "force_max" not in p:
+        return {}
+    u = _unsaturated(p, q, v, xf, xr)
+    return {"force_high": u - p["force_max"], "force_low": -u - p["force_max"]}
+
+
+def actuator_force(p: Params, q, v, xf, xr, on=None):
+    """The actuator force ``d = -K z`` (N), held within ``+-force_max`` when ``p`` sets it."""
+    u = _unsaturated(p, q, v, xf, xr)
+    if "force_max" not in p:
+        return u
+    return u - (u - p["force_max"]) * on["force_high"] - (u + p["force_max"]) * on["force_low"]
+
+
+def _filter_rates(xf, acc) -> list:
+    """Derivatives of the Wk filter's states (models.weighting.statespace) driven by ``acc``."""
+    af, bf, _, _ = weighting.statespace("wk")
+    out = []
+    for i in range(af.shape[0]):
+        r = bf[i] * acc
+        for j in range(af.shape[1]):
+            if af[i, j] != 0.0:
+                r = r + af[i, j] * xf[j]
+        out.append(r)
+    return out
+
+
 def _nonlinear_outputs(forces: dict) -> dict:
     return {"damper_force": forces["damper"], "spring_force": forces["spring"],
             "stop_force": forces["stop"], "tire_contact": forces["contact"]}
@@ -168,19 +247,24 @@ def _seat3_load(p: Params):
 
 
 def _seat3_switches(p: Params, q, v, xr, vr) -> dict:
-    return element_switches(p, v[0] - v[1], q[1] - q[2], v[1] - v[2], q[2] - xr, v[2] - vr, _seat3_load(p))
+    return element_switches(p, v[0] - v[1], q[1] - q[2], v[1] - v[2], q[2] - xr, v[2] - vr, _seat3_load(p),
+                            v[1], v[2])
 
 
-def _seat3_accelerations(p: Params, q, v, xr, vr, on=None):
+def _seat3_accelerations(p: Params, q, v, xr, vr, on=None, force=None):
     x1, x2, x3 = q
     v1, v2, v3 = v
     if on is not None:  # the nonlinear elements' region ``on`` (see element_forces)
         f_seat = seat_force(p, x1 - x2, v1 - v2, on)
-        f = element_forces(p, x2 - x3, v2 - v3, x3 - xr, v3 - vr, _seat3_load(p), on)
+        f = element_forces(p, x2 - x3, v2 - v3, x3 - xr, v3 - vr, _seat3_load(p), on, v2, v3)
         f_susp, f_tire = f["susp"], f["tire"]
+        if force is not None:  # the actuator acts as f_susp does
+            f_susp = f_susp + force
         return [-f_seat / p["mp"], (f_seat - f_susp) / p["ms"], (f_susp - f_tire) / p["mu"]]
     f_seat = p["k1"] * (x1 - x2) + p["b1"] * (v1 - v2)
     f_susp = p["k2"] * (x2 - x3) + p["b2"] * (v2 - v3)
+    if force is not None:
+        f_susp = f_susp + force
     # The physical sign (paper's eq. 3 has -kt): the tyre pulls the wheel to the road.
     f_tire = p["kt"] * (x3 - xr) + p["bt"] * (v3 - vr)
     return [-f_seat / p["mp"], (f_seat - f_susp) / p["ms"], (f_susp - f_tire) / p["mu"]]
@@ -195,7 +279,7 @@ def _seat3_outputs(p: Params, q, v, a, xr, vr, on=None) -> dict:
         "tire_force": p["kt"] * (q[2] - xr) + p["bt"] * (v[2] - vr),
     }
     if on is not None:
-        f = element_forces(p, q[1] - q[2], v[1] - v[2], q[2] - xr, v[2] - vr, _seat3_load(p), on)
+        f = element_forces(p, q[1] - q[2], v[1] - v[2], q[2] - xr, v[2] - vr, _seat3_load(p), on, v[1], v[2])
         out["tire_force"] = f["tire"]
         out.update(_nonlinear_outputs(f))
     return out
@@ -206,16 +290,19 @@ def _qc2_load(p: Params):
 
 
 def _qc2_switches(p: Params, q, v, xr, vr) -> dict:
-    return element_switches(p, None, q[0] - q[1], v[0] - v[1], q[1] - xr, v[1] - vr, _qc2_load(p))
+    return element_switches(p, None, q[0] - q[1], v[0] - v[1], q[1] - xr, v[1] - vr, _qc2_load(p), v[0], v[1])
 
 
-def _qc2_accelerations(p: Params, q, v, xr, vr, on=None):
+def _qc2_accelerations(p: Params, q, v, xr, vr, on=None, force=None):
     x2, x3 = q
     v2, v3 = v
     if on is not None:
-        f = element_forces(p, x2 - x3, v2 - v3, x3 - xr, v3 - vr, _qc2_load(p), on)
-        return [-f["susp"] / p["ms"], (f["susp"] - f["tire"]) / p["mu"]]
+        f = element_forces(p, x2 - x3, v2 - v3, x3 - xr, v3 - vr, _qc2_load(p), on, v2, v3)
+        f_susp = f["susp"] if force is None else f["susp"] + force
+        return [-f_susp / p["ms"], (f_susp - f["tire"]) / p["mu"]]
     f_susp = p["k2"] * (x2 - x3) + p["b2"] * (v2 - v3)
+    if force is not None:
+        f_susp = f_susp + force
     f_tire = p["kt"] * (x3 - xr) + p["bt"] * (v3 - vr)
     return [-f_susp / p["ms"], (f_susp - f_tire) / p["mu"]]
 
@@ -230,7 +317,7 @@ def _qc2_outputs(p: Params, q, v, a, xr, vr, on=None) -> dict:
         "tire_force": p["kt"] * (q[1] - xr) + p["bt"] * (v[1] - vr),
     }
     if on is not None:
-        f = element_forces(p, q[0] - q[1], v[0] - v[1], q[1] - xr, v[1] - vr, _qc2_load(p), on)
+        f = element_forces(p, q[0] - q[1], v[0] - v[1], q[1] - xr, v[1] - vr, _qc2_load(p), on, v[0], v[1])
         out["tire_force"] = f["tire"]
         out.update(_nonlinear_outputs(f))
     return out
@@ -251,6 +338,8 @@ class StateSpace:
     D0: np.ndarray
     D1: np.ndarray
     outputs: tuple[str, ...]
+    B2: np.ndarray | None = None  # the actuator force's column (N) when asked for (``force=True``)
+    D2: np.ndarray | None = None
 
     def row(self, name: str) -> int:
         """Index of output ``name`` in ``C``."""
@@ -356,39 +445,65 @@ class VehicleModel:
         """Static tyre load (N): total mass times g."""
         return self.total_mass(p) * G0
 
-    def rhs(self, p: Params, x, xr, vr, on=None) -> list:
+    def state_count(self, p: Params) -> int:
+        """States of the car with ``p``: :attr:`nstates`, plus the Wk filter's 8 with a
+        state-feedback actuator (:func:`actuator_force`), whose gain reads them."""
+        return self.nstates + (weighting.statespace("wk")[0].shape[0] if ACTUATOR_GAIN + "0" in p else 0)
+
+    def _split(self, x) -> tuple[list, list, list]:
+        n = self.ndof
+        return list(x[:n]), list(x[n:2 * n]), list(x[2 * n:])
+
+    def rhs(self, p: Params, x, xr, vr, on=None, force=None) -> list:
         """State derivative ``[velocities, accelerations]`` for any numeric type.
 
         ``x`` is a sequence of states; works with CasADi symbols. ``on`` (nonlinear cars only)
         maps each switch of :meth:`switch_values` to its indicator (see :func:`element_forces`).
+        ``force`` is an actuator force d (N) between body and wheel, as an input; a car whose
+        ``p`` holds a feedback gain (:func:`actuator_force`) computes its own from the state,
+        whose last 8 entries are then its Wk filter's (their derivatives follow).
         """
-        n = self.ndof
-        q, v = list(x[:n]), list(x[n:])
-        if on is None:
-            return v + list(self.accelerations(p, q, v, xr, vr))
-        return v + list(self.accelerations(p, q, v, xr, vr, on))
+        q, v, xf = self._split(x)
+        if ACTUATOR_GAIN + "0" not in p:
+            if on is None and force is None:
+                return v + list(self.accelerations(p, q, v, xr, vr))
+            return v + list(self.accelerations(p, q, v, xr, vr, on, force))
+        d = actuator_force(p, q, v, xf, xr, on)
+        a = self.accelerations(p, q, v, xr, vr, on, d)
+        acc = self.output_map(p, q, v, a, xr, vr)["seat_acc"]  # the filter's input, occupant's acceleration
+        return v + list(a) + _filter_rates(xf, acc)
 
-    def signals(self, p: Params, x, xr, vr, on=None) -> dict:
+    def signals(self, p: Params, x, xr, vr, on=None, force=None) -> dict:
         """All :data:`OUTPUTS` as expressions of the state and the road (with ``on``, also
-        :data:`NONLINEAR_OUTPUTS`)."""
-        n = self.ndof
-        q, v = list(x[:n]), list(x[n:])
-        if on is None:
+        :data:`NONLINEAR_OUTPUTS`; with a feedback gain in ``p`` or a ``force``, also
+        ``actuator_force``, N)."""
+        q, v, xf = self._split(x)
+        if ACTUATOR_GAIN + "0" in p:
+            force = actuator_force(p, q, v, xf, xr, on)
+        if on is None and force is None:
             a = self.accelerations(p, q, v, xr, vr)
             return self.output_map(p, q, v, a, xr, vr)
-        a = self.accelerations(p, q, v, xr, vr, on)
-        return self.output_map(p, q, v, a, xr, vr, on)
+        a = self.accelerations(p, q, v, xr, vr, on, force)
+        out = self.output_map(p, q, v, a, xr, vr) if on is None else self.output_map(p, q, v, a, xr, vr, on)
+        if force is not None:
+            out["actuator_force"] = force
+        return out
 
     def switch_values(self, p: Params, x, xr, vr) -> dict:
-        """Value of every switch of the nonlinear elements ``p`` sets (see :func:`element_switches`)."""
-        n = self.ndof
-        return self.switches(p, list(x[:n]), list(x[n:]), xr, vr)
+        """Value of every switch of the nonlinear elements ``p`` sets (see :func:`element_switches`)
+        and of a saturated actuator (:func:`actuator_switches`)."""
+        q, v, xf = self._split(x)
+        s = self.switches(p, q, v, xr, vr)
+        if ACTUATOR_GAIN + "0" in p:
+            s.update(actuator_switches(p, q, v, xf, xr))
+        return s
 
-    def matrices(self, p: Params, outputs: tuple[str, ...] = OUTPUTS) -> StateSpace:
+    def matrices(self, p: Params, outputs: tuple[str, ...] = OUTPUTS, force: bool = False) -> StateSpace:
         """Numeric state-space matrices for one or many parameter sets.
 
         The equations are linear, so each column is the equations evaluated
-        on a unit vector; nothing is written twice.
+        on a unit vector; nothing is written twice. ``force``: also the columns ``B2``/``D2`` of
+        an actuator force d (N) between body and wheel (``-d`` on the body, ``+d`` on the wheel).
         """
         pv = self.params(p)
         nd = max([np.size(val) for val in pv.values()] + [1])
@@ -396,9 +511,9 @@ class VehicleModel:
         n = self.nstates
         zero = np.zeros(nd)
 
-        def evaluate(x, xr, vr):
-            dx = self.rhs(pv, x, xr, vr)
-            y = self.signals(pv, x, xr, vr)
+        def evaluate(x, xr, vr, d=None):
+            dx = self.rhs(pv, x, xr, vr, force=d)
+            y = self.signals(pv, x, xr, vr, force=d)
             return (np.stack([zero + d for d in dx], -1),
                     np.stack([zero + y[o] for o in outputs], -1))
 
@@ -411,7 +526,10 @@ class VehicleModel:
         x0 = [zero] * n
         b0, d0 = evaluate(x0, zero + 1.0, zero)
         b1, d1 = evaluate(x0, zero, zero + 1.0)
-        return StateSpace(np.stack(cols_a, -1), b0, b1, np.stack(cols_c, -1), d0, d1, outputs)
+        b2 = d2 = None
+        if force:
+            b2, d2 = evaluate(x0, zero, zero, zero + 1.0)
+        return StateSpace(np.stack(cols_a, -1), b0, b1, np.stack(cols_c, -1), d0, d1, outputs, b2, d2)
 
     def state_space(self, params: Params | None = None):
         """One design as a :class:`scipy.signal.StateSpace` (continuous time, SI).

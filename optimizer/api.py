@@ -37,6 +37,7 @@ import numpy as np
 from qcar.models import validity
 from qcar.models.control import check_simulable
 from qcar.models.linear import Simulation as _Simulation
+from qcar.models.nonlinear import NONLINEAR_PARAMETERS
 from qcar.models.nonlinear import simulate as _simulate
 from qcar.models.scenario import Scenario
 
@@ -140,8 +141,9 @@ class Simulation:
         self.t = raw.t
         self.signals = {k: v[index] for k, v in raw.signals.items()}
         self.model, self.scenario = raw.model, raw.scenario
+        own = (*raw.model.parameters, *NONLINEAR_PARAMETERS)  # not a control law's gains
         self.parameters = {k: (v if k == "damper_curve" else float(v if np.ndim(v) == 0 else v[index]))
-                           for k, v in raw.params.items()}
+                           for k, v in raw.params.items() if k in own}
         self._doc, self.findings = simulation_document(raw, self.parameters, rattle, index)
         self.warnings = self._doc["warnings"]
 
@@ -259,7 +261,8 @@ def simulate(model: str | None = None, parameters: Mapping[str, Any] | None = No
     spec, rattle = _spec(model, parameters, scenario, scenario_fields, damper_curve, control=control)
     check_simulable(spec.control)
     mdl = spec.vehicle()
-    sim = Simulation(_simulate(mdl, mdl.car_params(spec.parameters), spec.make_scenario()), rattle=rattle)
+    sim = Simulation(_simulate(mdl, mdl.car_params(spec.parameters), spec.make_scenario(),
+                               control=spec.control), rattle=rattle)
     _warn(sim.findings)
     return sim
 

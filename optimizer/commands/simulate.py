@@ -54,13 +54,18 @@ def write_plots(out, sim, label_suffix: str = "") -> None:
     figures.with_limits(out.path("tire_deflection.png"), t, [("tyre", sim.signals["tire_defl"][i] * 1e3)],
                         "tyre deflection x3 - xr (mm)", "Tyre deflection", lift_off=lift,
                         lift_label="lift-off (x3 - xr = +static load / kt)")
-    if is_nonlinear(sim.params):  # the frequency response of the car linearised, named so
+    control = getattr(sim, "control", None)
+    controlled = control is not None and not control.passive
+    if is_nonlinear(sim.params) or controlled:  # the frequency response of the car linearised, named so
         lin = compression_rates(sim.model, {k: _one(v) for k, v in sim.params.items()})
-        figures.transmissibility(out.path("transmissibility.png"), sim.model,
-                                 [("linearised, compression rates", lin)])
+        label = ("passive elements (the control law not included)" if controlled
+                 else "linearised, compression rates")
+        figures.transmissibility(out.path("transmissibility.png"), sim.model, [(label, lin)])
     else:
         figures.transmissibility(out.path("transmissibility.png"), sim.model,
                                  [("design", {k: float(v) for k, v in sim.params.items()})])
+    if controlled:
+        figures.control_force(out.path("control_force.png"), sim)
     figures.road_psd(out.path("road_psd.png"), sim.scenario, sim.road)
     figures.acceleration_psd(out.path("seat_acceleration_psd.png"), sim.model, [("design", sim)])
 
@@ -110,6 +115,22 @@ def summary_table(doc: dict) -> str:
     lines.append(f"  {'ISO 2631-1 comfort':<28s} {doc['seat']['comfort'] or 'n/a'}")
     if "note" in doc["seat"]:
         lines.append(f"  note: {doc['seat']['note']}")
+    return "\n".join(lines)
+
+
+def control_table(c: dict) -> str:
+    """The control law's lines of the summary: its spec, force, power and energy."""
+    rows = [("control", c["spec"], ""), ("force rms", number(c["force_rms"]), "N"),
+            ("force peak", number(c["force_peak"]), "N"),
+            ("mean power delivered", number(c["power_mean"]), "W"),
+            ("energy supplied", number(c["energy_supplied_J"]), "J"),
+            ("net energy delivered", number(c["energy_net_J"]), "J"),
+            ("saturation fraction", number(c["saturation_fraction"]), "-")]
+    lines = [f"  {name:<28s} {val:>12s} {unit}" for name, val, unit in rows]
+    if "stationary" in c:
+        label = "unsaturated " if c["stationary"]["unsaturated"] else ""
+        lines.append(f"  {'stationary seat a_w':<28s} {number(c['stationary']['seat_wrms']):>12s} m/s^2 "
+                     f"({label}LQR, Lyapunov)")
     return "\n".join(lines)
 
 
@@ -189,19 +210,21 @@ def run(args: argparse.Namespace) -> int:
     from ..outputs.output import OutputDir, default_out
 
     scenario = scenario_from(args)
-    check_simulable(parse(args.control or "passive"))
+    control = check_simulable(parse(args.control or "passive"))
     base, base_model = design_params(args)
     model, params = model_and_params(args, base, base_model)
     rattle = rattle_from(args)
     out_dir = args.out if args.out is not None else default_out("simulate")
     inputs = input_files(args, args.design, source(base))
     with OutputDir(out_dir, args.overwrite, inputs=inputs) as out:
-        sim = simulate(model, params, scenario)
+        sim = simulate(model, params, scenario, control=control)
         doc, findings = document(sim, params, rattle)
         write_files(out, sim, doc)
         target = out.commit()
     print(f"{model.title}, {scenario.road} at {scenario.speed_kmh:g} km/h for {scenario.duration_s:g} s")
     print(summary_table(doc))
+    if "control" in doc:
+        print(control_table(doc["control"]))
     print(f"wrote {target}/timeseries.csv, metrics.json and plots")
     for line in validity.lines(findings):
         print(f"qcar simulate: {line}", file=sys.stderr)

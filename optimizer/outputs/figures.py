@@ -173,3 +173,46 @@ def acceleration_psd(path: Path, model, sims: Sequence[tuple[str, object]]) -> N
         ax.loglog(f[keep], p[keep], lw=0.9, label=aw_label(label, sim))
     _finish_spectrum(fig, ax, path, "frequency f (Hz)", f"{word} acceleration PSD ((m/s²)²/Hz)",
                      f"{word.capitalize()} acceleration PSD")
+
+
+def control_force(path: Path, sim, index: int = 0) -> None:
+    """The control force over time with its limit (``force_max`` of an active law; a semi-active
+    damper's reach ``c_min v`` .. ``c_max v`` as a band), and against the relative velocity
+    ``v = v2 - v3`` (a semi-active damper stays in quadrants I and III), in one figure."""
+    control = sim.control
+    t = sim.t
+    v = sim.signals["body_vel"][index] - sim.signals["wheel_vel"][index]
+    active = control.active
+    force = sim.signals["actuator_force" if active else "damper_force"][index]
+    name = "actuator force d" if active else "controlled damper force c(t) v"
+    fig, (ax, bx) = plots.subplots(1, 2, figsize=(11, 3.8))
+    if not active:
+        lo, hi = control.get("c_min") * v, control.get("c_max") * v
+        ax.fill_between(t, np.minimum(lo, hi), np.maximum(lo, hi), color="0.85", lw=0,
+                        label="reach: c_min v .. c_max v")
+    plots.line(ax, t, force, label=name, lw=0.9)
+    fmax = control.get("force_max") if active else None
+    if fmax is not None:
+        ax.axhline(fmax, label=f"±force_max = {fmax:g} N", **LIMIT_STYLE)
+        ax.axhline(-fmax, **LIMIT_STYLE)
+    ax.set_xlabel("time t (s)")
+    ax.set_ylabel(f"{name} (N)")
+    ax.set_title(f"{control.law}: force over time")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    bx.plot(v, force, ".", ms=1.5, alpha=0.5, label=name)
+    if not active:
+        vv = np.array([v.min(), v.max()])
+        for c, style in (("c_min", ":"), ("c_max", "--")):
+            bx.plot(vv, control.get(c) * vv, style, color="k", lw=0.9, label=f"{c} v")
+    if fmax is not None:
+        bx.axhline(fmax, label=f"±force_max = {fmax:g} N", **LIMIT_STYLE)
+        bx.axhline(-fmax, **LIMIT_STYLE)
+    bx.axhline(0.0, color="0.5", lw=0.6)
+    bx.axvline(0.0, color="0.5", lw=0.6)
+    bx.set_xlabel("relative velocity v = v2 - v3 (m/s), extension positive")
+    bx.set_ylabel(f"{name} (N)")
+    bx.set_title("force against relative velocity (P = -F v delivered)")
+    bx.grid(True, alpha=0.3)
+    bx.legend(loc="best", fontsize=8)
+    plots.save(fig, path)

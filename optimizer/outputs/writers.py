@@ -52,7 +52,18 @@ def timeseries_columns(sim, index: int = 0) -> dict:
     cols = {"t": sim.t, "road": sim.road}
     for c in TIMESERIES_COLUMNS[2:]:
         cols[c] = sim.signals[c][index]
+    for c in control_columns(sim):
+        cols[c] = sim.signals[c][index]
     return cols
+
+
+def control_columns(sim) -> tuple[str, ...]:
+    """The control law's ``timeseries.csv`` columns: ``actuator_force`` (N) for an active law,
+    ``damper_force`` (N) and ``damper_c`` (N s/m) for a semi-active one, none for a passive car."""
+    control = getattr(sim, "control", None)
+    if control is None or control.passive:
+        return ()
+    return ("actuator_force",) if control.active else ("damper_force", "damper_c")
 
 
 def write_csv(columns, path) -> None:
