@@ -248,7 +248,7 @@ def control_document(sim: Simulation, index: int = 0) -> dict:
         design = sim.lqr[index]
         doc["gain"] = {n: float(g) for n, g in zip(design.state_names, design.gain)}
         road = sim.scenario.make_road()
-        if isinstance(road, ISO8608Road):
+        if isinstance(road, ISO8608Road) and not any(k in NONLINEAR_UNITS for k in sim.params):
             st = design.stationary(road.road_class, sim.scenario.speed)
             doc["stationary"] = {**{k: _f(x) for k, x in st.items()},
                                  "unsaturated": control.get("force_max") is not None}

@@ -204,16 +204,20 @@ class _Regions:
         ns, nd, n2, m, h = len(self.names), self.nd, self.n2, self.m, self.h
         if 2 ** ns > PREBUILD_REGIONS:
             return
+        # the equations evaluated once per region on every column at once: unit states, then
+        # xr = 1, xr' = 1 and the origin (the constant), along a last axis of m columns;
+        # elementwise, so each column is the same arithmetic as one evaluation per column
+        pc = {k: (v if _shared(k, v) else np.asarray(v)[:, None]) for k, v in p.items()}
+        eye = np.eye(m)
+        xs = [eye[i] for i in range(n2)]
         for code in range(2 ** ns):
             bits = tuple(bool(code >> j & 1) for j in range(ns))
             on = {k: float(b) for k, b in zip(self.names, bits)}
-
-            def fn(x, xr, vr, on=on):
-                dx = self.model.rhs(p, x, xr, vr, on)
-                return [np.broadcast_to(np.asarray(d, float), (nd,)) for d in dx]
-
+            dx = np.stack([np.broadcast_to(np.asarray(d, float), (nd, m))
+                           for d in self.model.rhs(pc, xs, eye[n2], eye[n2 + 1], on)], axis=1)
             a = np.zeros((nd, m, m))
-            a[:, :n2] = self._columns(fn).transpose(1, 0, 2)
+            a[:, :n2, :m - 1] = dx[:, :, :m - 1] - dx[:, :, m - 1:]
+            a[:, :n2, m - 1] = dx[:, :, m - 1]
             a[:, n2, n2 + 1] = 1.0
             mh = a * h
             terms = [np.broadcast_to(np.eye(m), (nd, m, m))]
