@@ -302,3 +302,14 @@ def test_front_save_writes_the_cli_files(ran, tmp_path, capsys):
     for name in ("pareto.json", "pareto.csv"):
         assert (api_dir / name).read_bytes() == (cli_dir / name).read_bytes(), name
     assert ran["front"].warnings == json.loads((cli_dir / "pareto.json").read_text())["warnings"]
+
+
+def test_the_controlled_examples_agree_with_their_own_signals(ran):
+    sky, active = ran["sky"], ran["active"]
+    v = sky.signals["body_vel"] - sky.signals["wheel_vel"]
+    assert np.all(sky.signals["damper_force"] * v >= 0) and sky.metrics["control"]["power_mean"] < 0
+    doc = active.metrics["control"]
+    assert np.abs(active.signals["actuator_force"]).max() <= 500 * (1 + 1e-12)
+    assert doc["force_peak"] == pytest.approx(np.abs(active.signals["actuator_force"]).max())
+    assert list(doc["gain"])[:3] == ["seat_disp-road", "body_disp-road", "wheel_disp-road"]
+    assert "c_sky" not in sky.parameters and "lqr_k0" not in active.parameters  # the car's own only

@@ -54,11 +54,17 @@ def _reference(scenario, gains, seat=True):
     return np.array(out)[scenario.lead_steps:]
 
 
-@pytest.mark.parametrize("law,gains", [
-    ("skyhook:c_sky=2500,c_min=300,c_max=4000", (2500.0, 0.0, 300.0, 4000.0)),
-    ("hybrid:c_sky=3000,c_ground=1500,c_min=0,c_max=2500", (3000.0, 1500.0, 0.0, 2500.0)),
+@pytest.mark.parametrize("law,gains,kernel", [
+    ("skyhook:c_sky=2500,c_min=300,c_max=4000", (2500.0, 0.0, 300.0, 4000.0), False),
+    ("skyhook:c_sky=2500,c_min=300,c_max=4000", (2500.0, 0.0, 300.0, 4000.0), True),
+    ("hybrid:c_sky=3000,c_ground=1500,c_min=0,c_max=2500", (3000.0, 1500.0, 0.0, 2500.0), False),
 ])
-def test_semi_active_matches_an_independent_solve_ivp(law, gains):
+def test_semi_active_matches_an_independent_solve_ivp(law, gains, kernel, monkeypatch):
+    from qcar.models import nonlinear
+
+    if kernel:
+        pytest.importorskip("numba")
+    monkeypatch.setattr(nonlinear, "USE_KERNEL", kernel)  # the compiled loop and the NumPy one
     sc = Scenario(road="iso8608:D", duration_s=0.6, lead_in_s=0.2)
     sim = simulate(SEAT3, {}, sc, control=law)
     ref = _reference(sc, gains)
