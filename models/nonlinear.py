@@ -51,6 +51,8 @@ from .vehicle import NONLINEAR_OUTPUTS, OUTPUTS, VehicleModel, arm_kinematics
 
 #: Names of the nonlinear elements' parameters (see :data:`models.parameters.NONLINEAR_UNITS`).
 NONLINEAR_PARAMETERS: tuple[str, ...] = tuple(NONLINEAR_UNITS)
+#: Parameters every design of a batch shares (what elements exist): never stacked per design.
+SHARED_PARAMETERS: tuple[str, ...] = ("damper_curve", "tire_lift_off")
 
 #: The compiled kernel (needs numba): True, False, or None for automatic: when numba is already
 #: loaded, or the work (designs x samples) is at least :data:`KERNEL_MIN_WORK`; importing numba
@@ -78,6 +80,19 @@ class NonlinearSimulation(Simulation):
     counts: dict = field(default_factory=dict)
     control: control_laws.ControlSpec = control_laws.PASSIVE
     lqr: list = field(default_factory=list)  # each design's models.lqr.LQRDesign (lqr laws)
+
+
+def rows_of(sim: Simulation, lo: int, hi: int) -> Simulation:
+    """Designs ``lo:hi`` of a batched simulation (views, no copy), its counts included."""
+    from dataclasses import replace
+
+    params = {k: (v[lo:hi] if np.ndim(v) and not _shared(k, v) else v) for k, v in sim.params.items()}
+    out = replace(sim, signals={k: v[lo:hi] for k, v in sim.signals.items()}, params=params,
+                  static_load=None if sim.static_load is None else sim.static_load[lo:hi])
+    if isinstance(sim, NonlinearSimulation):
+        out.counts = {g: ({k: v[lo:hi] for k, v in c.items()} if isinstance(c, dict) else c)
+                      for g, c in sim.counts.items()}
+    return out
 
 
 def split_params(model: VehicleModel, params: Mapping[str, Any] | None,
@@ -298,7 +313,7 @@ def _expm(a: np.ndarray) -> np.ndarray:
 
 def _shared(name: str, value) -> bool:
     """A value all designs share: the damper table and the lift-off switch (what elements exist)."""
-    return name in ("damper_curve", "tire_lift_off")
+    return name in SHARED_PARAMETERS
 
 
 def _taylor(m: np.ndarray, z: np.ndarray, width: float) -> tuple[np.ndarray, float]:
@@ -409,8 +424,58 @@ class _Stepper:
         return z
 
 
+def lead_in_state(model: VehicleModel, params: Mapping[str, Any], scenario: Scenario
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """The exact state at t = 0 of N designs, and their seat acceleration over the lead-in.
+
+    What the collocation NLP of a nonlinear car needs of the lead-in (its state at t = 0 and
+    what drives the Wk filter there), stepped as :func:`simulate` steps it, lead-in only.
+
+    Returns
+    -------
+    (x0, seat_acc)
+        ``x0`` (N, nstates): positions then velocities (m, m/s) at t = 0; ``seat_acc``
+        (N, lead_steps + 1): the seat acceleration (m/s^2) at every lead-in sample, t = 0 included.
+    """
+    lin, nl = split_params(model, params)
+    if nl.get("tire_lift_off") == 0.0:
+        del nl["tire_lift_off"]  # the default: no element
+    p = {**lin, **nl}
+    lead = scenario.lead_steps
+    u = scenario.road_samples()[:lead + 1]
+    z0, v0 = scenario.start_road()
+    if not nl:  # a linear car: the same stepping with no switch (one region)
+        from .linear import propagate
+
+        ss = model.matrices(lin, ("seat_acc",) + tuple(f"{b}_disp" for b in model.bodies)
+                            + tuple(f"{b}_vel" for b in model.bodies))
+        x0 = np.zeros((ss.A.shape[0], model.nstates))
+        x0[:, :model.ndof] = z0
+        x0[:, model.ndof:] = v0
+        y = propagate(ss, u, scenario.dt, x0)
+        return y[:, 1:, -1], y[:, 0]
+    hist, regions, names, _, p = _step(model, p, scenario, u, z0, v0)
+    x = np.ascontiguousarray(hist.transpose(1, 2, 0))  # (N, n2, T)
+    vr = np.gradient(u, scenario.dt) if u.size > 1 else np.zeros_like(u)
+    w = regions.W
+    n2 = hist.shape[2]
+    gs = np.matmul(w[:, :, :n2], x) + (w[:, :, n2, None] * u + w[:, :, n2 + 1, None] * vr
+                                       + w[:, :, n2 + 2, None])
+    on = {k: (gs[:, j] > 0).astype(float) for j, k in enumerate(names)}
+    pb = {k: (v if _shared(k, v) else v[:, None]) for k, v in p.items()}
+    acc = model.signals(pb, [x[:, j] for j in range(n2)], u, vr, on)["seat_acc"]
+    return x[:, :model.nstates, -1], np.broadcast_to(np.asarray(acc, float), (x.shape[0], u.size)).copy()
+
+
 def _simulate(model: VehicleModel, p: dict, scenario: Scenario, u: np.ndarray, z0: float, v0: float,
               outputs: tuple[str, ...]) -> NonlinearSimulation:
+    hist, regions, names, stepper, p = _step(model, p, scenario, u, z0, v0)
+    return _finish(model, p, scenario, u, hist, regions, names, stepper, outputs)
+
+
+def _step(model: VehicleModel, p: dict, scenario: Scenario, u: np.ndarray, z0: float, v0: float):
+    """Step the designs ``p`` over the road samples ``u``: ``(hist, regions, names, stepper, p)``,
+    ``hist`` (T, N, nstates) the exact states at the samples."""
     h = scenario.dt
     nd = max([np.size(v) for k, v in p.items() if not _shared(k, v)] + [1])
     p = {k: (v if _shared(k, v) else np.broadcast_to(np.asarray(v, float), (nd,)).copy())
@@ -443,7 +508,7 @@ def _simulate(model: VehicleModel, p: dict, scenario: Scenario, u: np.ndarray, z
     pcur = np.stack([regions.get(i, tuple(bits[i])).P for i in range(nd)])
     if _want_kernel(nd * nt) and ns <= MAX_KERNEL_SWITCHES and _kernel() is not None:
         if _run_kernel(regions, bits, hist, road, h, stepper, t0, ns, n2):
-            return _finish(model, p, scenario, u, hist, regions, names, stepper, outputs)
+            return hist, regions, names, stepper, p
         stepper.flips.clear()
         stepper.events = 0
     sgn = np.where(bits, 1.0, -1.0)
@@ -468,8 +533,7 @@ def _simulate(model: VehicleModel, p: dict, scenario: Scenario, u: np.ndarray, z
                     sgn2[i] = np.concatenate([sgn[i], sgn[i]])
         zin[:, :n2] = ox
         hist[k + 1] = ox
-
-    return _finish(model, p, scenario, u, hist, regions, names, stepper, outputs)
+    return hist, regions, names, stepper, p
 
 
 def _want_kernel(work: int) -> bool:

@@ -35,6 +35,10 @@ class Measure:
     per_static_load: bool = False
     help: str = ""
     one_sided: bool = False  # a peak of +s only (max s), not of |s|
+    #: the nonlinear element whose parameter must be set (non-zero) for the measure to exist
+    element: str | None = None
+    #: ``(group, key)`` of the exact simulator's counts that give the measure (event-located)
+    count: tuple[str, str] | None = None
 
     def peak(self, y):
         """The peak of a sampled signal: ``max s`` when one-sided, else ``max |s|``."""
@@ -77,6 +81,12 @@ CONSTRAINTS: dict[str, Measure] = {m.name: m for m in (
     Measure("lift_off", "tire_force", 0, False, "-", "tire_lift_off_ratio", True,
             help="peak unloading dynamic tyre force max(f) / static wheel load (1 = the tyre "
                  "leaves the road)", one_sided=True),
+    # with tire_lift_off = 1 the tyre leaves the road instead of pulling it down: the time off
+    # it, exact from the located events (models.nonlinear counts); the collocation integrates
+    # the smoothed airborne indicator
+    Measure("airborne_time", "tire_airborne", 1, False, "s", "tire_airborne_s",
+            help="time the tyre is off the road (tire_lift_off = 1 only)",
+            element="tire_lift_off", count=("tire", "airborne_s")),
     Measure("susp_defl_rms", "susp_defl", 2, True, "m", "suspension_defl_rms",
             help="r.m.s. x2 - x3"),
     Measure("seat_defl_rms", "seat_defl", 2, True, "m", "seat_suspension_defl_rms",
@@ -95,15 +105,27 @@ def applies(constraint: str, model) -> bool:
     return CONSTRAINTS[constraint].signal in model.constraints
 
 
-def check_constraint(constraint: str, model, what: str = "limit") -> None:
+def check_constraint(constraint: str, model, what: str = "limit", params=None) -> None:
     """:class:`UsageError` for an unknown constraint or one that ``model`` does not have.
 
-    ``what`` names the setting in the message (``limit``, ``trade-off``).
+    ``what`` names the setting in the message (``limit``, ``trade-off``); ``params`` are the
+    car's parameters (a measure of a nonlinear element needs it set; with ``tire_lift_off = 1``
+    the linear car's one-sided ``lift_off`` limit does not apply).
     """
     from .errors import suggest
 
     if constraint not in CONSTRAINTS:
         raise UsageError(f"unknown {what} '{constraint}'{suggest(constraint, CONSTRAINTS)}")
+    m = CONSTRAINTS[constraint]
+    lift = bool((params or {}).get("tire_lift_off", 0))
+    if m.element is not None:
+        if not (params or {}).get(m.element, 0):
+            raise UsageError(f"{what} '{constraint}' needs {m.element} = 1 (the tyre can leave the road)")
+        return
+    if constraint == "lift_off" and lift:
+        raise UsageError(f"{what} 'lift_off' does not apply with tire_lift_off = 1: lift-off is "
+                         "modelled (the tyre leaves the road instead of pulling it down); bound the "
+                         "time off the road with airborne_time (s)")
     if not applies(constraint, model):
         ok = ", ".join(c for c in CONSTRAINTS if applies(c, model))
         raise UsageError(f"{what} '{constraint}' does not apply to the {model.name} model "
@@ -157,6 +179,20 @@ def measure_simulation(sim, names, index: int = 0) -> dict[str, float]:
     out = {}
     for name in names:
         m = table[name]
+        if m.count is not None:
+            out[name] = float(counted(sim, m)[index])
+            continue
         out[name] = m.from_samples(sim.signals[m.signal][index], sim.scenario.dt,
                                    float(sim.static_load[index]))
     return out
+
+
+def counted(sim, m: Measure) -> np.ndarray:
+    """A counted measure (``m.count``) of every design of ``sim``, from the event-located exact
+    simulator's counts (0 for a design without the element)."""
+    group, key = m.count
+    counts = getattr(sim, "counts", None) or {}
+    n = next(iter(sim.signals.values())).shape[0]
+    if group not in counts:
+        return np.zeros(n)
+    return np.asarray(counts[group][key], float).reshape(n)

@@ -13,13 +13,14 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any
 
-from qcar.models.linear import Simulation, simulate
-from qcar.models.nonlinear import is_nonlinear
-from qcar.models.parameters import NONLINEAR_UNITS
+import numpy as np
+from qcar.models.linear import Simulation
+from qcar.models.nonlinear import SHARED_PARAMETERS, is_nonlinear, simulate
 from qcar.models.road import Road
 from qcar.models.scenario import Scenario
 from qcar.models.vehicle import VehicleModel
 
+from .elements import with_starts
 from .errors import UsageError
 from .objectives import (
     CONSTRAINTS,
@@ -36,7 +37,7 @@ from .statistic import DEFAULT_SIGMA, check_measures, exceedance_probability, me
 __all__ = ["BOUND_FACTORS", "DesignProblem", "default_bounds", "resolve"]
 
 #: Every measure an objective or a constraint can use, and the signals they need.
-MEASURES = tuple(sorted(set(OBJECTIVES) | set(CONSTRAINTS)))
+MEASURES = tuple(sorted(set(OBJECTIVES) | {c for c, m in CONSTRAINTS.items() if m.element is None}))
 MEASURED_SIGNALS = ("seat_acc", "seat_defl", "susp_defl", "tire_force")
 
 
@@ -117,8 +118,35 @@ class DesignProblem:
         p.update({k: float(v) for k, v in values.items()})
         return p
 
+    @property
+    def measure_names(self) -> tuple[str, ...]:
+        """Every measure of this car: :data:`MEASURES`, and those of the nonlinear elements it has
+        (``airborne_time`` with ``tire_lift_off = 1``)."""
+        extra = tuple(c for c, m in CONSTRAINTS.items() if m.element and self.base.get(m.element, 0))
+        return MEASURES + extra
+
+    @property
+    def lift_off_modelled(self) -> bool:
+        """Whether the tyre can leave the road (``tire_lift_off = 1``)."""
+        return bool(self.base.get("tire_lift_off", 0))
+
+    @property
+    def nonlinear(self) -> bool:
+        """Whether the car has a nonlinear element (then every simulation is the event-located
+        exact stepper's, :mod:`models.nonlinear`)."""
+        return is_nonlinear({k: v for k, v in self.base.items()
+                             if k != "arm_length" and not (k == "tire_lift_off" and not v)})
+
+    def batch_params(self, designs) -> dict[str, Any]:
+        """The parameters of many designs (tuned values, SI) as one batch: an array (N,) per
+        parameter, the elements every design shares (a damper table, lift-off) as they are."""
+        full = [self.params_for(d) for d in designs]
+        return {k: (v if k in SHARED_PARAMETERS else np.array([p[k] for p in full], float))
+                for k, v in full[0].items()}
+
     def simulate(self, values: Mapping[str, Any] | None = None, outputs=None) -> Simulation:
-        """Exact simulation of a design (tuned ``values``, scalars or arrays of N designs)."""
+        """Exact simulation of a design (tuned ``values``, scalars or arrays of N designs):
+        the linear stepper for a linear car, the event-located one with nonlinear elements."""
         kw = {} if outputs is None else {"outputs": outputs}
         p = dict(self.base)
         p.update(values or {})
@@ -132,7 +160,7 @@ class DesignProblem:
             vals = measures(self.model, self.params_for(values), road.road_class, self.scenario.speed,
                             self.sigma, MEASURES)
             return {k: float(v[0]) for k, v in vals.items()}
-        return measure_simulation(self.simulate(values, MEASURED_SIGNALS), MEASURES)
+        return measure_simulation(self.simulate(values, MEASURED_SIGNALS), self.measure_names)
 
     def statistic_record(self) -> dict[str, Any]:
         """JSON-ready description of the statistic (K and its exceedance for stationary)."""
@@ -175,11 +203,7 @@ def resolve(spec: ProblemSpec, default_constraints: tuple[str, ...] = DEFAULT_CO
     if spec.scenarios is not None:
         return _with_cases(spec, default_constraints)
     mdl = spec.vehicle()
-    base = mdl.car_params(spec.parameters)
-    if is_nonlinear({k: v for k, v in base.items() if k != "tire_lift_off" or v}):
-        # until the methods handle the nonlinear elements: refused, never solved as a linear car
-        raise UsageError("the optimizer does not take the nonlinear elements yet "
-                         f"({', '.join(k for k in base if k in NONLINEAR_UNITS)}); qcar simulate does")
+    base = with_starts(mdl.car_params(spec.parameters), spec.design)
     scenario = spec.make_scenario()
     road = scenario.make_road()
     terms = parse_objective(spec.objective)
@@ -195,7 +219,7 @@ def resolve(spec: ProblemSpec, default_constraints: tuple[str, ...] = DEFAULT_CO
     if spec.statistic == "stationary":
         nominal = prob.evaluate({})
     else:
-        nominal = measure_simulation(nominal_sim, MEASURES)
+        nominal = measure_simulation(nominal_sim, prob.measure_names)
     bad = [n for n, v in nominal.items() if not math.isfinite(v)]
     if bad:  # an overflow (e.g. kt = 1e300): nothing to optimise from, and nothing is written
         from .errors import NonFiniteResult

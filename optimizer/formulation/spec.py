@@ -27,11 +27,13 @@ from pathlib import Path
 from typing import Any
 
 from qcar.models import control as control_laws
+from qcar.models.nonlinear import is_nonlinear as _names_nonlinear
 from qcar.models.parameters import ParameterError
 from qcar.models.road import RoadError
 from qcar.models.scenario import Scenario, ScenarioError
 from qcar.models.vehicle import DEFAULT_MODEL, MODELS, VehicleModel
 
+from .elements import check_design, default_box, design_names, is_nonlinear_design, not_design_reason
 from .errors import UsageError, suggest
 from .objectives import check_constraint, parse_objective
 from .scenarios import check_aggregate, check_entries
@@ -239,9 +241,14 @@ class ProblemSpec:
         scenario = self.make_scenario()
         parse_objective(self.objective)
         design = self._design(model)
+        check_design(model, base, design)
         bounds = self._bounds(model, base, design)
-        limits = _limits(self.limits, model)
+        limits = _limits(self.limits, model, base)
         statistic = check_statistic(self.statistic)
+        if statistic == "stationary" and (is_nonlinear_car(base) or any(map(is_nonlinear_design, design))):
+            raise UsageError("--statistic stationary needs a linear car: the Lyapunov covariance holds "
+                             "for linear dynamics only, and this car has nonlinear elements; use "
+                             "--statistic record")
         method = solving_method(self.method, statistic, self.scenarios is not None)
         if statistic == "stationary" and self.scenarios is None:  # load cases: each case's road
             stationary_road(scenario)
@@ -320,10 +327,10 @@ class ProblemSpec:
         return sc
 
     def _design(self, model: VehicleModel) -> tuple[str, ...]:
-        tunable = model.tunable
+        tunable = design_names(model)
         d = self.design
         if d is None:
-            return tunable
+            return model.tunable
         if not (isinstance(d, str) or (isinstance(d, (list, tuple)) and all(isinstance(x, str) for x in d))):
             raise UsageError(f"design must be names of {', '.join(tunable)} (a list of strings or "
                              f"'b1,b2'), got {d!r}")
@@ -332,6 +339,8 @@ class ProblemSpec:
         if not names or any(not n for n in names):
             raise UsageError("--design needs at least one of " + ", ".join(tunable))
         for n in names:
+            if not_design_reason(n):
+                raise UsageError(f"{n} is not a design variable: {not_design_reason(n)}")
             if n not in tunable:
                 raise UsageError(f"unknown design variable '{n}' for {model.name}{suggest(n, tunable)}")
         if len(set(names)) != len(names):
@@ -356,7 +365,7 @@ class ProblemSpec:
                 over[k] = parameter_value(k, v, f"{label}: parameters.{k}")
             try:
                 car_parameters(model, {**params, **over})
-                _limits(e.get("limits") or {}, model)
+                _limits(e.get("limits") or {}, model, params)
                 sc = {k: e[k] for k in FIELDS if k in e}
                 case_sc = Scenario(**{**scenario.to_dict(), **sc}) if sc else scenario
                 case_sc.make_road()
@@ -369,10 +378,12 @@ class ProblemSpec:
 
     def _bounds(self, model: VehicleModel, base: Mapping[str, float],
                 design: tuple[str, ...]) -> dict[str, tuple[float, float]]:
-        out = {n: default_bounds(model, n, base[n]) for n in design}
+        out = {n: (default_box(model, base, n, BOUND_FACTORS) if is_nonlinear_design(n)
+                   else default_bounds(model, n, base[n])) for n in design}
+        names = design_names(model)
         for n, v in self.bounds.items():
-            if n not in model.tunable:
-                raise UsageError(f"unknown design variable '{n}' in bounds{suggest(n, model.tunable)}")
+            if n not in names:
+                raise UsageError(f"unknown design variable '{n}' in bounds{suggest(n, names)}")
             if n not in design:
                 raise UsageError(f"bounds given for '{n}', which is not a design variable")
             out[n] = parse_pair(v, f"bounds for {n}", lo_min=0.0)
@@ -405,11 +416,20 @@ class ProblemSpec:
         return out
 
 
-def _limits(given: Mapping[str, Any], model: VehicleModel) -> dict[str, float]:
-    """``[limits]``: known constraints of ``model``, each a number > 0."""
+def is_nonlinear_car(nonlinear: Mapping[str, Any]) -> bool:
+    """Whether the validated nonlinear parameters ``nonlinear`` fit an element that changes the
+    dynamics (``tire_lift_off = 0`` and ``arm_length`` alone do not)."""
+    rest = {k: v for k, v in nonlinear.items()
+            if k != "arm_length" and not (k == "tire_lift_off" and v == 0.0)}
+    return _names_nonlinear(rest)
+
+
+def _limits(given: Mapping[str, Any], model: VehicleModel,
+            params: Mapping[str, Any] | None = None) -> dict[str, float]:
+    """``[limits]``: known constraints of ``model`` (with the car's ``params``), each a number > 0."""
     out = {}
     for c, v in given.items():
-        check_constraint(c, model, "limit")
+        check_constraint(c, model, "limit", params)
         val = to_float(v, f"limit {c}")
         if val <= 0:
             raise UsageError(f"limit {c} must be > 0, got {val:g}")

@@ -25,12 +25,13 @@ from functools import partial
 from typing import Any
 
 import numpy as np
-from qcar.models.linear import Simulation, simulate
+from qcar.models.linear import Simulation
 from qcar.models.metrics import METRIC_SIGNALS, batch_metrics, metric_rows
+from qcar.models.nonlinear import rows_of, simulate
 from qcar.models.validity import LIFT_OFF
 
 from ..formulation.objectives import CONSTRAINTS, applies, measure_simulation
-from ..formulation.problem import MEASURES, DesignProblem
+from ..formulation.problem import DesignProblem
 from ..formulation.spec import global_plan, solving_method
 from ..solvers import globalsearch
 from ..solvers.backoff import margins, over, solve_with_backoff
@@ -92,8 +93,8 @@ def hold_lift_off(problem: DesignProblem, tolerance: float = TOLERANCE) -> Desig
     Under the stationary statistic the hard limit is ``K sigma`` of the tyre
     force, and is left out where that is unbounded (tyre damping).
     """
-    if not applies("lift_off", problem.model):
-        return problem
+    if not applies("lift_off", problem.model) or problem.lift_off_modelled:
+        return problem  # with tire_lift_off = 1 lift-off is modelled, not a limit
     if problem.statistic == "stationary" and float(problem.base.get("bt", 0.0)) > 0:
         return problem
     cap = LIFT_OFF / (1.0 + tolerance)
@@ -108,7 +109,7 @@ OPTIMUM_OF = {"collocation": "collocation", "shooting": "SLSQP", "lyapunov": "Ly
 
 def classify(converged: bool, solver_status: str, resim: dict[str, float],
              limits: dict[str, float], tolerance: float = TOLERANCE,
-             optimum: str = "collocation") -> tuple[str, str]:
+             optimum: str = "collocation", lift_off_modelled: bool = False) -> tuple[str, str]:
     """Status and message of a solve from its re-simulated constraint values.
 
     ``optimal`` only when the solver converged and every limit holds on exact
@@ -118,11 +119,13 @@ def classify(converged: bool, solver_status: str, resim: dict[str, float],
     unloading ratio ``lift_off`` = max f / W >= 1) is never ``optimal``, whatever
     the limits. ``optimum`` names what found the design in the message of a
     converged design over a limit (``the collocation optimum violates ...``;
-    :data:`OPTIMUM_OF`), so that no caller rewrites the message.
+    :data:`OPTIMUM_OF`), so that no caller rewrites the message. With ``lift_off_modelled``
+    (``tire_lift_off = 1``) a lift-off is the model's own, not a failure.
     """
     excess = {c: resim[c] / lim - 1.0 for c, lim in limits.items()}
     violated = [c for c, e in excess.items() if e > tolerance]
-    lift = resim.get("lift_off")
+    # with tire_lift_off = 1 the tyre may leave the road: the model holds there (airborne_time)
+    lift = None if lift_off_modelled else resim.get("lift_off")
     if converged and not violated and lift is not None and lift >= LIFT_OFF:
         return "failed", (f"the tyre lifts off the road (unloading ratio max f/W {lift:.3g} >= 1) on "
                           "exact re-simulation: the linear model is not valid there, and lift-off is "
@@ -154,8 +157,7 @@ def resimulate(problem: DesignProblem, designs: Sequence[Mapping[str, float]]
 
 def _simulate_batch(problem: DesignProblem, designs: Sequence[Mapping[str, float]]):
     """(the batch's simulation, every design's exact measures, its metrics rows)."""
-    full = [problem.params_for(d) for d in designs]
-    arrays = {k: np.array([p[k] for p in full], float) for k in full[0]}
+    arrays = problem.batch_params(designs)
     outputs = tuple(dict.fromkeys(METRIC_SIGNALS + ("seat_acc", "seat_defl", "susp_defl", "tire_force")))
     sim = simulate(problem.model, arrays, problem.scenario, outputs=outputs)
     metrics = metric_rows(batch_metrics(sim), sim.static_load)
@@ -164,15 +166,13 @@ def _simulate_batch(problem: DesignProblem, designs: Sequence[Mapping[str, float
     if problem.statistic == "stationary":
         measures = [problem.evaluate(d) for d in designs]
     else:
-        measures = [measure_simulation(sim, MEASURES, index=i) for i in range(len(designs))]
+        measures = [measure_simulation(sim, problem.measure_names, index=i) for i in range(len(designs))]
     return sim, measures, metrics
 
 
 def _one_of(sim: Simulation, i: int) -> Simulation:
     """Design ``i`` of a batch's simulation, as a simulation of one design (views, no copy)."""
-    params = {k: (v[i:i + 1] if np.ndim(v) else v) for k, v in sim.params.items()}
-    return replace(sim, signals={k: v[i:i + 1] for k, v in sim.signals.items()}, params=params,
-                   static_load=None if sim.static_load is None else sim.static_load[i:i + 1])
+    return rows_of(sim, i, i + 1)
 
 
 def verify_batch(problem: DesignProblem, solutions: Sequence[Solution],
@@ -229,7 +229,7 @@ def verify_batch(problem: DesignProblem, solutions: Sequence[Solution],
     elif simulations is not None:
         sims = list(simulations)
         measured = [problem.evaluate(s.values) if problem.statistic == "stationary"  # numpy Lyapunov
-                    else measure_simulation(sim, MEASURES) for s, sim in zip(solutions, sims)]
+                    else measure_simulation(sim, problem.measure_names) for s, sim in zip(solutions, sims)]
     elif n:
         batch, measured, rows = _simulate_batch(problem, [s.values for s in solutions])
         sims = [_one_of(batch, i) for i in range(n)]
@@ -242,7 +242,8 @@ def verify_batch(problem: DesignProblem, solutions: Sequence[Solution],
         solver_vals = {k: sol.measures[k] for k in problem.measures if k in sol.measures}
         seen = active_limits[i] if active_limits is not None else lim
         active = {c: is_active(solver_vals.get(c, m[c]), seen[c]) for c in lim}
-        status, msg = classify(sol.success, sol.status, m, lim, tolerance, optimum)
+        status, msg = classify(sol.success, sol.status, m, lim, tolerance, optimum,
+                               lift_off_modelled=problem.lift_off_modelled)
         if compare_nominal:
             nominal_ok = all(problem.nominal[c] <= v * (1 + tolerance) for c, v in lim.items())
             if status == "optimal" and nominal_ok and obj > f_nominal * (1 + 1e-9):
@@ -535,7 +536,7 @@ def _shared_simulations(problem: DesignProblem):
         return sims[key]
 
     def evaluate(values):
-        return measure_simulation(simulation(values), MEASURES)
+        return measure_simulation(simulation(values), problem.measure_names)
 
     return simulation, evaluate
 

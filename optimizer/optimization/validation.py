@@ -83,12 +83,11 @@ def validate(problem, values: Mapping[str, float], count: int,
         ``seeds_raising_a_constraint`` and ``warning`` (None, or a plain sentence).
     """
     import numpy as np
-    from qcar.models.linear import simulate
+    from qcar.models.nonlinear import simulate
 
     seeds = unseen_seeds([problem.scenario.seed], count)
     names = sorted({n for n, _ in problem.objective} | set(problem.limits))
-    full = [problem.base, problem.params_for(values)]
-    arrays = {k: np.array([p[k] for p in full], float) for k in full[0]}
+    arrays = problem.batch_params([{}, values])
     signals = ("seat_acc", "seat_defl", "susp_defl", "tire_force")
     per_seed, gains = [], []
     for seed in seeds:

@@ -98,6 +98,12 @@ def simulator_text(dt: float) -> str:
             f"near-defective designs), dt = {dt:g} s")
 
 
+def nonlinear_simulator_text(dt: float) -> str:
+    """What verified a nonlinear car's design: the event-located exact stepper."""
+    return (f"event-located exact stepper (piecewise-linear elements: exact steps between located "
+            f"switching events, first-order hold), dt = {dt:g} s")
+
+
 def optimum_document(res: OptimizationRun, versions: dict[str, str] | None = None) -> dict[str, Any]:
     """The ``optimum.json`` document of a result."""
     prob = res.problem
@@ -141,6 +147,8 @@ def optimum_document(res: OptimizationRun, versions: dict[str, str] | None = Non
         verification["simulator"] = ("numpy Lyapunov equation of models/stationary.py (eigendecomposition), "
                                      "and one exact simulation over a full road period")
         verification["simulation"] = res.simulation_check
+    # the model's tunable parameters, then the nonlinear elements' design variables (if any)
+    tuned = prob.model.tunable + tuple(n for n in prob.design if n not in prob.model.tunable)
     doc = {
         "status": res.status,
         "message": res.message,
@@ -148,8 +156,8 @@ def optimum_document(res: OptimizationRun, versions: dict[str, str] | None = Non
                       "optimal": res.objective_resim,
                       "improvement_pct": 100.0 * (1.0 - res.objective_resim / nominal_obj)
                       if nominal_obj else None},
-        "parameters": {n: res.values.get(n, prob.base[n]) for n in prob.model.tunable},
-        "nominal_parameters": {n: prob.base[n] for n in prob.model.tunable},
+        "parameters": {n: res.values.get(n, prob.base[n]) for n in tuned},
+        "nominal_parameters": {n: prob.base[n] for n in tuned},
         "constraints": cons,
         "parameters_at_bound": at_bound,
         "statistic": prob.statistic_record(),
@@ -162,6 +170,13 @@ def optimum_document(res: OptimizationRun, versions: dict[str, str] | None = Non
         "vehicle": dict(prob.base),
         "measures": {"nominal": dict(prob.nominal), "optimal": dict(res.resim)},
     }
+    if prob.nonlinear:
+        verification["simulator"] = nonlinear_simulator_text(prob.scenario.dt)
+    counts = getattr(res.simulation, "counts", None)
+    for group in ("stops", "tire"):  # the optimum's stop hits and time off the road (exact)
+        if counts and group in counts:
+            doc[group] = {k: (int(v[0]) if np.issubdtype(np.asarray(v).dtype, np.integer) else float(v[0]))
+                          for k, v in counts[group].items()}
     if prob.statistic == "record":
         doc["validation"] = res.validation
     if res.infeasibility is not None:

@@ -29,7 +29,8 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 from qcar.models import weighting
-from qcar.models.linear import propagate, simulate
+from qcar.models.linear import propagate
+from qcar.models.nonlinear import simulate
 from qcar.models.vehicle import StateSpace
 
 from ..execution.process import check_interrupt, deferred
@@ -76,6 +77,46 @@ WARM_OPTIONS = {"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_pu
                 "ipopt.max_iter": WARM_MAX_ITER}
 #: The IPOPT solvers of one NLP, by kind, and their options beyond :data:`IPOPT_OPTIONS`.
 SOLVER_KINDS = {"cold": {}, "started": STARTED_OPTIONS, "warm": WARM_OPTIONS}
+
+
+#: Width of each smoothed switch of a nonlinear car, as a fraction of its own scale on the
+#: nominal design (:func:`smoothing_widths`); measured in docs/design-notes.md.
+SMOOTHING = 0.01
+#: Newton steps (and the tolerance on the scaled defects) of a nonlinear car's trajectory.
+NEWTON_STEPS = 30
+NEWTON_TOL = 1e-10
+
+
+def smoothed_step(value, width: float):
+    """The smoothed Heaviside step of a switch's ``value``: ``(1 + tanh(value / width)) / 2``;
+    within 1e-4 of the exact 0/1 beyond 5 widths from the switch."""
+    return 0.5 * (1.0 + ca.tanh(value / width))
+
+
+def smoothing_widths(problem: DesignProblem) -> dict[str, float]:
+    """The width (in the switch's own unit) of each switch of the problem's car: :data:`SMOOTHING`
+    times the nominal design's r.m.s. of the signal it switches on (the suspension's or the
+    seat's deflection velocity, m/s; the suspension deflection, m, for a stop; the static wheel
+    load W, N, for lift-off), so that the smoothing is the same share of every switch's range."""
+    model, sim = problem.model, problem.nominal_simulation
+    if sim is None:
+        sim = problem.simulate({})
+    s = sim.signals
+
+    def rms(x):
+        return float(np.sqrt(np.mean(np.asarray(x, float) ** 2))) or 1.0
+
+    refs = {"rate": rms(s["body_vel"][0] - s["wheel_vel"][0]),
+            "seat": rms(s["seat_vel"][0] - s["body_vel"][0]) if model.seat_elements else 1.0,
+            "defl": rms(s["susp_defl"][0]),
+            "load": float(model.static_wheel_load(problem.base))}
+    names = model.switch_values(problem.base, [0.0] * model.nstates, 0.0, 0.0)
+    kind = {"seat_rebound": "seat", "lift_off": "load"}
+    out = {}
+    for k in names:
+        ref = kind.get(k, "defl" if k.startswith("stop_") else "rate")
+        out[k] = SMOOTHING * refs[ref]
+    return out
 
 
 #: Most collocation points (intervals x degree) of one NLP: about a million NLP
@@ -193,6 +234,7 @@ class Transcription:
         self.peak_names = tuple(c for c in problem.limits if CONSTRAINTS[c].power == 0)
         self.rms_names = tuple(c for c in problem.limits if CONSTRAINTS[c].power != 0)
         quad_measures = [OBJECTIVES[n] for n in self.obj_names] + [CONSTRAINTS[c] for c in self.rms_names]
+        self.smoothing = smoothing_widths(problem) if problem.nonlinear else {}
         point = self._point_function(quad_measures)
         self._point = point
         self.start_model = StartModel(problem, self.scale_p)
@@ -235,8 +277,16 @@ class Transcription:
         xs = ca.SX.sym("x", self.nx)
         xr, vr = ca.SX.sym("xr"), ca.SX.sym("vr")
         xv = [xs[i] for i in range(self.nv)]
-        sig = dict(model.signals(p_sym, xv, xr, vr))
-        dxv = model.rhs(p_sym, xv, xr, vr)
+        if problem.nonlinear:  # each switch's indicator, smoothed (see smoothing_widths)
+            widths = self.smoothing
+            on = {k: smoothed_step(v, widths[k])
+                  for k, v in model.switch_values(p_sym, xv, xr, vr).items()}
+            sig = dict(model.signals(p_sym, xv, xr, vr, on))
+            sig["tire_airborne"] = 1.0 - sig["tire_contact"]  # airborne_time integrates it
+            dxv = model.rhs(p_sym, xv, xr, vr, on)
+        else:
+            sig = dict(model.signals(p_sym, xv, xr, vr))
+            dxv = model.rhs(p_sym, xv, xr, vr)
         z = xs[self.nv:]
         dz = ca.mtimes(ca.DM(af), z) + ca.DM(bf) * sig["seat_acc"]
         sig["seat_wacc"] = ca.dot(ca.DM(cf), z) + df * sig["seat_acc"]
@@ -260,6 +310,7 @@ class Transcription:
         if sim is None or any(v != self.problem.base[n] for n, v in values.items()):
             # a start other than the nominal design (clipped to the bounds): its own simulation
             sim = simulate(model, self.problem.params_for(values), sc, names + ("seat_acc",))
+        # (the nonlinear simulator for a nonlinear car: models.nonlinear.simulate dispatches)
         peaks = [np.abs(sim.signals[n][0]).max() for n in names]
         # The filter states (from rest at t = 0) by the simulator's exact first-order-hold
         # stepper, as scipy.signal.lsim did (equal to 1e-12), without importing scipy.signal.
@@ -333,6 +384,17 @@ class Transcription:
         # CasADi's sparse LU (CSparse) on the Jacobian it already holds: no scipy.sparse import
         a = jm[ca.Slice(0, nxv), cols.tolist()]
         sol = np.asarray(ca.solve(a, -g0[:nxv], "csparse")).reshape(-1)
+        if self.problem.nonlinear:
+            # the smoothed switches make the defects nonlinear in the states: Newton's method from
+            # the first step (the Jacobian at the start), until the defects are ~1e-10 of a scale
+            for _ in range(NEWTON_STEPS):
+                w1 = self.pack(theta_val, sol.reshape(k * self.grid.degree, self.nx).T, np.zeros((nq, k)))
+                g1, jm = self._jac_g(w1, self.parameters(None, theta_val))
+                res = np.asarray(g1[:nxv]).reshape(-1)
+                if np.abs(res).max() < NEWTON_TOL:
+                    break
+                a = jm[ca.Slice(0, nxv), cols.tolist()]
+                sol = sol - np.asarray(ca.solve(a, ca.DM(res), "csparse")).reshape(-1)
         return (sol.reshape(k * self.grid.degree, self.nx).T) * self.scale_x[:, None]
 
     def _build_nlp(self, quad_measures) -> None:
@@ -387,8 +449,13 @@ class Transcription:
             vals[n] = (final[i] / t_eval if m.per_time else final[i]) ** (1.0 / m.power)
         for i in range(len(self.rms_names)):
             j = len(self.peak_names) + i
-            # mean square / limit^2 <= 1: no root, so the Hessian stays sparse
-            g_parts.append(final[nob + i] / t_eval / par[j] ** 2)
+            m = CONSTRAINTS[self.rms_names[i]]
+            if m.power == 2 and m.per_time:
+                # mean square / limit^2 <= 1: no root, so the Hessian stays sparse
+                g_parts.append(final[nob + i] / t_eval / par[j] ** 2)
+            else:  # an integral (airborne_time: the time off the road) / limit <= 1
+                total = final[nob + i] / t_eval if m.per_time else final[nob + i]
+                g_parts.append(total / par[j] ** m.power)
             lbg.append(np.array([-np.inf]))
             ubg.append(np.ones(1))
         self.f_nom = max(self.problem.objective_value(nominal), 1e-300)

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any, TypeVar
 
 import numpy as np
@@ -149,24 +149,28 @@ def _simulate_many(simulate: Callable, reqs: Sequence[_Request]):
     first = reqs[0]
     if len(reqs) == 1:
         return simulate(first.model, first.params, first.scenario, first.outputs, first.road_samples)
+    from qcar.models.nonlinear import SHARED_PARAMETERS
+
     keys = dict.fromkeys(k for r in reqs for k in r.params)
-    params = {k: np.concatenate([np.broadcast_to(np.asarray(r.params[k], float), (r.rows,))
-                                 for r in reqs]) for k in keys}
+    # the elements every design shares (a damper table, lift-off) are the same in every request
+    params = {k: (first.params[k] if k in SHARED_PARAMETERS else
+                  np.concatenate([np.broadcast_to(np.asarray(r.params[k], float), (r.rows,))
+                                  for r in reqs])) for k in keys}
     return simulate(first.model, params, first.scenario, first.outputs, first.road_samples)
 
 
 def _rows(sim, lo: int, hi: int):
     """The rows ``lo:hi`` of a batched :class:`models.linear.Simulation`."""
-    params = {k: (v[lo:hi] if np.ndim(v) else v) for k, v in sim.params.items()}
-    return replace(sim, signals={k: v[lo:hi] for k, v in sim.signals.items()}, params=params,
-                   static_load=sim.static_load[lo:hi])
+    from qcar.models.nonlinear import rows_of
+
+    return rows_of(sim, lo, hi)
 
 
 def simulate(model, params: Mapping[str, Any], scenario, outputs: tuple[str, ...],
              road_samples: np.ndarray | None = None):
     """:func:`models.linear.simulate` of a batch, shared with the round when called
     from a solve that :func:`run` started (else simulated here, at once)."""
-    from qcar.models.linear import simulate as direct
+    from qcar.models.nonlinear import simulate as direct
 
     state = getattr(_LOCAL, "state", None)
     if state is None:
@@ -198,7 +202,7 @@ def run(solves: Sequence[Callable[[], T]], stats: Stats | None = None) -> list[T
     list
         Each solve's return value.
     """
-    from qcar.models.linear import simulate as direct
+    from qcar.models.nonlinear import simulate as direct
 
     if len(solves) <= 1:  # nothing to share a round with
         return [s() for s in solves]

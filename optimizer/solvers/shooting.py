@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from ..formulation.objectives import CONSTRAINTS, OBJECTIVES
+from ..formulation.objectives import CONSTRAINTS, OBJECTIVES, counted
 from ..formulation.problem import DesignProblem
 from . import lockstep
 from .solution import Solution, converged, descended, no_descent
@@ -104,6 +104,9 @@ class Shooting:
         out = np.empty((thetas.shape[0], len(self.names)))
         for j, name in enumerate(self.names):
             m = table[name]
+            if m.count is not None:  # exact, from the located events
+                out[:, j] = counted(sim, m)
+                continue
             for i in range(thetas.shape[0]):
                 out[i, j] = m.from_samples(sim.signals[m.signal][i], sim.scenario.dt,
                                            float(sim.static_load[i]))
@@ -123,6 +126,9 @@ class Shooting:
         parts = []
         for c, lim in self.limits.items():
             m = CONSTRAINTS[c]
+            if m.count is not None:  # airborne_time: the located events' total, smooth in the design
+                parts.append((1.0 - counted(sim, m) / lim)[:, None])
+                continue
             sig = sim.signals[m.signal] / (sim.static_load[:, None] if m.per_static_load else 1.0)
             if m.power == 0:
                 # a one-sided peak (lift_off: max f / W) constrains +s only

@@ -63,6 +63,8 @@ def lead_in_states(problem, values: dict[str, np.ndarray]) -> np.ndarray:
     model, sc = problem.model, problem.scenario
     p = dict(problem.base)
     p.update({k: np.asarray(v, dtype=float) for k, v in values.items()})
+    if problem.nonlinear:
+        return _nonlinear_lead_in(problem, p)
     ss = model.matrices(p, ("seat_acc",))
     af, bf, _, _ = weighting.statespace("wk")
     nd, n, _ = ss.A.shape
@@ -82,6 +84,24 @@ def lead_in_states(problem, values: dict[str, np.ndarray]) -> np.ndarray:
     x0[:, :model.ndof] = z0  # every mass at the road height, moving with the road
     x0[:, model.ndof:n] = v0
     return propagate(aug, u, sc.dt, x0)[:, :, -1]
+
+
+def _nonlinear_lead_in(problem, p: dict) -> np.ndarray:
+    """:func:`lead_in_states` of a nonlinear car: the vehicle states by the event-located exact
+    stepper (:func:`models.nonlinear.lead_in_state`), the Wk filter's by its exact first-order-hold
+    step driven by the sampled seat acceleration (the samples the verifier weights)."""
+    from qcar.models import weighting
+    from qcar.models.linear import propagate
+    from qcar.models.nonlinear import lead_in_state
+    from qcar.models.vehicle import StateSpace
+
+    x0, acc = lead_in_state(problem.model, p, problem.scenario)
+    af, bf, _, _ = weighting.statespace("wk")
+    nf = af.shape[0]
+    filt = StateSpace(af[None], bf[None], np.zeros((1, nf)), np.eye(nf)[None], np.zeros((1, nf)),
+                      np.zeros((1, nf)), tuple(f"z{i}" for i in range(nf)))
+    zf = np.stack([propagate(filt, a, problem.scenario.dt, np.zeros((1, nf)))[0, :, -1] for a in acc])
+    return np.concatenate([x0, zf], axis=1)
 
 
 @dataclass(frozen=True)

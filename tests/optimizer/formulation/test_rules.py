@@ -76,6 +76,12 @@ CROSS = {
         'kind = "optimize"\n' + SHORT + "[optimize]\nsigma = 2.0\n",
         {"sigma": 2.0, "duration_s": 0.5, "lead_in_s": 0.2},
         "--sigma applies to --statistic stationary only"),
+    "the stationary statistic of a nonlinear car": (
+        ["--statistic", "stationary", "--design", "b2,b2_rebound"],
+        'statistic = "stationary"\ndesign = ["b2", "b2_rebound"]\n',
+        'kind = "optimize"\n[optimize]\nstatistic = "stationary"\ndesign = ["b2", "b2_rebound"]\n',
+        {"statistic": "stationary", "design": ["b2", "b2_rebound"]},
+        "--statistic stationary needs a linear car"),
     "validation seeds with the stationary statistic": (
         ["--statistic", "stationary", "--validate", "3"],
         None, None,  # --validate is an option of the run, not of the problem
