@@ -473,9 +473,9 @@ class Front:
         """``pareto.csv`` as a pandas DataFrame (one row per point, SI)."""
         import pandas as pd  # deferred: pandas is needed only here
 
-        from .pareto.writers import csv_columns, rows
+        from .pareto.writers import csv_columns, element_columns, rows
 
-        return pd.DataFrame(rows(self.raw), columns=csv_columns())
+        return pd.DataFrame(rows(self.raw), columns=csv_columns(elements=element_columns(self.raw.problem)))
 
     def to_dict(self) -> dict[str, Any]:
         """The ``pareto.json`` document."""

@@ -24,13 +24,18 @@ def add_problem_arguments(p: argparse.ArgumentParser) -> None:
                         "rms (unweighted, m/s^2) | tire-load (r.m.s. dynamic tyre force, N) | "
                         "weighted:wrms=1,tire-load=0.001")
     p.add_argument("--design", metavar="b1,b2,k1,k2", default=None,
-                   help="parameters to tune (default: every tunable parameter of the model)")
+                   help="parameters to tune (default: every tunable parameter of the model); also the "
+                        "nonlinear elements' b1_rebound, b2_rebound (N s/m), stop_gap_compression, "
+                        "stop_gap_rebound (m), stop_k (N/m), curve_rebound_scale, curve_compression_scale")
     p.add_argument("--bounds", metavar="NAME=LO:HI", action="append", default=[],
-                   help="bounds of a design variable in SI (N s/m or N/m); default 0.5x to 2x nominal")
+                   help="bounds of a design variable in SI (N s/m, N/m, m); default 0.5x to 2x nominal "
+                        "(a rebound rate: its compression rate's box; stop gaps 0.005-0.1 m, stop_k "
+                        "1e4-1e6 N/m, curve scales 0.5-2)")
     p.add_argument("--limit", metavar="NAME=VALUE", action="append", default=[],
                    help="absolute limit: susp_defl (m), seat_defl (m), tire_load (ratio to static load), "
                         "lift_off (peak unloading tyre force / static load, always held below 1), "
-                        "or r.m.s. variants susp_defl_rms, seat_defl_rms (m), tire_load_rms (ratio); "
+                        "airborne_time (s off the road; with tire_lift_off = 1, where lift_off does not "
+                        "apply), or r.m.s. variants susp_defl_rms, seat_defl_rms (m), tire_load_rms (ratio); "
                         "default: the nominal design's own peak")
     p.add_argument("--statistic", metavar="NAME", default=None,
                    help="record (default): measures on the scenario's finite record; stationary: "

@@ -34,7 +34,10 @@ _STYLE = ("body{font-family:sans-serif;max-width:60em;margin:2em auto;padding:0 
 DIGITS = 4
 
 UNITS = {"b1": "N s/m", "b2": "N s/m", "bt": "N s/m", "k1": "N/m", "k2": "N/m", "kt": "N/m",
-         "mp": "kg", "ms": "kg", "mu": "kg"}
+         "mp": "kg", "ms": "kg", "mu": "kg",
+         "b1_rebound": "N s/m", "b2_rebound": "N s/m", "stop_gap_compression": "m",
+         "stop_gap_rebound": "m", "stop_k": "N/m", "curve_rebound_scale": "-",
+         "curve_compression_scale": "-"}
 
 
 @dataclass(frozen=True)

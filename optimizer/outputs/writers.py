@@ -10,7 +10,8 @@ import math
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from qcar.models.parameters import UNITS, curve_arrays
+from qcar.models.parameters import NONLINEAR_UNITS, curve_arrays
+from qcar.models.parameters import UNITS as _LINEAR_UNITS
 
 from ..formulation.objectives import CONSTRAINTS, OBJECTIVES
 from ..solvers.backoff import margins
@@ -96,6 +97,10 @@ def simulator_text(dt: float) -> str:
     """How results are re-simulated, as result files record it."""
     return (f"exact LTI (modal recurrence with first-order hold; matrix exponential for "
             f"near-defective designs), dt = {dt:g} s")
+
+
+#: Units of every parameter, the nonlinear elements' included.
+UNITS = {**_LINEAR_UNITS, **NONLINEAR_UNITS}
 
 
 def nonlinear_simulator_text(dt: float) -> str:

@@ -13,7 +13,8 @@ from typing import Any
 
 from qcar.models import validity
 from qcar.models.metrics import METRIC_COLUMNS
-from qcar.models.parameters import UNITS
+from qcar.models.parameters import NONLINEAR_UNITS
+from qcar.models.parameters import UNITS as _LINEAR_UNITS
 from qcar.models.vehicle import ALL_TUNABLE
 
 from ..formulation.objectives import CONSTRAINTS, OBJECTIVES
@@ -38,11 +39,22 @@ def metric_columns() -> tuple[str, ...]:
     return LEAD_METRICS + rest + ("tire_load_rms_ratio",)
 
 
-def csv_columns(margins: list[str] | tuple[str, ...] = ()) -> list[str]:
+#: Units of every parameter, the nonlinear elements' included.
+UNITS = {**_LINEAR_UNITS, **NONLINEAR_UNITS}
+
+
+def element_columns(problem) -> tuple[str, ...]:
+    """The nonlinear elements' design variables of ``problem`` (columns after :data:`PARAM_COLUMNS`;
+    none for a linear car)."""
+    return tuple(n for n in problem.design if n not in PARAM_COLUMNS)
+
+
+def csv_columns(margins: list[str] | tuple[str, ...] = (), elements: tuple[str, ...] = ()) -> list[str]:
     """The header of ``pareto.csv``, with the ``margins`` columns (see
-    :func:`margin_columns`) after the metrics."""
+    :func:`margin_columns`) after the metrics and the nonlinear ``elements`` tuned
+    (:func:`element_columns`) after the parameters."""
     return ["point", "tradeoff_limit", "objective", *metric_columns(), *margins, *PARAM_COLUMNS,
-            "status", "dominated"]
+            *elements, "status", "dominated"]
 
 
 def margin_columns(front: Front) -> list[str]:
@@ -61,7 +73,8 @@ def rows(front: Front) -> list[dict[str, Any]]:
     for p in front.points:
         row: dict[str, Any] = {"point": p.index, "tradeoff_limit": p.limit, "objective": p.objective}
         row.update({c: p.metrics.get(c) for c in metric_columns()})
-        row.update({n: p.values.get(n, front.problem.base.get(n)) for n in PARAM_COLUMNS})
+        row.update({n: p.values.get(n, front.problem.base.get(n))
+                    for n in PARAM_COLUMNS + element_columns(front.problem)})
         row["status"] = p.status
         row["dominated"] = p.dominated
         row.update({f"{c}_margin": p.margins.get(c) for c in (*front.limits, front.tradeoff)})
@@ -71,7 +84,7 @@ def rows(front: Front) -> list[dict[str, Any]]:
 
 def csv_text(front: Front) -> str:
     """``pareto.csv`` (fixed float format: the same front gives the same bytes)."""
-    cols = csv_columns(margin_columns(front))
+    cols = csv_columns(margin_columns(front), element_columns(front.problem))
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(cols)
@@ -84,7 +97,7 @@ def document(front: Front, versions: dict[str, str] | None = None) -> dict[str, 
     """The ``pareto.json`` document (no wall times: the same inputs give the same file)."""
     prob = front.problem
     t = CONSTRAINTS[front.tradeoff]
-    nominal_params = {n: prob.base[n] for n in PARAM_COLUMNS if n in prob.base}
+    nominal_params = {n: prob.base[n] for n in PARAM_COLUMNS + element_columns(prob) if n in prob.base}
     statuses = [p.status for p in front.points]
     doc: dict[str, Any] = {
         "status": front_status(front),
