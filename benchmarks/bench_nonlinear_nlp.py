@@ -56,7 +56,8 @@ def main(argv: list[str] | None = None) -> int:
                   f"({sol.iterations} iterations, {sol.status}), objective {sol.objective:.6f}", flush=True)
     print()
     med = {n: {k: statistics.median(v) for k, v in r.items()} for n, r in res.items()}
-    print(f"{'':<10s} {'build s':>8s} {'build CPU':>10s} {'solve s':>8s} {'solve CPU':>10s} {'iterations':>10s}")
+    heads = ("build s", "build CPU", "solve s", "solve CPU", "iterations")
+    print(f"{'':<10s} " + " ".join(f"{h:>{max(8, len(h))}s}" for h in heads))
     for n, m in med.items():
         print(f"{n:<10s} {m['build']:8.2f} {m['build_cpu']:10.2f} {m['solve']:8.2f} {m['solve_cpu']:10.2f} "
               f"{m['iterations']:10.0f}")
@@ -68,7 +69,8 @@ def main(argv: list[str] | None = None) -> int:
     prob = probs["dual-rate"]
     exact = prob.evaluate(sol.values)
     print("\ndual-rate collocation against the exact nonlinear simulator (relative):")
-    print("  at its optimum:      " + ", ".join(f"{k} {sol.measures[k] / exact[k] - 1:+.1e}" for k in sol.measures))
+    print("  at its optimum:      "
+          + ", ".join(f"{k} {sol.measures[k] / exact[k] - 1:+.1e}" for k in sol.measures))
     fixed = {n: prob.base[n] for n in prob.design}
     fixed["b2_rebound"] = 2 * fixed["b2"]
     colloc, exact = tr.measure(tr.guess(fixed)), prob.evaluate(fixed)

@@ -52,6 +52,14 @@ def design_names(model: VehicleModel) -> tuple[str, ...]:
     return model.tunable + tuple(n for n in NONLINEAR_DESIGN if model.seat_elements or n != "b1_rebound")
 
 
+def default_design(model: VehicleModel, params: Mapping[str, Any]) -> tuple[str, ...]:
+    """The design variables when none are named: the model's tunable parameters, without ``b2``
+    for a car with a damper table (the table replaces ``b2 v``)."""
+    if "damper_curve" in params:
+        return tuple(n for n in model.tunable if n != "b2")
+    return model.tunable
+
+
 def is_nonlinear_design(name: str) -> bool:
     """Whether ``name`` is a nonlinear element's design variable."""
     return name in NONLINEAR_DESIGN

@@ -33,7 +33,14 @@ from qcar.models.road import RoadError
 from qcar.models.scenario import Scenario, ScenarioError
 from qcar.models.vehicle import DEFAULT_MODEL, MODELS, VehicleModel
 
-from .elements import check_design, default_box, design_names, is_nonlinear_design, not_design_reason
+from .elements import (
+    check_design,
+    default_box,
+    default_design,
+    design_names,
+    is_nonlinear_design,
+    not_design_reason,
+)
 from .errors import UsageError, suggest
 from .objectives import check_constraint, parse_objective
 from .scenarios import check_aggregate, check_entries
@@ -241,6 +248,8 @@ class ProblemSpec:
         scenario = self.make_scenario()
         parse_objective(self.objective)
         design = self._design(model)
+        if self.design is None:
+            design = default_design(model, base)
         check_design(model, base, design)
         bounds = self._bounds(model, base, design)
         limits = _limits(self.limits, model, base)

@@ -172,7 +172,7 @@ def optimum_document(res: OptimizationRun, versions: dict[str, str] | None = Non
         "bounds": {k: list(v) for k, v in prob.bounds.items()},
         "scenario": prob.scenario.to_dict(),
         "model": prob.model.name,
-        "vehicle": dict(prob.base),
+        "vehicle": parameter_record(prob.base),
         "measures": {"nominal": dict(prob.nominal), "optimal": dict(res.resim)},
     }
     if prob.nonlinear:
