@@ -99,11 +99,10 @@ def _slots(lam, beta, eta, cv):
     return lam_s, beta, eta, cvw
 
 
-def _modal(a, bz, cz, xi0, u, h, d0, d1, slope, y, rows):
-    """Modal propagation of the well-conditioned designs into ``y[rows[i]]``.
-
-    ``y`` (N_all, ny, T) receives ``C xi + d0 u (+ d1 slope)`` for every design
-    the modal form serves; returns the mask of those designs.
+def _modal(a, bz, cz, xi0, u, h, d0, d1, slope, out, rows):
+    """Modal propagation of the well-conditioned designs into ``out`` (:class:`_Out`) at
+    ``rows[i]``: ``C xi + d0 u (+ d1 slope)`` for every design the modal form serves;
+    returns the mask of those designs.
     """
     lam, v = np.linalg.eig(a)
     with np.errstate(all="ignore"):
@@ -115,18 +114,19 @@ def _modal(a, bz, cz, xi0, u, h, d0, d1, slope, y, rows):
     for lo in range(0, sel.size, SUB):
         ii = sel[lo:lo + SUB]
         _modal_part(lam[ii], v[ii], bz[ii], cz[ii], xi0[ii], u, h, d0[ii],
-                    None if d1 is None else d1[ii], slope, y, rows[ii])
+                    None if d1 is None else d1[ii], slope, out, rows[ii])
     return ok
 
 
-def _modal_part(lam, v, bz, cz, xi0, u, h, d0, d1, slope, y, rows):
+def _modal_part(lam, v, bz, cz, xi0, u, h, d0, d1, slope, out, rows):
     """One sub-batch of :func:`_modal`.
 
     Each kept mode runs ``eta[k+1] = phi eta[k] + p u[k] + r u[k+1]``, computed
     as ``zeta = eta - r u`` with ``zeta[k+1] = phi zeta[k] + (phi r + p) u[k]``;
     the ``r u`` part joins the road feedthrough. The outputs of a time block are
     one batched product of ``[coef | d0' | d1]`` with ``[Re zeta, Im zeta, u, slope]``
-    written straight into ``y`` (no full-size temporaries).
+    written straight into the output (no full-size temporaries); before ``out.start``
+    the product has only the rows ``out.whole``.
     """
     vinv = np.linalg.inv(v)
     beta = np.einsum("nij,nj->ni", vinv, bz)
@@ -149,10 +149,14 @@ def _modal_part(lam, v, bz, cz, xi0, u, h, d0, d1, slope, y, rows):
     nt = u.size
     blk = BLOCK
     up = np.concatenate([u, np.full(blk, u[-1])])  # padded: the last block may overrun
-    hist = np.empty((blk, nd, 2 * ns + extra))
+    # the modal history of a block, laid out (design, coefficient, step) as the batched product
+    # reads it: contiguous, so each design's product is one BLAS call on packed operands
+    hist = np.empty((nd, 2 * ns + extra, blk))
     zc = np.empty((blk + 1, nd, ns), dtype=complex)  # complex modal states of a block
     force = np.empty((blk, nd, ns), dtype=complex)
+    part = np.ascontiguousarray(coef[:, list(out.product_rows)]) if out.start else None
     contiguous = bool(np.all(np.diff(rows) == 1))
+    at = slice(rows[0], rows[-1] + 1) if contiguous else rows  # a slice: products written in place
     k0 = 0
     while k0 < nt:
         nb = min(blk, nt - k0)
@@ -161,17 +165,67 @@ def _modal_part(lam, v, bz, cz, xi0, u, h, d0, d1, slope, y, rows):
         for j in range(nb):
             np.multiply(phi, zc[j], out=zc[j + 1])
             zc[j + 1] += force[j]
-        hist[:, :, :2 * ns] = zc[:blk].view(float).reshape(blk, nd, 2 * ns)
-        hist[:nb, :, 2 * ns] = u[k0:k0 + nb, None]
+        hist[:, :2 * ns, :nb] = zc[:nb].view(float).reshape(nb, nd, 2 * ns).transpose(1, 2, 0)
+        hist[:, 2 * ns, :nb] = u[k0:k0 + nb]
         if d1 is not None:
-            hist[:nb, :, 2 * ns + 1] = slope[k0:k0 + nb, None]
-        hb = hist[:nb].transpose(1, 2, 0)
-        if contiguous:
-            np.matmul(coef, hb, out=y[rows[0]:rows[-1] + 1, :, k0:k0 + nb])
+            hist[:, 2 * ns + 1, :nb] = slope[k0:k0 + nb]
+        hb = hist[:, :, :nb]
+        if k0 + nb <= out.start:  # wholly before ``start``: the rows of the history only
+            out.put(at, k0, part, hb, history=True)
         else:
-            y[rows, :, k0:k0 + nb] = np.matmul(coef, hb)
+            out.put(at, k0, coef, hb)
         zeta = zc[nb].copy()
         k0 += nb
+
+
+def _product(coef: np.ndarray, hb: np.ndarray, y: np.ndarray, rows, cols: slice) -> None:
+    """``y[rows, :, cols] = coef @ hb``, in place when ``rows`` is a slice."""
+    if isinstance(rows, slice):
+        np.matmul(coef, hb, out=y[rows, :, cols])
+    else:
+        y[rows, :, cols] = np.matmul(coef, hb)
+
+
+class _Out:
+    """Where the stepper writes: every output row from sample ``start`` on (``tail``,
+    (N, ny, T - start)) and, before it, only the rows ``whole`` (``history``,
+    (N, len(whole), start)). With ``start = 0`` the tail is the whole record."""
+
+    def __init__(self, nd: int, ny: int, nt: int, start: int = 0, whole: tuple[int, ...] = ()) -> None:
+        self.start, self.whole = start, tuple(whole)
+        # the rows of the products before ``start``: at least two, since numpy computes a
+        # one-row product as a matrix-vector one (other bits) and every row as a matrix product
+        self.product_rows = self.whole + tuple(i for i in range(ny) if i not in self.whole)[
+            :max(0, min(2, ny) - len(self.whole))]
+        self.tail = np.empty((nd, ny, nt - start))
+        self.history = np.empty((nd, len(self.whole), start))
+
+    def put(self, rows, k0: int, coef: np.ndarray, hb: np.ndarray, history: bool = False) -> None:
+        """The product ``coef @ hb`` of samples ``k0 .. k0 + nb`` for designs ``rows`` (a slice
+        or indices), in place where it can: ``history`` when the block lies wholly before
+        ``start`` (``coef`` has the rows :attr:`product_rows` only), else every row."""
+        nb = hb.shape[-1]
+        if history and len(self.product_rows) > len(self.whole):  # a filler row: dropped
+            self.history[rows, :, k0:k0 + nb] = np.matmul(coef, hb)[:, :len(self.whole)]
+        elif history:
+            _product(coef, hb, self.history, rows, slice(k0, k0 + nb))
+        elif k0 >= self.start:
+            _product(coef, hb, self.tail, rows, slice(k0 - self.start, k0 + nb - self.start))
+        else:
+            self.values(rows, k0, np.matmul(coef, hb))
+
+    def values(self, rows, k0: int, yb: np.ndarray) -> None:
+        """Every row of samples ``k0 .. k0 + nb``, split at ``start``."""
+        cut = min(max(self.start - k0, 0), yb.shape[-1])
+        if cut:
+            self.history[rows, :, k0:k0 + cut] = yb[:, list(self.whole), :cut]
+        if cut < yb.shape[-1]:
+            self.tail[rows, :, k0 + cut - self.start:k0 + yb.shape[-1] - self.start] = yb[:, :, cut:]
+
+    def nan(self, rows: np.ndarray) -> None:
+        """No response for designs ``rows`` (their matrices overflowed)."""
+        self.tail[rows] = np.nan
+        self.history[rows] = np.nan
 
 
 def _dense(a, bz, cz, xi0, u, h):
@@ -215,8 +269,26 @@ def propagate(ss: StateSpace, u: np.ndarray, dt: float, x0: np.ndarray) -> np.nd
         Every output of ``ss`` at every sample; the road-velocity feedthrough
         ``D1`` uses the sampled road slope (``numpy.gradient``).
     """
-    nd = ss.A.shape[0]
-    y = np.empty((nd, ss.C.shape[1], u.size))
+    return propagate_from(ss, u, dt, x0)[0]
+
+
+def propagate_from(ss: StateSpace, u: np.ndarray, dt: float, x0: np.ndarray, start: int = 0,
+                   whole: tuple[int, ...] = ()) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`propagate`, every output from sample ``start`` on and only the rows ``whole`` before it.
+
+    A simulator's lead-in is needed only for the history of the signals it
+    weights: the other outputs' products and storage are skipped there. Every
+    value is the same arithmetic as :func:`propagate`'s (the same bits).
+
+    Returns
+    -------
+    tail : ndarray, shape (N, ny, T - start)
+        Every output at samples ``start ..``.
+    history : ndarray, shape (N, len(whole), start)
+        Outputs ``whole`` at samples ``.. start - 1``.
+    """
+    nd, ny = ss.A.shape[0], ss.C.shape[1]
+    out = _Out(nd, ny, u.size, start, whole)
     slope = np.gradient(u, dt) if np.any(ss.D1) else None
     for lo in range(0, nd, CHUNK):
         sl = slice(lo, lo + CHUNK)
@@ -234,20 +306,20 @@ def propagate(ss: StateSpace, u: np.ndarray, dt: float, x0: np.ndarray) -> np.nd
         if d1 is not None:
             fin &= np.isfinite(d1).all(axis=1)
         if not fin.all():
-            y[rows[~fin]] = np.nan
+            out.nan(rows[~fin])
             if not fin.any():
                 continue
             a, bz, c, xi0, d0, rows = a[fin], bz[fin], c[fin], xi0[fin], d0[fin], rows[fin]
             d1 = None if d1 is None else d1[fin]
-        ok = _modal(a, bz, c, xi0, u, dt, d0, d1, slope, y, rows)
+        ok = _modal(a, bz, c, xi0, u, dt, d0, d1, slope, out, rows)
         if not ok.all():
             bad = ~ok
             yb = _dense(a[bad], bz[bad], c[bad], xi0[bad], u, dt)
             yb += d0[bad][:, :, None] * u
             if slope is not None:
                 yb += d1[bad][:, :, None] * slope
-            y[rows[bad]] = yb
-    return y
+            out.values(rows[bad], 0, yb)
+    return out.tail, out.history
 
 
 def simulate(model: VehicleModel, params: Mapping[str, Any] | None = None,
@@ -286,15 +358,21 @@ def simulate(model: VehicleModel, params: Mapping[str, Any] | None = None,
     x0 = np.zeros((nd, model.nstates))
     x0[:, :n] = z0  # every mass at the road height, moving with the road
     x0[:, n:] = v0
-    y = propagate(ss, u, scenario.dt, x0)
     lead = scenario.lead_steps
-    sig = {name: y[:, i, lead:] for i, name in enumerate(want) if name in outputs}
+    # of the lead-in only the weighted signals' history is used: the other outputs start at t = 0
+    weighted = (ss.row("seat_acc"),) + ((ss.row("body_acc"),) if "body_acc" in outputs else ())
+    tail, history = propagate_from(ss, u, scenario.dt, x0, lead, weighted)
+    sig = {name: tail[:, i] for i, name in enumerate(want) if name in outputs}
+
+    def record(j: int) -> np.ndarray:  # a weighted signal's whole record, lead-in included
+        return np.concatenate([history[:, j], tail[:, weighted[j]]], axis=1)
+
     # the weighting starts at rest at -lead_in_s, like the collocation's Wk states;
     # the discarded lead-in absorbs the FFT's wrap-round, so it needs less padding
     hist = lead * scenario.dt
-    sig["seat_wacc"] = weighting.apply(y[:, ss.row("seat_acc")], scenario.dt, "wk", hist)[:, lead:]
+    sig["seat_wacc"] = weighting.apply(record(0), scenario.dt, "wk", hist)[:, lead:]
     if "body_acc" in outputs:  # a third of a batch's cost: only when the body is asked for
-        sig["body_wacc"] = weighting.apply(y[:, ss.row("body_acc")], scenario.dt, "wk", hist)[:, lead:]
+        sig["body_wacc"] = weighting.apply(record(1), scenario.dt, "wk", hist)[:, lead:]
     t = scenario.grid()[lead:]
     return Simulation(t=t, road=u[lead:], signals=sig, params=p, model=model, scenario=scenario,
                       static_load=np.broadcast_to(model.static_wheel_load(p), (nd,)).astype(float))

@@ -57,7 +57,10 @@ STATIONARY_COLUMNS = ("stationary_seat_wrms", "stationary_seat_acc_rms", "statio
                       "stationary_susp_defl_rms", "stationary_tire_load_rms")
 
 def _mx(y: np.ndarray) -> np.ndarray:
-    return np.abs(y).max(axis=-1)
+    """``max |y|`` along the last axis: the larger of ``max y`` and ``-min y``, without an ``abs``
+    temporary of the whole record (the same values; ``+ 0.0`` turns a -0 of an all -0 record
+    into the +0 that ``abs`` gives)."""
+    return np.maximum(y.max(axis=-1), -y.min(axis=-1)) + 0.0
 
 
 def batch_metrics(sim: Simulation) -> dict[str, np.ndarray]:

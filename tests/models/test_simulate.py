@@ -167,3 +167,42 @@ def test_lead_in_removes_the_start_transient_on_a_random_road():
         # lead-in, the earlier default, was 1.8 % off for this seed)
         got = np.sqrt(np.mean(default.signals[name][0] ** 2))
         assert got == pytest.approx(scale, rel=1e-3), name
+
+
+def test_lead_in_of_the_weighted_rows_only_gives_the_same_bits():
+    # propagate_from(start, whole): before `start` only the rows `whole` (the signals to be
+    # weighted) are computed. Every value must be the all-rows stepper's, bit for bit, for the
+    # modal path and the defective (matrix-exponential) fallback alike, including the time
+    # block that straddles `start`.
+    from qcar.models.linear import BLOCK, propagate, propagate_from
+
+    sc = Scenario(road="iso8608:C", duration_s=1.0, dt=0.001, lead_in_s=0.7, seed=3)
+    assert sc.lead_steps % BLOCK  # a block straddles the start
+    designs = {"k2": np.array([15000.0, 24000.0, 40000.0, 30000.0]),
+               "bt": np.array([0.0, 60.0, 0.0, 0.0]),
+               "k1": np.array([8550.0, 0.0, 12000.0, 8550.0]),  # the 2nd: defective, dense path
+               "b1": np.array([850.0, 0.0, 1200.0, 850.0])}
+    signals = ("seat_acc", "susp_defl", "body_acc", "tire_force")
+    ss = SEAT3.matrices(SEAT3.params(designs), signals)
+    u = sc.road_samples()
+    z0, v0 = sc.start_road()
+    x0 = np.zeros((4, SEAT3.nstates))
+    x0[:, :SEAT3.ndof], x0[:, SEAT3.ndof:] = z0, v0  # the simulator's start
+    full = propagate(ss, u, sc.dt, x0)
+    lead = sc.lead_steps
+    tail, history = propagate_from(ss, u, sc.dt, x0, lead, (0, 2))
+    assert tail.shape == (4, 4, u.size - lead) and history.shape == (4, 2, lead)
+    assert np.array_equal(tail, full[:, :, lead:])
+    assert np.array_equal(history, full[:, [0, 2], :lead])
+    # and simulate() keeps the all-rows stepper's bits, the weighted signals included
+    sim = simulate(SEAT3, designs, sc, signals)
+    for i, name in enumerate(signals):
+        assert np.array_equal(sim.signals[name], full[:, i, lead:]), name
+    from qcar.models import weighting
+    wk = weighting.apply(full[:, 0], sc.dt, "wk", lead * sc.dt)[:, lead:]
+    assert np.array_equal(sim.signals["seat_wacc"], wk)
+    # one weighted signal (no body_acc asked for): still the matrix product's bits (numpy computes
+    # a one-row product as a matrix-vector one, whose last bits differ)
+    one = simulate(SEAT3, designs, sc, ("seat_acc", "susp_defl"))
+    assert np.array_equal(one.signals["seat_wacc"], wk)
+    assert np.array_equal(one.signals["susp_defl"], full[:, 1, lead:])
