@@ -46,7 +46,8 @@ class Simulation:
     signals : dict of ndarray, each (N, T)
         Outputs named as :data:`models.vehicle.OUTPUTS`, plus ``seat_wacc`` and
         (when ``body_acc`` is among the outputs) ``body_wacc``: the ISO 2631-1
-        Wk-weighted seat and body accelerations (m/s^2).
+        Wk-weighted seat and body accelerations (m/s^2); with an actuator force,
+        ``actuator_force`` (N).
     params : dict
         Parameter values used (scalars or (N,) arrays).
     """
@@ -322,9 +323,29 @@ def propagate_from(ss: StateSpace, u: np.ndarray, dt: float, x0: np.ndarray, sta
     return out.tail, out.history
 
 
+def _force_response(model: VehicleModel, p, outputs, ss: StateSpace, force: np.ndarray, n: int,
+                    dt: float) -> np.ndarray:
+    """Outputs (N, ny, T) of the actuator force alone, from rest (the exact first-order hold)."""
+    nd = ss.A.shape[0]
+    rows = np.atleast_2d(force)
+    if rows.shape[1] != n or rows.shape[0] not in (1, nd):
+        raise ValueError(f"force must have {n} samples (lead-in included) for 1 or {nd} designs, "
+                         f"got shape {force.shape}")
+    withf = model.matrices(p, tuple(outputs), force=True)  # the force's columns, B2 and D2
+    bf, df = withf.B2, withf.D2
+    zero = np.zeros_like(bf)
+    out = np.empty((nd, len(outputs), n))
+    for i in range(nd):  # the stepper takes one input series shared by its designs
+        j = i if rows.shape[0] == nd else 0
+        one = StateSpace(ss.A[i:i + 1], bf[i:i + 1], zero[i:i + 1], ss.C[i:i + 1], df[i:i + 1],
+                         np.zeros_like(df[i:i + 1]), tuple(outputs))
+        out[i] = propagate(one, rows[j], dt, zero[i:i + 1])[0]
+    return out
+
+
 def simulate(model: VehicleModel, params: Mapping[str, Any] | None = None,
              scenario: Scenario | None = None, outputs: tuple[str, ...] = OUTPUTS,
-             road_samples: np.ndarray | None = None) -> Simulation:
+             road_samples: np.ndarray | None = None, force: np.ndarray | None = None) -> Simulation:
     """Simulate one or many designs over a scenario.
 
     Parameters
@@ -340,6 +361,12 @@ def simulate(model: VehicleModel, params: Mapping[str, Any] | None = None,
         Which signals to compute (all by default).
     road_samples : ndarray, optional
         Precomputed :meth:`Scenario.road_samples`, to share across batches.
+    force : ndarray, shape (T_all,) or (N, T_all), optional
+        Actuator force d (N) between body and wheel (``-d`` on the body, ``+d`` on
+        the wheel) at every sample of :meth:`Scenario.grid`, lead-in included, held
+        linear between samples (first-order hold, like the road); one row for every
+        design or one per design. Stepped exactly by superposition: the car is
+        linear, so its response to the force is added to its response to the road.
 
     Returns
     -------
@@ -362,7 +389,13 @@ def simulate(model: VehicleModel, params: Mapping[str, Any] | None = None,
     # of the lead-in only the weighted signals' history is used: the other outputs start at t = 0
     weighted = (ss.row("seat_acc"),) + ((ss.row("body_acc"),) if "body_acc" in outputs else ())
     tail, history = propagate_from(ss, u, scenario.dt, x0, lead, weighted)
+    if force is not None:  # the car is linear: the force's response from rest is added
+        yf = _force_response(model, p, want, ss, np.asarray(force, dtype=float), u.size, scenario.dt)
+        tail += yf[:, :, lead:]
+        history += yf[:, list(weighted), :lead]
     sig = {name: tail[:, i] for i, name in enumerate(want) if name in outputs}
+    if force is not None:  # the force itself, as a signal of the record (N)
+        sig["actuator_force"] = np.broadcast_to(np.atleast_2d(force)[:, lead:], (nd, u.size - lead)).copy()
 
     def record(j: int) -> np.ndarray:  # a weighted signal's whole record, lead-in included
         return np.concatenate([history[:, j], tail[:, weighted[j]]], axis=1)

@@ -56,6 +56,34 @@ METRIC_COLUMNS = (
 STATIONARY_COLUMNS = ("stationary_seat_wrms", "stationary_seat_acc_rms", "stationary_seat_defl_rms",
                       "stationary_susp_defl_rms", "stationary_tire_load_rms")
 
+def actuator_metrics(force: np.ndarray, rel_vel: np.ndarray, dt: float) -> dict[str, float]:
+    """Figures of an actuator force ``d`` (N) over 0 <= t <= T, sampled every ``dt`` (s).
+
+    ``rel_vel`` is the suspension's relative velocity ``v = x2' - x3'`` (m/s, extension
+    positive). The power the actuator delivers to the car is ``P = -d v`` (W): positive
+    when it adds energy (a passive damper has ``P <= 0``). Integrals by the trapezoid
+    rule, as every record metric.
+
+    Returns
+    -------
+    dict
+        ``force_rms`` (N), ``force_peak`` (N, max |d|), ``power_mean`` (W, the mean of P),
+        ``energy_supplied_J`` (J, the integral of max(P, 0)) and ``energy_net_J`` (J, the
+        integral of P).
+    """
+    d = np.asarray(force, dtype=float)
+    p = -d * np.asarray(rel_vel, dtype=float)
+
+    def integral(y):
+        return float(dt * (y.sum() - 0.5 * (y[0] + y[-1])))
+
+    duration = dt * (d.size - 1)
+    net = integral(p)
+    return {"force_rms": float(np.sqrt(integral(d ** 2) / duration)), "force_peak": float(np.abs(d).max()),
+            "power_mean": net / duration, "energy_supplied_J": integral(np.maximum(p, 0.0)),
+            "energy_net_J": net}
+
+
 def _mx(y: np.ndarray) -> np.ndarray:
     """``max |y|`` along the last axis: the larger of ``max y`` and ``-min y``, without an ``abs``
     temporary of the whole record (the same values; ``+ 0.0`` turns a -0 of an all -0 record

@@ -142,6 +142,9 @@ class OptimizationRun(VerifiedResult):
         Load cases (:mod:`optimizer.multicase`): every case's values, the worst case, the aggregate.
     transcription : object or None
         The NLP that was solved (collocation, Lyapunov, load cases), for inspection.
+    control : dict or None
+        A controlled car's ``control`` section of ``optimum.json`` (the active bound:
+        :func:`optimizer.optimization.bound.control_record`); None for a passive car.
     """
 
     method: str = ""
@@ -166,3 +169,4 @@ class OptimizationRun(VerifiedResult):
     worst_case: str | None = None
     aggregate: dict[str, Any] | None = None
     transcription: Any = field(default=None, repr=False)
+    control: dict[str, Any] | None = None

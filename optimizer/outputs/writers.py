@@ -63,7 +63,8 @@ def control_columns(sim) -> tuple[str, ...]:
     ``damper_force`` (N) and ``damper_c`` (N s/m) for a semi-active one, none for a passive car."""
     control = getattr(sim, "control", None)
     if control is None or control.passive:
-        return ()
+        # the active bound's car is the passive one driven by the bound's force (models.linear)
+        return ("actuator_force",) if "actuator_force" in sim.signals else ()
     return ("actuator_force",) if control.active else ("damper_force", "damper_c")
 
 
@@ -189,6 +190,8 @@ def optimum_document(res: OptimizationRun, versions: dict[str, str] | None = Non
         doc["infeasibility"] = res.infeasibility
     if res.cases is not None:
         add_cases(doc, res)
+    if res.control is not None:
+        doc["control"] = dict(res.control)
     if not res.ok:
         # nothing may look like an optimum: the solver's last point is kept apart
         doc["last_iterate"] = {"objective": doc["objective"]["optimal"], "parameters": doc["parameters"],

@@ -194,6 +194,124 @@ def grid_intervals(duration_s: float, grid: Grid) -> tuple[float, int]:
     return h, k
 
 
+def point_function(problem: DesignProblem, scale_p: np.ndarray, quad_measures, peak_names,
+                   force: bool = False, smoothing: dict | None = None) -> ca.Function:
+    """``point(x, theta, xr, vr[, d]) -> (state derivative, integrands, peak signals)`` at one
+    collocation point: the model's own equations (``VehicleModel.rhs``/``signals``) and the
+    Wk filter driven by the seat acceleration; the design enters as ``theta * scale_p``.
+
+    With ``force`` the point takes the actuator force d (N, :meth:`VehicleModel.rhs`) as a
+    last input. A nonlinear car's switches are smoothed steps of ``smoothing``'s widths
+    (:meth:`Transcription.smoothing`). Shared by the design NLP (:class:`Transcription`) and the active bound
+    (:mod:`optimizer.solvers.activebound`).
+    """
+    model = problem.model
+    af, bf, cf, df = weighting.statespace("wk")
+    nv, nf = model.nstates, af.shape[0]
+    theta = ca.SX.sym("theta", len(problem.design))
+    p_sym = dict(problem.base)
+    for i, n in enumerate(problem.design):
+        p_sym[n] = theta[i] * scale_p[i]
+    static_load = float(model.static_wheel_load(problem.base))
+    xs = ca.SX.sym("x", nv + nf)
+    xr, vr = ca.SX.sym("xr"), ca.SX.sym("vr")
+    dsym = ca.SX.sym("d") if force else None
+    xv = [xs[i] for i in range(nv)]
+    if problem.nonlinear:  # each switch's indicator, smoothed (see smoothing_widths)
+        on = {k: smoothed_step(v, smoothing[k]) for k, v in model.switch_values(p_sym, xv, xr, vr).items()}
+        sig = dict(model.signals(p_sym, xv, xr, vr, on, force=dsym))
+        sig["tire_airborne"] = 1.0 - sig["tire_contact"]  # airborne_time integrates it
+        dxv = model.rhs(p_sym, xv, xr, vr, on, force=dsym)
+    else:
+        sig = dict(model.signals(p_sym, xv, xr, vr, force=dsym))
+        dxv = model.rhs(p_sym, xv, xr, vr, force=dsym)
+    z = xs[nv:]
+    dz = ca.mtimes(ca.DM(af), z) + ca.DM(bf) * sig["seat_acc"]
+    sig["seat_wacc"] = ca.dot(ca.DM(cf), z) + df * sig["seat_acc"]
+
+    def value(m):
+        s = sig[m.signal]
+        return s / static_load if m.per_static_load else s
+
+    return ca.Function("point", [xs, theta, xr, vr] + ([dsym] if force else []), [
+        ca.vertcat(*dxv, dz),
+        ca.vertcat(*[value(m) ** m.power for m in quad_measures]) if quad_measures else ca.SX(0, 1),
+        ca.vertcat(*[value(CONSTRAINTS[c]) for c in peak_names]) if peak_names else ca.SX(0, 1),
+    ])
+
+
+def interval_function(point: ca.Function, cmat: np.ndarray, bq: np.ndarray, scale_x: np.ndarray,
+                      d: int, n_theta: int, force: bool = False) -> ca.Function:
+    """``interval(x0, xc, theta, u[, f]) -> (defects, quadratures, path values)`` of one
+    Radau interval: ``x0`` the scaled state at its start, ``xc`` (nx, d) at its collocation
+    points, ``u`` (3, d) road height, road velocity and the interval length, and with
+    ``force`` ``f`` (1, d) the actuator force at the points (``point`` then takes it)."""
+    nx = scale_x.size
+    sx = ca.DM(scale_x)
+    x0 = ca.SX.sym("x0", nx)
+    xc = ca.SX.sym("xc", nx, d)
+    theta = ca.SX.sym("theta", n_theta)
+    u = ca.SX.sym("u", 3, d)  # road height, road velocity, interval length
+    fv = ca.SX.sym("f", 1, d)
+    hh = u[2, 0]
+    pts = [x0] + [xc[:, j] for j in range(d)]
+    defects, quad, path = [], 0, []
+    for j in range(1, d + 1):
+        extra = [fv[0, j - 1]] if force else []
+        f, q, g = point(pts[j] * sx, theta, u[0, j - 1], u[1, j - 1], *extra)
+        xp = sum(cmat[r, j] * pts[r] for r in range(d + 1))
+        defects.append(xp - hh * f / sx)
+        quad = quad + bq[j] * hh * q
+        path.append(g)
+    return ca.Function("interval", [x0, xc, theta, u] + ([fv] if force else []),
+                       [ca.horzcat(*defects), quad, ca.horzcat(*path)])
+
+
+def state_scales(problem: DesignProblem, values: dict[str, float]) -> np.ndarray:
+    """Peak |state| of a design from the exact simulator (vehicle) and the
+    continuous Wk cascade driven by its seat acceleration (filter states): the
+    state scales of a collocation NLP (the nominal simulation when ``values`` is nominal)."""
+    model, sc = problem.model, problem.scenario
+    names = tuple(f"{b}_disp" for b in model.bodies) + tuple(f"{b}_vel" for b in model.bodies)
+    sim = problem.nominal_simulation
+    if sim is None or any(v != problem.base[n] for n, v in values.items()):
+        # a start other than the nominal design (clipped to the bounds): its own simulation
+        sim = simulate(model, problem.params_for(values), sc, names + ("seat_acc",))
+    # (the nonlinear simulator for a nonlinear car: models.nonlinear.simulate dispatches)
+    peaks = [np.abs(sim.signals[n][0]).max() for n in names]
+    # The filter states (from rest at t = 0) by the simulator's exact first-order-hold
+    # stepper, as scipy.signal.lsim did (equal to 1e-12), without importing scipy.signal.
+    af, bf, _, _ = weighting.statespace("wk")
+    nf = af.shape[0]
+    filt = StateSpace(af[None], bf[None], np.zeros((1, nf)), np.eye(nf)[None], np.zeros((1, nf)),
+                      np.zeros((1, nf)), tuple(f"z{i}" for i in range(nf)))
+    zf = propagate(filt, sim.signals["seat_acc"][0], sc.dt, np.zeros((1, nf)))[0]
+    peaks += list(np.abs(zf).max(axis=1))
+    peaks = np.array(peaks)
+    return np.where(peaks > 0, peaks, 1.0)
+
+
+def quad_scales(problem: DesignProblem, quad_names) -> np.ndarray:
+    """Scale of each running integral: the nominal design's own integral (1 where it is 0)."""
+    t_eval = problem.scenario.duration_s
+    scale = []
+    for n in quad_names:
+        m = OBJECTIVES[n] if n in OBJECTIVES else CONSTRAINTS[n]
+        ref = problem.nominal[n] ** m.power * (t_eval if m.per_time else 1.0)
+        scale.append(ref if ref > 0 else 1.0)
+    return np.array(scale)
+
+
+def quad_values(quad_names, final, t_eval: float) -> dict:
+    """Each measure of ``quad_names`` from its integral over the window (``final``, SI):
+    ``(integral / T) ** (1 / p)`` (or without ``/ T``), for CasADi symbols or floats."""
+    vals = {}
+    for i, n in enumerate(quad_names):
+        m = OBJECTIVES[n] if n in OBJECTIVES else CONSTRAINTS[n]
+        vals[n] = (final[i] / t_eval if m.per_time else final[i]) ** (1.0 / m.power)
+    return vals
+
+
 class Transcription:
     """The collocation NLP of a :class:`DesignProblem`, built once, solved many times."""
 
@@ -263,65 +381,13 @@ class Transcription:
         return z, v
 
     def _point_function(self, quad_measures) -> ca.Function:
-        """``point(x, theta, xr, vr) -> (state derivative, integrands, peak signals)`` at one
-        collocation point: the model's own equations (``VehicleModel.rhs``/``signals``) and
-        the Wk filter driven by the seat acceleration; the design enters as
-        ``theta * scale_p``."""
-        problem, model = self.problem, self.problem.model
-        af, bf, cf, df = weighting.statespace("wk")
-        theta = ca.SX.sym("theta", len(problem.design))
-        p_sym = dict(problem.base)
-        for i, n in enumerate(problem.design):
-            p_sym[n] = theta[i] * self.scale_p[i]
-        static_load = float(model.static_wheel_load(problem.base))
-        xs = ca.SX.sym("x", self.nx)
-        xr, vr = ca.SX.sym("xr"), ca.SX.sym("vr")
-        xv = [xs[i] for i in range(self.nv)]
-        if problem.nonlinear:  # each switch's indicator, smoothed (see smoothing_widths)
-            widths = self.smoothing
-            on = {k: smoothed_step(v, widths[k])
-                  for k, v in model.switch_values(p_sym, xv, xr, vr).items()}
-            sig = dict(model.signals(p_sym, xv, xr, vr, on))
-            sig["tire_airborne"] = 1.0 - sig["tire_contact"]  # airborne_time integrates it
-            dxv = model.rhs(p_sym, xv, xr, vr, on)
-        else:
-            sig = dict(model.signals(p_sym, xv, xr, vr))
-            dxv = model.rhs(p_sym, xv, xr, vr)
-        z = xs[self.nv:]
-        dz = ca.mtimes(ca.DM(af), z) + ca.DM(bf) * sig["seat_acc"]
-        sig["seat_wacc"] = ca.dot(ca.DM(cf), z) + df * sig["seat_acc"]
-
-        def value(m):
-            s = sig[m.signal]
-            return s / static_load if m.per_static_load else s
-
-        return ca.Function("point", [xs, theta, xr, vr], [
-            ca.vertcat(*dxv, dz),
-            ca.vertcat(*[value(m) ** m.power for m in quad_measures]) if quad_measures else ca.SX(0, 1),
-            ca.vertcat(*[value(CONSTRAINTS[c]) for c in self.peak_names]) if self.peak_names else ca.SX(0, 1),
-        ])
+        """The model at one collocation point (:func:`point_function`) with this NLP's design."""
+        return point_function(self.problem, self.scale_p, quad_measures, self.peak_names,
+                              smoothing=self.smoothing if self.problem.nonlinear else None)
 
     def _state_scales(self, values: dict[str, float]) -> np.ndarray:
-        """Peak |state| of a design from the exact simulator (vehicle) and the
-        continuous Wk cascade driven by its seat acceleration (filter states)."""
-        model, sc = self.problem.model, self.problem.scenario
-        names = tuple(f"{b}_disp" for b in model.bodies) + tuple(f"{b}_vel" for b in model.bodies)
-        sim = self.problem.nominal_simulation
-        if sim is None or any(v != self.problem.base[n] for n, v in values.items()):
-            # a start other than the nominal design (clipped to the bounds): its own simulation
-            sim = simulate(model, self.problem.params_for(values), sc, names + ("seat_acc",))
-        # (the nonlinear simulator for a nonlinear car: models.nonlinear.simulate dispatches)
-        peaks = [np.abs(sim.signals[n][0]).max() for n in names]
-        # The filter states (from rest at t = 0) by the simulator's exact first-order-hold
-        # stepper, as scipy.signal.lsim did (equal to 1e-12), without importing scipy.signal.
-        af, bf, _, _ = weighting.statespace("wk")
-        nf = af.shape[0]
-        filt = StateSpace(af[None], bf[None], np.zeros((1, nf)), np.eye(nf)[None], np.zeros((1, nf)),
-                          np.zeros((1, nf)), tuple(f"z{i}" for i in range(nf)))
-        zf = propagate(filt, sim.signals["seat_acc"][0], sc.dt, np.zeros((1, nf)))[0]
-        peaks += list(np.abs(zf).max(axis=1))
-        peaks = np.array(peaks)
-        return np.where(peaks > 0, peaks, 1.0)
+        """Peak |state| of a design (:func:`state_scales`)."""
+        return state_scales(self.problem, values)
 
     def _initial_guess(self, theta: np.ndarray, x_phys: np.ndarray) -> np.ndarray:
         """Decision vector of a design and its collocation trajectory (running integrals filled in)."""
@@ -344,23 +410,7 @@ class Transcription:
         return np.array([self.problem.bounds[n][1] for n in self.problem.design]) / self.scale_p
 
     def _build_interval(self, point, cmat, d, nq) -> None:
-        nx, np_ = self.nx, len(self.problem.design)
-        sx = ca.DM(self.scale_x)
-        x0 = ca.SX.sym("x0", nx)
-        xc = ca.SX.sym("xc", nx, d)
-        theta = ca.SX.sym("theta", np_)
-        u = ca.SX.sym("u", 3, d)  # road height, road velocity, interval length
-        hh = u[2, 0]
-        pts = [x0] + [xc[:, j] for j in range(d)]
-        defects, quad, path = [], 0, []
-        for j in range(1, d + 1):
-            f, q, g = point(pts[j] * sx, theta, u[0, j - 1], u[1, j - 1])
-            xp = sum(cmat[r, j] * pts[r] for r in range(d + 1))
-            defects.append(xp - hh * f / sx)
-            quad = quad + self.bq[j] * hh * q
-            path.append(g)
-        self.interval = ca.Function("interval", [x0, xc, theta, u],
-                                    [ca.horzcat(*defects), quad, ca.horzcat(*path)])
+        self.interval = interval_function(point, cmat, self.bq, self.scale_x, d, len(self.problem.design))
         # a serial map: CasADi's 2-thread map gave the same iterates bit for bit and cost more
         # (a cold default solve, 24 iterations, at load 5: 7.0-7.7 s CPU against 5.1-5.3 s
         # serial; on a quiet machine nothing measurable, issue 9)
@@ -417,14 +467,8 @@ class Transcription:
         self.n_limits = npar
         pstart = ca.MX.sym("start", self.start_model.size(self.nx))
         t_eval = self.problem.scenario.duration_s
-        nominal = self.problem.nominal
         quad_names = self.obj_names + self.rms_names
-        scale = []
-        for n in quad_names:
-            m = OBJECTIVES[n] if n in OBJECTIVES else CONSTRAINTS[n]
-            ref = nominal[n] ** m.power * (t_eval if m.per_time else 1.0)
-            scale.append(ref if ref > 0 else 1.0)
-        self.aux_scale = np.array(scale)
+        self.aux_scale = quad_scales(self.problem, quad_names)
         xlast = xcols[(d - 1) * self.nx:, :]
         x_start = ca.vertcat(*self.start_model.evaluate(theta[:, 0], pstart, self.nx))
         starts = ca.horzcat(x_start / ca.DM(self.scale_x), xlast[:, :k - 1])
@@ -443,10 +487,7 @@ class Transcription:
             lbg.append(np.full(npts, -np.inf) if CONSTRAINTS[c].one_sided else -np.ones(npts))
             ubg.append(np.ones(npts))
         final = acc[:, k - 1] * ca.DM(self.aux_scale)
-        vals = {}
-        for i, n in enumerate(quad_names):
-            m = OBJECTIVES[n] if n in OBJECTIVES else CONSTRAINTS[n]
-            vals[n] = (final[i] / t_eval if m.per_time else final[i]) ** (1.0 / m.power)
+        vals = quad_values(quad_names, final, t_eval)
         for i in range(len(self.rms_names)):
             j = len(self.peak_names) + i
             m = CONSTRAINTS[self.rms_names[i]]
@@ -458,7 +499,7 @@ class Transcription:
                 g_parts.append(total / par[j] ** m.power)
             lbg.append(np.array([-np.inf]))
             ubg.append(np.ones(1))
-        self.f_nom = max(self.problem.objective_value(nominal), 1e-300)
+        self.f_nom = max(self.problem.objective_value(self.problem.nominal), 1e-300)
         obj = objective_value(self.problem.objective, vals) / self.f_nom
         g = ca.vertcat(*g_parts)
         self.lbg, self.ubg = np.concatenate(lbg), np.concatenate(ubg)
