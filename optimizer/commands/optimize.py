@@ -209,6 +209,21 @@ def resolve(args: argparse.Namespace, allow_pareto: bool = False, cfg: dict | No
 
 
 
+def bound_options(args: argparse.Namespace) -> None:
+    """:class:`UsageError` for an option the active bound would ignore: it tunes no design
+    (``--start``), has no global phase (``--global``, ``--starts``) and no unseen-seed
+    validation (``--validate``: a clairvoyant force belongs to its record)."""
+    from ..formulation.errors import UsageError
+
+    given = [opt for opt, v in (("--start", getattr(args, "start", None)),
+                                ("--global", getattr(args, "global_phase", None)),
+                                ("--starts", getattr(args, "starts", None)),
+                                ("--validate", getattr(args, "validate", None))) if v is not None]
+    if given:
+        raise UsageError(f"{given[0]} with --control active-bound: the bound tunes no design and is "
+                         "convex (one solve); its clairvoyant force belongs to this record")
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``qcar optimize``."""
     import sys
@@ -217,6 +232,9 @@ def run(args: argparse.Namespace) -> int:
 
     from ..formulation import designfile
     from ..optimization import validation
+    from ..optimization.bound import METHOD as BOUND_METHOD
+    from ..optimization.bound import is_bound
+    from ..optimization.bound import solve as solve_bound
     from ..optimization.driver import optimize
     from ..outputs.output import OutputDir, default_out, versions
     from ..outputs.writers import improvement_table, optimum_document, write_optimize_files
@@ -229,8 +247,12 @@ def run(args: argparse.Namespace) -> int:
     if args.start:  # the file's own errors before any work; checked against the problem below
         designfile.read(args.start, model_name(args, cfg))
     prob, method, grid, cfg = resolve(args, cfg=cfg)
+    bound = is_bound(prob)
+    if bound:
+        bound_options(args)
+        method = BOUND_METHOD
     global_options(args, prob)  # with the statistic and the load cases, before any solve
-    seeds = validation.seeds(args.validate, prob.statistic)
+    seeds = 0 if bound else validation.seeds(args.validate, prob.statistic)
     rattle = rattle_split(args, cfg)[1]
     start = start_values(args, prob)
     out_dir = args.out if args.out is not None else default_out("optimize")
@@ -240,9 +262,12 @@ def run(args: argparse.Namespace) -> int:
     with OutputDir(out_dir, args.overwrite, inputs=inputs) as out:  # checked and locked first
         line, report = progress.bar(f"qcar optimize ({method})", args.quiet)
         try:
-            res = optimize(prob, method=method, grid=grid,
-                           validate=seeds,
-                           start=start, progress=report, **global_given(args))
+            if bound:
+                res = solve_bound(prob, grid=grid, progress=report)
+            else:
+                res = optimize(prob, method=method, grid=grid,
+                               validate=seeds,
+                               start=start, progress=report, **global_given(args))
         finally:
             line.close()
         doc = optimum_document(res, versions())
@@ -255,9 +280,15 @@ def run(args: argparse.Namespace) -> int:
             sys.stderr.write(f"qcar optimize: {wline}\n")
         write_optimize_files(out, res, doc)
         target = out.commit()
-    print(f"{prob.model.title}: minimise {prob.objective_spec} over {', '.join(prob.design)} "
+    what = (f"the best force on this record, {prob.spec.control}" if bound else ", ".join(prob.design))
+    print(f"{prob.model.title}: minimise {prob.objective_spec} over {what} "
           f"({method}, {res.nlp_variables} variables, {res.iterations} iterations, {res.wall_s:.2f} s)")
     print(improvement_table(doc))
+    if bound and res.ok:
+        c = doc["control"]
+        print(f"actuator: force r.m.s. {c['force_rms']:.4g} N, peak {c['force_peak']:.4g} N; mean power "
+              f"{c['power_mean']:.4g} W, energy supplied {c['energy_supplied_J']:.4g} J, net "
+              f"{c['energy_net_J']:.4g} J (P = -d v)")
     if prob.cases:
         holds = "holds" if doc["status"] == "optimal" else "must hold"  # not a claim about a failed run
         print(f"{len(prob.cases)} load cases, {prob.aggregate} of the objective; every limit {holds} in "
@@ -295,6 +326,10 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote {target}/optimum.json (status {res.status}), nominal.csv, report.html and report.md; "
               "no optimum")
         return 1
+    if bound:
+        print(f"status: optimal; wrote {target}/optimum.json, nominal.csv, optimal.csv (with "
+              "actuator_force), actuator_force.csv, report.html, report.md and plots")
+        return 0
     best = shown.params_for(res.values)
     # every parameter that differs from the model's nominal: the design from a plain command line
     changed = tuple(n for n in prob.model.parameters if best[n] != prob.model.nominal[n]) or prob.design

@@ -197,7 +197,7 @@ def resolve(spec: ProblemSpec, default_constraints: tuple[str, ...] = DEFAULT_CO
         From :meth:`optimizer.spec.ProblemSpec.validate`.
     """
     spec = spec.validate()
-    if not spec.control.passive:
+    if not spec.control.passive and spec.control.law != "active-bound":  # the bound: optimization.bound
         raise UsageError(f"--control {spec.control.law}: qcar optimize and qcar pareto tune passive cars "
                          "only in this version; simulate a controlled car with qcar simulate --control")
     if spec.scenarios is not None:

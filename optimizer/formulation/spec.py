@@ -282,6 +282,8 @@ class ProblemSpec:
             raise UsageError("--grid-rate, --degree and [grid] set the collocation grid: they apply to "
                              f"--method {RECORD_METHODS[0]}, not {method}")
         control = self._control(statistic)
+        if control.law == "active-bound":  # the force trajectory is the only unknown
+            design, bounds = (), {}
         out = replace(self, parameters=params, scenario=scenario, design=design, method=method,
                       bounds=bounds, limits=limits, grid=grid, statistic=statistic, sigma=sigma,
                       scenarios=scenarios, aggregate=aggregate, control=control)
@@ -307,6 +309,12 @@ class ProblemSpec:
         if control.law == "active-bound" and self.design is not None:
             raise UsageError(f"--design with {flag}: the bound keeps the scenario's passive elements "
                              "(set them with --set); the force trajectory is the only unknown")
+        if control.law == "active-bound" and self.scenarios is not None:
+            raise UsageError(f"[[scenarios]] with {flag}: a bound is the best force on one record; "
+                             "run one bound per scenario")
+        if control.law == "active-bound" and self.method not in (None, RECORD_METHODS[0]):
+            raise UsageError(f"--method with {flag}: the bound is found by its own collocation NLP "
+                             f"(--grid-rate and --degree set its grid), not by {self.method}")
         return control
 
     def vehicle(self) -> VehicleModel:

@@ -27,10 +27,23 @@ from ..solvers.solution import Solution
 from .driver import calibrated_limits, hold_lift_off, verify_batch
 from .result import TOLERANCE, OptimizationRun
 
-__all__ = ["METHOD", "active_bound", "control_record", "force_simulation"]
+__all__ = ["METHOD", "active_bound", "control_record", "force_simulation", "is_bound", "solve"]
 
 #: The method name results record.
 METHOD = "active-bound"
+
+
+def is_bound(problem: DesignProblem) -> bool:
+    """Whether the problem asks for the active bound (``--control active-bound``)."""
+    control = getattr(problem.spec, "control", None)
+    return getattr(control, "law", None) == METHOD
+
+
+def solve(problem: DesignProblem, grid: Grid | None = None, progress=None) -> OptimizationRun:
+    """The active bound its spec's control asks for (:func:`active_bound`)."""
+    control = problem.spec.control
+    return active_bound(problem, control.get("force_max"), control.get("rate_max"), spec=str(control),
+                        grid=grid, progress=progress)
 
 
 def force_simulation(problem: DesignProblem, sol: BoundSolution) -> Simulation:
@@ -126,4 +139,5 @@ def active_bound(problem: DesignProblem, force_max: float, rate_max: float | Non
                                  "intervals": tr.k, "lead_in_intervals": tr.k_lead},
                            backoff_rounds=rounds, backoff=history if rounds else None, nlp_limits=nlp,
                            result_from=METHOD, solve_s=solve_s, transcription=tr,
-                           control=control_record(label, force_max, rate_max, sim))
+                           control=control_record(label, force_max, rate_max, sim),
+                           actuator_force=sol.force_at(problem.scenario.grid()))

@@ -145,6 +145,9 @@ class OptimizationRun(VerifiedResult):
     control : dict or None
         A controlled car's ``control`` section of ``optimum.json`` (the active bound:
         :func:`optimizer.optimization.bound.control_record`); None for a passive car.
+    actuator_force : ndarray or None
+        The actuator force (N) at every sample of the scenario's grid, lead-in included
+        (``actuator_force.csv``): what the exact re-simulation was driven by.
     """
 
     method: str = ""
@@ -170,3 +173,4 @@ class OptimizationRun(VerifiedResult):
     aggregate: dict[str, Any] | None = None
     transcription: Any = field(default=None, repr=False)
     control: dict[str, Any] | None = None
+    actuator_force: Any = field(default=None, repr=False)

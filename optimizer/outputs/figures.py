@@ -92,6 +92,28 @@ def with_limits(path: Path, t: np.ndarray, series: Sequence[tuple[str, np.ndarra
     plots.save(fig, path)
 
 
+def force_velocity(path: Path, rel_vel: np.ndarray, force: np.ndarray, title: str,
+                   limit: float | None = None, limit_label: str = "limit") -> None:
+    """An actuator's force against the suspension's relative velocity ``v = x2' - x3'``, one
+    point a sample, with the ±limit lines; the shares of the four quadrants in the legend (a
+    passive or semi-active damper stays in I and III, where ``P = -d v <= 0``)."""
+    fig, ax = plots.subplots(figsize=(5.6, 4.2))
+    diss = float(np.mean(force * rel_vel >= 0))
+    ax.plot(rel_vel, force, ".", ms=1.5, alpha=0.5,
+            label=f"samples: {100 * diss:.0f}% dissipative (I, III), {100 * (1 - diss):.0f}% active (II, IV)")
+    if limit is not None and math.isfinite(limit):
+        ax.axhline(limit, label=f"±{limit_label}", **LIMIT_STYLE)
+        ax.axhline(-limit, **LIMIT_STYLE)
+    ax.axhline(0.0, color="0.5", lw=0.6)
+    ax.axvline(0.0, color="0.5", lw=0.6)
+    ax.set_xlabel("relative velocity v = x2' - x3' (m/s)")
+    ax.set_ylabel("actuator force d (N)")
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    plots.save(fig, path)
+
+
 def frequency_response(model, params: Mapping[str, float], output: str, f: np.ndarray) -> np.ndarray:
     """Complex ``output / road height`` at ``f`` (Hz), road velocity included when bt > 0."""
     ss = model.matrices(params, (output,))

@@ -288,8 +288,11 @@ def optimize_blocks(doc: Mapping[str, Any], out, figures: Sequence[tuple[str, st
     blocks.append(para("Margin = 1 - value / limit: positive inside the limit."))
     if doc.get("scenarios"):
         blocks += _load_case_blocks(doc)
-    blocks.append(heading("Parameters at a bound"))
-    blocks += _at_bound_blocks(doc, params)
+    if doc.get("control"):
+        blocks += _control_blocks(doc["control"], ok)
+    else:
+        blocks.append(heading("Parameters at a bound"))
+        blocks += _at_bound_blocks(doc, params)
     val = doc.get("validation")
     if val:
         blocks.append(heading("Validation on unseen roads"))
@@ -298,6 +301,23 @@ def optimize_blocks(doc: Mapping[str, Any], out, figures: Sequence[tuple[str, st
     blocks += warning_blocks(doc.get("warnings"))
     blocks += figure_blocks(out, figures)
     return blocks
+
+
+def _control_blocks(control: Mapping[str, Any], ok: bool) -> list[Block]:
+    """The actuator's figures of a controlled car (``optimum.json`` ``control``), as a table."""
+    rows = [(k, num(v), CONTROL_UNITS.get(k, "")) for k, v in control.get("parameters", {}).items()]
+    rows += [(k, num(control[k]), unit) for k, unit in CONTROL_UNITS.items()
+             if k in control and k not in control.get("parameters", {})]
+    out = [heading("Control"), para(f"Control law: {control.get('spec', '')}. The power the actuator "
+                                    "delivers is P = -d v (positive when it adds energy), v = x2' - x3'.")]
+    if ok:
+        out.append(table(("quantity", "value", "unit"), rows))
+    return out
+
+
+#: Units of the ``control`` figures of ``optimum.json``.
+CONTROL_UNITS = {"force_max": "N", "rate_max": "N/s", "force_rms": "N", "force_peak": "N",
+                 "power_mean": "W", "energy_supplied_J": "J", "energy_net_J": "J"}
 
 
 def _units_of(doc: Mapping[str, Any]) -> dict[str, str]:

@@ -313,15 +313,41 @@ def write_optimize_files(out, res: OptimizationRun, doc: dict[str, Any]) -> None
     write_json(out.path("optimum.json"), doc)
     write_json(out.path("timings.json"), timings(res))
     write_csv(timeseries_columns(nominal), out.path("nominal.csv"))
-    if res.ok:
+    if res.ok and res.control is None:  # a bound tunes nothing: its passive car is the scenario's
         write_text(out.path(designfile.NAME), designfile.text(
             shown.model.name, shown.params_for(res.values),
             f"qcar optimize: the optimal design, {shown.objective_spec} {res.objective_resim:.6g} "
             f"({doc['objective']['unit']}), on {shown.scenario.road} at {shown.scenario.speed_kmh:g} km/h"))
+    if res.ok:
         write_csv(timeseries_columns(res.simulation), out.path("optimal.csv"))
         write_comparison_plots(out, nominal, res.simulation, shown)
+        if res.control is not None:
+            # the force over the whole grid, lead-in included: what drives the exact re-simulation
+            write_csv({"t": shown.scenario.grid(), "actuator_force": res.actuator_force},
+                      out.path("actuator_force.csv"))
+            write_control_plots(out, res.simulation, res.control)
+    figures_ = FIGURES + (CONTROL_FIGURES if res.control is not None else ())
     runreport.write(out, f"qcar optimize: {shown.model.title}, minimise {shown.objective_spec}",
-                    runreport.optimize_blocks(doc, out, FIGURES))
+                    runreport.optimize_blocks(doc, out, figures_))
+
+
+#: The plots of a controlled car's actuator, with the report's captions.
+CONTROL_FIGURES = (("actuator_force.png", "actuator force over time with its limit"),
+                   ("force_velocity.png", "actuator force against the relative velocity"))
+
+
+def write_control_plots(out, sim, control: dict[str, Any]) -> None:
+    """The actuator force over time with its ±force_max lines, and against the relative velocity."""
+    from . import figures
+
+    d = sim.signals["actuator_force"][0]
+    v = sim.signals["body_vel"][0] - sim.signals["wheel_vel"][0]
+    fmax = control["parameters"].get("force_max")
+    label = f"{control['law']} (force r.m.s. {control['force_rms']:.4g} N)"
+    figures.with_limits(out.path("actuator_force.png"), sim.t, [(label, d)], "actuator force d (N)",
+                        "Actuator force (-d on the body, +d on the wheel)", fmax, "force_max")
+    title = f"Force against velocity, mean power {control['power_mean']:.4g} W"
+    figures.force_velocity(out.path("force_velocity.png"), v, d, title, fmax, "force_max")
 
 
 def add_cases(doc: dict[str, Any], res) -> dict[str, Any]:
