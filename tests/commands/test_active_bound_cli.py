@@ -5,7 +5,6 @@ import json
 
 import numpy as np
 import pytest
-
 from qcar.models.linear import simulate
 from qcar.models.scenario import Scenario
 from qcar.models.vehicle import SEAT3
