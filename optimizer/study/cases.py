@@ -33,7 +33,14 @@ from ..outputs.writers import fmt
 from ..solvers.solution import is_active
 from .config import SCENARIO_FIELDS, Study
 
-__all__ = ["METRIC_COLUMNS", "STATIONARY_COLUMNS", "Executor", "fmt", "metric_rows"]
+#: ``cases.csv`` columns of a study with a control law: ``metrics.json``'s ``control`` section
+#: flattened (``control_force_rms`` N, ``control_force_peak`` N, ``control_power_mean`` W,
+#: ``control_energy_supplied_J``, ``control_energy_net_J`` J, ``control_saturation_fraction``);
+#: empty for a passive case.
+CONTROL_COLUMNS = tuple(f"control_{k}" for k in ("force_rms", "force_peak", "power_mean", "energy_supplied_J",
+                                                 "energy_net_J", "saturation_fraction"))
+
+__all__ = ["CONTROL_COLUMNS", "METRIC_COLUMNS", "STATIONARY_COLUMNS", "Executor", "fmt", "metric_rows"]
 
 
 def columns(study: Study) -> list[str]:
@@ -55,6 +62,8 @@ def columns(study: Study) -> list[str]:
     cols += list(METRIC_COLUMNS)
     if any(c.scenario["road"].strip().lower().startswith("iso8608") for c in study.cases):
         cols += list(STATIONARY_COLUMNS)
+    if study.controlled:
+        cols += list(CONTROL_COLUMNS)
     cols += ["warnings", "error"]
     return cols
 
@@ -80,7 +89,8 @@ def make_tasks(study: Study) -> list[Task]:
     """Group cases by scenario (first-appearance order) and cut into batches."""
     groups: dict[tuple, list] = {}
     for c in study.cases:
-        groups.setdefault(tuple(c.scenario[k] for k in SCENARIO_FIELDS), []).append(c)
+        key = (*(c.scenario[k] for k in SCENARIO_FIELDS), c.params.get("control"))  # one law a batch
+        groups.setdefault(key, []).append(c)
     size = 1 if study.kind == "optimize" else study.batch
     tasks: list[Task] = []
     for cases in groups.values():
@@ -97,6 +107,10 @@ def _metrics_rows(model, params: list[dict], scenario) -> list[dict[str, Any]]:
     """Flattened metrics of many designs on one scenario, one vectorised call."""
     from qcar.models.metrics import evaluate
 
+    law = params[0].get("control", "passive")  # a batch shares its control law (make_tasks)
+    params = [{k: v for k, v in p.items() if k != "control"} for p in params]
+    if law != "passive":
+        return _controlled_rows(model, params, scenario, law)
     names = list(dict.fromkeys(k for p in params for k in p))
     if len(params) > 1 and any(len(p) != len(names) for p in params):
         # an element some cases have and others not (a varied gap, its nominal case without):
@@ -107,6 +121,25 @@ def _metrics_rows(model, params: list[dict], scenario) -> list[dict[str, Any]]:
     m = evaluate(model, arrays, scenario)
     masses = {k: arrays[k] for k in model.masses}
     return _with_warnings(metric_rows(m, model.static_wheel_load(masses)), scenario)
+
+
+def _controlled_rows(model, params: list[dict], scenario, law: str) -> list[dict[str, Any]]:
+    """Metrics of designs under one control law, one exact simulation (models.nonlinear), with
+    the law's ``control_*`` columns; no stationary values (the passive car's are not theirs)."""
+    from qcar.models.metrics import batch_metrics, control_document
+    from qcar.models.nonlinear import simulate
+
+    names = list(dict.fromkeys(k for p in params for k in p))
+    if len(params) > 1 and any(len(p) != len(names) for p in params):
+        return [row for p in params for row in _controlled_rows(model, [p], scenario, law)]
+    shared = ("damper_curve", "tire_lift_off")
+    arrays = {k: (params[0][k] if k in shared else np.array([p[k] for p in params], float)) for k in names}
+    sim = simulate(model, arrays, scenario, control=law)
+    rows = metric_rows(batch_metrics(sim), sim.static_load)
+    for i, row in enumerate(rows):
+        doc = control_document(sim, i)
+        row.update({c: doc[c.removeprefix("control_")] for c in CONTROL_COLUMNS})
+    return _with_warnings(rows, scenario)
 
 
 def _with_warnings(rows: list[dict[str, Any]], scenario) -> list[dict[str, Any]]:

@@ -46,6 +46,7 @@ TOP_KEYS: dict[str, tuple[str, ...] | None] = {
     "name": None, "kind": None, "model": None, "description": None,
     "scenario": None, "parameters": None, "damper": None, "batch": None,
     "vary": ("variation", "grid", "optimize"),
+    "control": ("variation", "grid", "sample"),
     "reference": ("variation",),
     "n": ("sample",), "method": ("sample",), "seed": ("sample",), "ranges": ("sample",),
     "optimize": ("optimize", "pareto"),
@@ -98,6 +99,13 @@ class Study:
     spec: ProblemSpec | None = None
     #: The damper-curve file ``[damper] curve`` names (None without one): an input of the run.
     curve_file: str | None = None
+    #: The control law of every case (its canonical spec text), unless ``control`` is varied.
+    control: str = "passive"
+
+    @property
+    def controlled(self) -> bool:
+        """Whether any case has a control law (the study's, or a varied one)."""
+        return self.control != "passive" or "control" in self.fields
 
     def resolved(self) -> dict[str, Any]:
         """The study as recorded in ``study.json`` (what a rerun needs)."""
@@ -114,6 +122,8 @@ class Study:
             doc["pareto"] = dict(self.pareto)
         if self.reference is not None:
             doc["reference"] = self.reference
+        if self.control != "passive":
+            doc["control"] = self.control
         doc["fields"] = list(self.fields)
         doc["n_cases"] = len(self.cases)
         return doc
@@ -161,7 +171,19 @@ def _field_value(ctx: _Ctx, name: str, value: Any, where: str) -> Any:
         return ctx.string(value, where)
     if name == "seed":
         return ctx.integer(value, where)
+    if name == "control":
+        return _control(ctx, value, where)
     return ctx.number(value, where)
+
+
+def _control(ctx: _Ctx, value: Any, where: str) -> str:
+    """A control spec (:func:`models.control.parse`) a simulation runs, as its canonical text."""
+    from qcar.models.control import check_simulable, parse
+
+    try:
+        return str(check_simulable(parse(ctx.string(value, where))))
+    except UsageError as exc:
+        raise ctx.fail(f"{where}: {exc}") from None
 
 
 def load_study(path: str | Path) -> Study:
@@ -195,6 +217,9 @@ def load_study(path: str | Path) -> Study:
                                               (model.seat_elements or n != "b1_rebound"))
     # tire_lift_off says which elements the car has: one value for the study, never varied
     known_fields = tuple(n for n in vehicle if n != "tire_lift_off") + SCENARIO_FIELDS
+    if kind in ("variation", "grid"):  # a varied control law: each value a spec
+        known_fields += ("control",)
+    control = _control(ctx, raw.get("control", "passive"), "control")
 
     # [scenario]
     sc_raw = ctx.table(raw.get("scenario", {}), "[scenario]")
@@ -224,7 +249,7 @@ def load_study(path: str | Path) -> Study:
     neutral = {"b2_rebound": base_params.get("b2"), "b1_rebound": base_params.get("b1"),
                "curve_rebound_scale": 1.0, "curve_compression_scale": 1.0}
     absent = {k: neutral.get(k) for k in known_fields if k in NONLINEAR_UNITS}
-    base = {**absent, **base_params, **base_scenario}
+    base = {**absent, **base_params, **base_scenario, "control": control}
     vary: list[dict[str, Any]] = []
     sample = None
     optimize = None
@@ -267,7 +292,8 @@ def load_study(path: str | Path) -> Study:
         params = {**base_params, **filled}
         scenario = dict(base_scenario)
         for k, v in values.items():
-            (scenario if k in SCENARIO_FIELDS else params)[k] = v
+            if k != "control":
+                (scenario if k in SCENARIO_FIELDS else params)[k] = v
         key = tuple(scenario[k] for k in SCENARIO_FIELDS)
         if key not in checked:
             sc = _scenario(ctx, scenario, f"case {i} ({_show(values)})")
@@ -277,15 +303,18 @@ def load_study(path: str | Path) -> Study:
                 except UsageError as exc:
                     raise ctx.fail(f"case {i} ({_show(values)}): {exc}") from None
             checked.add(key)
-        if nonlinear:  # the elements' cross-field rules (a gap needs stop_k, ...) on each case's car
-            _params(ctx, model, {k: v for k, v in params.items() if k in overrides or k in values},
-                    f"case {i} ({_show(values)})")
+        law = values.get("control", control)
+        if nonlinear or law != "passive":  # the elements' rules (a gap needs stop_k, ...), with the law's
+            _case_car(ctx, model, {k: v for k, v in params.items() if k in overrides or k in values},
+                      law, f"case {i} ({_show(values)})")
+        if law != "passive" or "control" in fields:
+            params["control"] = law  # the case's law (cases.py simulates each law's cases together)
         full = {k: (values[k] if k in values else base[k]) for k in fields}
         cases.append(Case(i, full, params, scenario, label))
     return Study(path=path, name=name, kind=kind, model=model_name, description=description,
                  scenario=base_scenario, parameters=base_params, overrides=overrides, vary=vary,
                  sample=sample, optimize=optimize, batch=batch, reference=reference,
-                 fields=fields, cases=cases, pareto=pareto, spec=spec, curve_file=curve_file)
+                 fields=fields, cases=cases, pareto=pareto, spec=spec, curve_file=curve_file, control=control)
 
 
 def _show(values: dict) -> str:
@@ -312,6 +341,18 @@ def _params(ctx: _Ctx, model, values: dict, where: str) -> dict[str, Any]:
             for k, val in p.items()}
 
 
+def _case_car(ctx: _Ctx, model, values: dict, law: str, where: str) -> None:
+    """A case's car under its control law, checked as the simulator checks it (a semi-active law
+    with a dual-rate damper is an error)."""
+    from qcar.models.control import parse
+    from qcar.models.nonlinear import split_params
+
+    try:
+        split_params(model, _params(ctx, model, values, where), parse(law))
+    except ParameterError as exc:
+        raise ctx.fail(f"{where}: {exc}") from None
+
+
 def _check_field(ctx: _Ctx, name: Any, known: tuple, model, where: str) -> str:
     name = ctx.string(name, f"{where} name")
     if name not in known:
@@ -322,7 +363,7 @@ def _check_field(ctx: _Ctx, name: Any, known: tuple, model, where: str) -> str:
 
 def _check_values(ctx: _Ctx, model, name: str, values: list, where: str) -> None:
     """Validate the range of every value of a parameter or scenario field."""
-    if name in SCENARIO_FIELDS or name in NONLINEAR_UNITS:
+    if name in SCENARIO_FIELDS or name in NONLINEAR_UNITS or name == "control":
         return  # each case's scenario, or car with nonlinear elements, is checked while expanding
     for v in values:
         _params(ctx, model, {name: v}, where)

@@ -95,6 +95,18 @@ def _nominal_and_paper(ax, study: Study, field: str, metric: str) -> None:
         ax.legend(fontsize=6, loc="best")
 
 
+def _short(specs: list[str]) -> list[str]:
+    """Tick labels of control specs: the law's name, numbered where a law appears more than once
+    (cases.csv holds the full specs)."""
+    laws = [s.split(":")[0] for s in specs]
+    seen: dict[str, int] = {}
+    out = []
+    for law in laws:
+        seen[law] = seen.get(law, 0) + 1
+        out.append(law if laws.count(law) == 1 else f"{law} #{seen[law]}")
+    return out
+
+
 def write_plots(study: Study, rows: list[dict[str, str]], out: Path) -> list[str]:
     """One PNG per varied field, a panel per key metric; returns the file names."""
     from ..outputs import plots
@@ -106,7 +118,7 @@ def write_plots(study: Study, rows: list[dict[str, str]], out: Path) -> list[str
         sel = [r for r in _field_rows(study, rows, name) if not r.get("error")]
         if not sel:
             continue
-        categorical = name == "road"
+        categorical = name in ("road", "control")  # text values, one tick each
         xs_raw = [r[name] for r in sel]
         if categorical:
             cats = list(dict.fromkeys(xs_raw))
@@ -133,7 +145,8 @@ def write_plots(study: Study, rows: list[dict[str, str]], out: Path) -> list[str
             ax.grid(True, alpha=0.3)
             if categorical:
                 ax.set_xticks(range(len(cats)))
-                ax.set_xticklabels(cats, fontsize=7)
+                ax.set_xticklabels(_short(cats) if name == "control" else cats, fontsize=7,
+                                   rotation=30 if name == "control" else 0)
                 ax.set_xlim(-0.5, len(cats) - 0.5)  # the outer tick labels stay inside the figure
             for x, r in zip(xs, sel):  # a case without a value says why, where its point would be
                 why = _why_left_out(study, r)
@@ -183,7 +196,7 @@ def variation_tables(study: Study, rows: list[dict[str, str]]) -> dict[str, list
         sel = [r for r in rows if r["varied"] == name]
         if nominal is not None:
             sel.append(nominal)
-        sel.sort(key=lambda r, f=name: r[f] if f == "road" else _num(r[f]))
+        sel.sort(key=lambda r, f=name: r[f] if f in ("road", "control") else _num(r[f]))
         ref = paper.TABLES.get(name) if study.reference == "paper" else None
         use_ref = ref is not None and len(sel) == 3
         out = []
