@@ -44,11 +44,10 @@ from qcar.models.scenario import Scenario
 from .commands.optimize import findings as optimize_findings
 from .commands.simulate import document as simulation_document
 from .formulation.errors import UsageError, suggest
-from .formulation.options import check_jobs, split_parameters
+from .formulation.options import check_jobs
 from .formulation.problem import resolve
 from .formulation.spec import SCENARIO_FIELDS, ProblemSpec
 from .optimization.driver import optimize as run_driver
-from .optimization.validation import seeds
 from .outputs.output import versions
 from .outputs.writers import optimum_document, timeseries_columns, write_optimize_files
 from .solvers.collocation import Grid
@@ -73,15 +72,16 @@ def _warn(findings, stacklevel: int = 3) -> None:
 
 
 def _spec(model: Any, parameters: Any, scenario: Any, scenario_fields: Mapping[str, Any],
-          damper_curve: Any = None, **keys: Any) -> tuple[ProblemSpec, dict[str, float]]:
-    """The validated spec of an API call and its travel limits (``rattle_space``, m).
+          damper_curve: Any = None, run: Mapping[str, Any] | None = None, **keys: Any) -> ProblemSpec:
+    """The validated spec of an API call, its travel limits (``rattle_space``, m) among them.
 
     ``scenario_fields`` (road=..., speed_kmh=...) update ``scenario`` (a
     Scenario or a mapping of its fields); a key given as None takes the
     spec's default. Every check is the config files' and the command line's:
     :meth:`ProblemSpec.from_mapping` (keys and types), then
     :meth:`ProblemSpec.validate` (values). ``damper_curve`` (a CSV file's path, or the pair
-    ``(velocities, forces)``) is the ``damper_curve`` parameter.
+    ``(velocities, forces)``) is the ``damper_curve`` parameter. ``run``: the run's settings,
+    which are no keys of a file (``validation_seeds``).
     """
     unknown = [k for k in scenario_fields if k not in SCENARIO_FIELDS]
     if unknown:
@@ -103,9 +103,7 @@ def _spec(model: Any, parameters: Any, scenario: Any, scenario_fields: Mapping[s
             **{k: v for k, v in {"model": model, **keys}.items() if v is not None}}
     if isinstance(data.get("scenarios"), tuple):
         data["scenarios"] = list(data["scenarios"])
-    spec = ProblemSpec.from_mapping(data)
-    vehicle, rattle = split_parameters(spec.parameters)
-    return replace(spec, parameters=vehicle).validate(), rattle
+    return replace(ProblemSpec.from_mapping(data), **(run or {})).validate()
 
 
 def _grid_keys(grid: Any) -> Any:
@@ -258,7 +256,8 @@ def simulate(model: str | None = None, parameters: Mapping[str, Any] | None = No
     NonFiniteResult
         A metric overflowed (the command line's exit status 1).
     """
-    spec, rattle = _spec(model, parameters, scenario, scenario_fields, damper_curve, control=control)
+    spec = _spec(model, parameters, scenario, scenario_fields, damper_curve, control=control)
+    rattle = spec.rattle
     check_simulable(spec.control)
     mdl = spec.vehicle()
     sim = Simulation(_simulate(mdl, mdl.car_params(spec.parameters), spec.make_scenario(),
@@ -420,16 +419,15 @@ def optimize(model: str | None = None, parameters: Mapping[str, Any] | None = No
     optimizer.errors.UsageError
         On bad options (the messages of the command line), before any solve.
     """
-    spec, rattle = _spec(model, parameters, scenario, scenario_fields, damper_curve, objective=objective,
-                         design=design,
-                         bounds=bounds, limits=limits, method=method, grid=_grid_keys(grid),
-                         statistic=statistic, sigma=sigma, scenarios=scenarios, aggregate=aggregate,
-                         control=control)
-    count = seeds(validate, spec.statistic)
+    spec = _spec(model, parameters, scenario, scenario_fields, damper_curve,
+                 run={"validation_seeds": validate}, objective=objective, design=design,
+                 bounds=bounds, limits=limits, method=method, grid=_grid_keys(grid),
+                 statistic=statistic, sigma=sigma, scenarios=scenarios, aggregate=aggregate,
+                 control=control)
     prob = resolve(spec)
-    res = run_driver(prob, method=spec.method, grid=grid_of(spec.grid), validate=count)
+    res = run_driver(prob, method=spec.method, grid=grid_of(spec.grid), validate=spec.validation_seeds)
     doc = optimum_document(res, versions())
-    found = optimize_findings(res.problem, doc, rattle)
+    found = optimize_findings(res.problem, doc, spec.rattle)
     doc["warnings"] = validity.records(found)
     _warn(found)
     return OptimizationResult(doc, res)
@@ -521,8 +519,8 @@ def pareto(tradeoff: str, points: int | None = None, range: tuple[float, float] 
     from .pareto.settings import FrontSpec
 
     jobs = check_jobs(jobs)
-    spec, _ = _spec(model, parameters, scenario, scenario_fields, damper_curve, objective=objective,
-                    design=design, bounds=bounds, limits=limits, grid=_grid_keys(grid), control=control)
+    spec = _spec(model, parameters, scenario, scenario_fields, damper_curve, objective=objective,
+                 design=design, bounds=bounds, limits=limits, grid=_grid_keys(grid), control=control)
     fs = FrontSpec(tradeoff=tradeoff, points=points, range=range, method=method).validate(
         spec.model, spec.limits, spec.statistic, spec.scenarios is not None)
     prob = resolve(spec)

@@ -84,23 +84,6 @@ def add_global_arguments(p: argparse.ArgumentParser) -> None:
                         "nominal design or the --start design")
 
 
-def global_given(args: argparse.Namespace) -> dict:
-    """``--global`` and ``--starts`` as given (None where not): the driver's keyword
-    arguments, which it checks by :func:`optimizer.spec.global_plan` itself."""
-    phase = getattr(args, "global_phase", None)
-    return {"global_phase": None if phase is None else phase == "on", "starts": getattr(args, "starts", None)}
-
-
-def global_options(args: argparse.Namespace, prob=None) -> dict:
-    """``starts`` and ``global_phase``, checked and resolved by :func:`optimizer.spec.global_plan`
-    (with ``--start`` and ``prob``'s statistic and load cases when given), before any work."""
-    from ..formulation.spec import global_plan
-
-    kw = {} if prob is None else {"statistic": prob.statistic, "cases": bool(prob.cases)}
-    run, starts = global_plan(**global_given(args), start=bool(getattr(args, "start", None)), **kw)
-    return {"starts": starts, "global_phase": run}
-
-
 def load_config(args: argparse.Namespace, allow_pareto: bool = False) -> dict:
     """The ``--config`` file's content ({} without one)."""
     from ..formulation.config import load
@@ -125,19 +108,37 @@ def model_name(args: argparse.Namespace, cfg: dict) -> str:
     return args.model or cfg.get("model") or DEFAULT_MODEL
 
 
-def spec_from_args(args: argparse.Namespace, cfg: dict | None = None):
-    """The :class:`optimizer.spec.ProblemSpec` of the options over the loaded ``--config``
-    ``cfg``: every option given on the command line wins over the file."""
-    from dataclasses import replace
+def spec_from_args(args: argparse.Namespace, cfg: dict | None = None, run: bool = True):
+    """The :class:`optimizer.formulation.spec.ProblemSpec` of the options over the loaded
+    ``--config`` ``cfg`` (every option given on the command line wins over the file), not
+    yet validated: the problem, the travel limits among its parameters, and the run's
+    settings (``--start``'s design as its file gives it, ``--global``, ``--starts``,
+    ``--validate``).
 
+    Only parsing happens here (command-line text to numbers, the start design's file
+    read); every rule is :meth:`ProblemSpec.validate`'s. ``run=False`` leaves the run's
+    settings out (``qcar pareto``: its global phase is the front's, see
+    :func:`optimizer.commands.pareto.global_options`).
+    """
+    from ..formulation import designfile
     from ..formulation.config import spec_of
-    from ..formulation.options import parse_assignments, parse_float, parse_float_pair, scenario_fields
+    from ..formulation.options import (
+        parse_assignments,
+        parse_float,
+        parse_float_pair,
+        parse_sets,
+        scenario_fields,
+    )
 
     cfg = cfg or {}
     spec = spec_of(cfg, str(getattr(args, "config", "") or ""))
+    start_file = getattr(args, "start", None) if run else None
+    # the file's own errors first (its values are checked against the problem by validate())
+    start = designfile.read(start_file, model_name(args, cfg))[1] if start_file else None
+    phase = getattr(args, "global_phase", None) if run else None
     grid = {k: v for k, v in (("intervals_per_s", args.grid_rate), ("degree", args.degree)) if v is not None}
     arg_sigma = None if args.sigma is None else parse_float(args.sigma, "--sigma")
-    spec = spec.merged(
+    return spec.merged(
         model=args.model, scenario=scenario_fields(args) or None, objective=args.objective,
         design=args.design,
         bounds={k: parse_float_pair(v, f"--bounds {k}")
@@ -145,43 +146,25 @@ def spec_from_args(args: argparse.Namespace, cfg: dict | None = None):
         limits={k: parse_float(v, f"--limit {k}")
                 for k, v in parse_assignments(args.limit, "--limit").items()} or None,
         method=getattr(args, "method", None),
-        grid=grid or None, statistic=args.statistic, sigma=arg_sigma, control=args.control)
-    # [parameters] and --set without the travel limits (rattle_space), which are no vehicle parameters
-    return replace(spec, parameters=rattle_split(args, cfg)[0])
+        grid=grid or None, statistic=args.statistic, sigma=arg_sigma, control=args.control,
+        # [parameters], --set and --damper-curve, the travel limits (rattle_space) among them:
+        # validate() splits them
+        parameters=parse_sets(args) or None,
+        start=start, start_file=str(start_file) if start_file else None,
+        global_phase=None if phase is None else phase == "on",
+        starts=getattr(args, "starts", None) if run else None,
+        validation_seeds=getattr(args, "validate", None) if run else None)
 
 
-def rattle_split(args: argparse.Namespace, cfg: dict) -> tuple[dict[str, float], dict[str, float]]:
-    """``[parameters]`` and ``--set`` as (vehicle parameters, travel limits in m)."""
-    from ..formulation.options import split_sets
+def read_spec(args: argparse.Namespace, allow_pareto: bool = False):
+    """The one pass over the command line and its ``--config``: ``(validated spec, config)``.
 
-    return split_sets(args, cfg.get("parameters"))
-
-
-def start_values(args: argparse.Namespace, prob) -> dict[str, float] | None:
-    """The design variables of ``--start FILE``, checked against the problem (None without one).
-
-    The file's other parameters must equal the problem's (they are not tuned,
-    so a different value would be a different car); every start value must lie
-    within the bounds.
+    The spec holds the problem and the run alike (start, global phase, travel limits,
+    unseen seeds), every rule checked by :meth:`ProblemSpec.validate` before any work;
+    the config's ``[pareto]`` table is the front's (:func:`optimizer.commands.pareto.settings`).
     """
-    if not getattr(args, "start", None):
-        return None
-    from ..formulation import designfile
-    from ..formulation.errors import UsageError
-
-    _, params = designfile.read(args.start, prob.model.name)
-    missing = [n for n in prob.design if n not in params]
-    if missing:
-        raise UsageError(f"{args.start}: no value for the design variable(s) {', '.join(missing)}")
-    other = [n for n, v in params.items() if n not in prob.design and v != prob.base[n]]
-    if other:
-        raise UsageError(f"{args.start}: {', '.join(f'{n}={params[n]:g}' for n in other)} differs from "
-                         "the problem's; set it with --set or [parameters], or tune it with --design")
-    for n in prob.design:
-        lo, hi = prob.bounds[n]
-        if not lo <= params[n] <= hi:
-            raise UsageError(f"{args.start}: start {n}={params[n]:g} is outside its bounds {lo:g}:{hi:g}")
-    return {n: params[n] for n in prob.design}
+    cfg = load_config(args, allow_pareto)
+    return spec_from_args(args, cfg).validate(), cfg
 
 
 def findings(prob, doc: dict, rattle: dict[str, float]) -> list:
@@ -195,42 +178,15 @@ def findings(prob, doc: dict, rattle: dict[str, float]) -> list:
     return out
 
 
-def resolve(args: argparse.Namespace, allow_pareto: bool = False, cfg: dict | None = None):
-    """Merge ``--config`` (or its already loaded ``cfg``) and the options into
-    (problem, method, grid, config)."""
-    from ..formulation.problem import resolve as resolve_spec
-    from ..solvers.methods import grid_of
-
-    if cfg is None:
-        cfg = load_config(args, allow_pareto)
-    spec = spec_from_args(args, cfg).validate()
-    return resolve_spec(spec), spec.method, grid_of(spec.grid), cfg
-
-
-
-
-def bound_options(args: argparse.Namespace) -> None:
-    """:class:`UsageError` for an option the active bound would ignore: it tunes no design
-    (``--start``), has no global phase (``--global``, ``--starts``) and no unseen-seed
-    validation (``--validate``: a clairvoyant force belongs to its record)."""
-    from ..formulation.errors import UsageError
-
-    given = [opt for opt, v in (("--start", getattr(args, "start", None)),
-                                ("--global", getattr(args, "global_phase", None)),
-                                ("--starts", getattr(args, "starts", None)),
-                                ("--validate", getattr(args, "validate", None))) if v is not None]
-    if given:
-        raise UsageError(f"{given[0]} with --control active-bound: the bound tunes no design and is "
-                         "convex (one solve); its clairvoyant force belongs to this record")
-
-
 def run(args: argparse.Namespace) -> int:
     """Run ``qcar optimize``."""
     import sys
 
     from qcar.models import validity
 
+    from ..execution import progress
     from ..formulation import designfile
+    from ..formulation.problem import resolve
     from ..optimization import validation
     from ..optimization.bound import METHOD as BOUND_METHOD
     from ..optimization.bound import is_bound
@@ -238,43 +194,32 @@ def run(args: argparse.Namespace) -> int:
     from ..optimization.driver import optimize
     from ..outputs.output import OutputDir, default_out, versions
     from ..outputs.writers import improvement_table, optimum_document, write_optimize_files
+    from ..solvers.methods import grid_of
     from ..solvers.solution import is_active
 
-    global_options(args)  # the options' own rule and sizes before any work (resolve simulates)
-    if args.validate is not None:
-        validation.check_count(args.validate)
-    cfg = load_config(args)
-    if args.start:  # the file's own errors before any work; checked against the problem below
-        designfile.read(args.start, model_name(args, cfg))
-    prob, method, grid, cfg = resolve(args, cfg=cfg)
+    spec, cfg = read_spec(args)  # every option and rule, before any work
+    prob, method, start = resolve(spec), spec.method, spec.start
     bound = is_bound(prob)
     if bound:
-        bound_options(args)
         method = BOUND_METHOD
-    global_options(args, prob)  # with the statistic and the load cases, before any solve
-    seeds = 0 if bound else validation.seeds(args.validate, prob.statistic)
-    rattle = rattle_split(args, cfg)[1]
-    start = start_values(args, prob)
     out_dir = args.out if args.out is not None else default_out("optimize")
-    from ..execution import progress
-
     inputs = input_files(args, curve_file(cfg))
     with OutputDir(out_dir, args.overwrite, inputs=inputs) as out:  # checked and locked first
         line, report = progress.bar(f"qcar optimize ({method})", args.quiet)
         try:
             if bound:
-                res = solve_bound(prob, grid=grid, progress=report)
+                res = solve_bound(prob, grid=grid_of(spec.grid), progress=report)
             else:
-                res = optimize(prob, method=method, grid=grid,
-                               validate=seeds,
-                               start=start, progress=report, **global_given(args))
+                res = optimize(prob, method=method, grid=grid_of(spec.grid), validate=spec.validation_seeds,
+                               start=start, progress=report, global_phase=spec.global_phase,
+                               starts=spec.starts)
         finally:
             line.close()
         doc = optimum_document(res, versions())
         if start:
-            doc["start"] = {"file": str(args.start), "values": start, **(res.start or {})}
+            doc["start"] = {"file": spec.start_file, "values": start, **(res.start or {})}
         shown = res.problem  # with load cases, the worst case
-        found = findings(shown, doc, rattle)
+        found = findings(shown, doc, spec.rattle)
         doc["warnings"] = validity.records(found)
         for wline in validity.lines(found):
             sys.stderr.write(f"qcar optimize: {wline}\n")

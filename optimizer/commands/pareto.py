@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import argparse
 
-from .optimize import add_global_arguments, add_problem_arguments, global_options, load_config, model_name
+from .optimize import add_global_arguments, add_problem_arguments, load_config, model_name, spec_from_args
 
 DESCRIPTION = (
     "Trade-off front by an epsilon-constraint sweep: minimise the objective (default wrms, the ISO "
@@ -63,6 +63,16 @@ def settings(args: argparse.Namespace, cfg: dict):
     return front.validate(model_name(args, cfg), limits)
 
 
+def global_options(args: argparse.Namespace) -> dict:
+    """``--global`` and ``--starts`` of the front's solves, checked and resolved by the one rule
+    (:func:`optimizer.formulation.spec.global_plan`, with one record scenario's defaults)."""
+    from ..formulation.spec import global_plan
+
+    phase = args.global_phase
+    run, starts = global_plan(None if phase is None else phase == "on", args.starts)
+    return {"starts": starts, "global_phase": run}
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``qcar pareto``."""
     import sys
@@ -70,15 +80,19 @@ def run(args: argparse.Namespace) -> int:
     from .. import pareto
     from ..formulation.errors import UsageError
     from ..formulation.options import check_jobs, input_files
+    from ..formulation.problem import resolve
     from ..outputs.output import OutputDir, default_out, versions
-    from .optimize import curve_file, resolve
+    from ..solvers.methods import grid_of
+    from .optimize import curve_file
 
+    # one pass: the config, the front's settings, the run's options, the problem's spec
     cfg = load_config(args, allow_pareto=True)
     front_spec = settings(args, cfg)
     tradeoff, points, rng = front_spec.tradeoff, front_spec.points, front_spec.range
     check_jobs(args.jobs)
     gopts = global_options(args)
-    prob, _, grid, _ = resolve(args, allow_pareto=True, cfg=cfg)
+    spec = spec_from_args(args, cfg, run=False).validate()
+    prob, grid = resolve(spec), grid_of(spec.grid)
     grid_given = args.grid_rate is not None or args.degree is not None or bool(cfg.get("grid"))
     method = pareto.front_method(front_spec.method, prob, grid_given)
     if method == "nsga2" and (args.starts is not None or args.global_phase == "off"):

@@ -10,10 +10,10 @@ from typing import TYPE_CHECKING, Any
 from qcar.models.vehicle import DEFAULT_MODEL, MODELS, VehicleModel, get_model, model_help
 
 from .errors import UsageError
-from .spec import TABLE_PARAMETER, ProblemSpec, parameter_value, to_float
+from .spec import TABLE_PARAMETER, ProblemSpec, split_parameters, to_float
 
 __all__ = ["add_model", "add_scenario", "check_jobs", "model_and_params", "parse_assignments",
-           "parse_float", "parse_float_pair", "scenario_from", "to_float"]
+           "parse_float", "parse_float_pair", "scenario_from", "split_parameters", "to_float"]
 
 if TYPE_CHECKING:
     from qcar.models.scenario import Scenario
@@ -158,10 +158,9 @@ def model_and_params(args: argparse.Namespace, base: dict[str, float] | None = N
     return model, car_parameters(model, over)
 
 
-def split_sets(args: argparse.Namespace, base: Mapping[str, Any] | None = None,
-               ) -> tuple[dict[str, float], dict[str, float]]:
-    """``--set`` over ``base`` (a config's ``[parameters]``) as (vehicle parameter
-    overrides, travel limits in m)."""
+def parse_sets(args: argparse.Namespace) -> dict[str, Any]:
+    """``--set NAME=VALUE`` as numbers (vehicle parameters and travel limits alike), and the
+    damper table of ``--damper-curve FILE``."""
     # command-line text becomes numbers here; a file's values must already be numbers
     sets = {}
     for k, v in parse_assignments(getattr(args, "set", []) or [], "--set").items():
@@ -174,24 +173,14 @@ def split_sets(args: argparse.Namespace, base: Mapping[str, Any] | None = None,
         from . import dampercurve
 
         table[TABLE_PARAMETER] = dampercurve.read(args.damper_curve)
-    return split_parameters({**(base or {}), **sets, **table})
+    return {**sets, **table}
 
 
-def split_parameters(values: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, float]]:
-    """Parameter values (``--set``, ``[parameters]``, the API's ``parameters``) as numbers (the
-    damper table as given), split into (vehicle parameter overrides, travel limits in m); the
-    lower control arm must be longer than a given ``rattle_space``
-    (:func:`models.parameters.check_travel`)."""
-    from qcar.models.parameters import check_travel
-    from qcar.models.validity import split_rattle
-
-    over = {k: parameter_value(k, v) for k, v in values.items()}
-    try:
-        vehicle, rattle = split_rattle(over)
-    except ValueError as exc:
-        raise UsageError(str(exc)) from None
-    check_travel(vehicle, rattle)
-    return vehicle, rattle
+def split_sets(args: argparse.Namespace, base: Mapping[str, Any] | None = None,
+               ) -> tuple[dict[str, Any], dict[str, float]]:
+    """``--set`` and ``--damper-curve`` over ``base`` (a design file's parameters) as (vehicle
+    parameter overrides, travel limits in m)."""
+    return split_parameters({**(base or {}), **parse_sets(args)})
 
 
 def rattle_from(args: argparse.Namespace) -> dict[str, float]:

@@ -58,6 +58,10 @@ RECORD_METHODS = ("collocation", "shooting")
 STATIONARY_METHOD = "lyapunov"
 #: Every solution method by name.
 METHODS = (*RECORD_METHODS, STATIONARY_METHOD)
+#: Unseen seeds of ``qcar optimize`` by default (``--validate K``, 0 = off).
+DEFAULT_SEEDS = 10
+#: At most this many validation seeds (each is one simulation of two designs).
+MAX_SEEDS = 1000
 
 
 def solving_method(method: Any, statistic: str = "record", cases: bool = False) -> str:
@@ -109,7 +113,8 @@ def default_bounds(model: VehicleModel, name: str, value: float) -> tuple[float,
     return 0.0, BOUND_FACTORS[1] * float(model.nominal[name])
 
 
-def key(default: Any, help: str, *, table: tuple[str, ...] | None = None, study: bool = True) -> Any:
+def key(default: Any, help: str, *, table: tuple[str, ...] | None = None, study: bool = True,
+        file: bool = True) -> Any:
     """A :class:`ProblemSpec` field: its default, what it means and where it is valid.
 
     Parameters
@@ -124,8 +129,11 @@ def key(default: Any, help: str, *, table: tuple[str, ...] | None = None, study:
     study : bool
         Whether a study's ``[optimize]`` table may set it (the study's own
         top-level keys give the model, scenario and parameters).
+    file : bool
+        Whether it is a key of a ``--config`` file at all (False: a setting of the
+        run, given by the command line or the Python API only).
     """
-    meta = {"help": help, "table": table, "study": study}
+    meta = {"help": help, "table": table, "study": study and file, "file": file}
     if callable(default):
         return field(default_factory=default, metadata=meta)
     return field(default=default, metadata=meta)
@@ -166,12 +174,25 @@ class ProblemSpec:
                                   "c_max=.. | groundhook:.. | hybrid:.. | lqr:w_susp=..,w_tire=..,"
                                   "w_force=..[,force_max=..] | active-bound:force_max=..[,rate_max=..] | "
                                   "semi-active-bound:c_min=..,c_max=.. (models.control)")
+    # the run's settings, not keys of a file: the command line and the Python API set them
+    rattle: dict[str, Any] = key(dict, "travel limits to check (m): rattle_space, seat_rattle_space; "
+                                       "given among the parameters, which validate() splits", file=False)
+    start: dict[str, Any] | None = key(None, "the parameters of a start design (qcar optimize --start); "
+                                             "validated: its design variables' values", file=False)
+    start_file: str = key("", "the start design's file, named in messages and in optimum.json",
+                          file=False)
+    global_phase: bool | None = key(None, "run the global phase (None: global_plan's default)",
+                                    file=False)
+    starts: int | None = key(None, "local solves of the global phase (None: its default)", file=False)
+    validation_seeds: int | None = key(None, f"unseen road seeds of a record optimum (None: "
+                                             f"{DEFAULT_SEEDS}; stationary: none)", file=False)
 
     # ----------------------------------------------------------------- building
     @classmethod
     def keys(cls, study: bool = False) -> tuple[str, ...]:
         """Every key of a config file (``study=True``: of a study's ``[optimize]`` table)."""
-        return tuple(f.name for f in fields(cls) if f.metadata["study"] or not study)
+        return tuple(f.name for f in fields(cls)
+                     if f.metadata["file"] and (f.metadata["study"] or not study))
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any], where: str = "", study: bool = False) -> ProblemSpec:
@@ -243,7 +264,7 @@ class ProblemSpec:
         if self.__dict__.get("_validated"):
             return self
         model = self.vehicle()
-        params = {k: parameter_value(k, v) for k, v in self.parameters.items()}
+        params, rattle = split_parameters({**self.rattle, **self.parameters})
         base = car_parameters(model, params)  # ParameterError names the parameter
         scenario = self.make_scenario()
         parse_objective(self.objective)
@@ -282,11 +303,23 @@ class ProblemSpec:
             raise UsageError("--grid-rate, --degree and [grid] set the collocation grid: they apply to "
                              f"--method {RECORD_METHODS[0]}, not {method}")
         control = self._control(statistic)
+        # the run: the global phase and the start (one rule, global_plan), the unseen seeds
+        global_plan(self.global_phase, self.starts, self.start is not None, statistic, scenarios is not None)
         if control.law == "active-bound":  # the force trajectory is the only unknown
             design, bounds = (), {}
+            # it tunes no design (no start), has no global phase and no unseen-seed validation
+            given = [opt for opt, v in (("--start", self.start), ("--global", self.global_phase),
+                                        ("--starts", self.starts), ("--validate", self.validation_seeds))
+                     if v is not None]
+            if given:
+                raise UsageError(f"{given[0]} with --control active-bound: the bound tunes no design and "
+                                 "is convex (one solve); its clairvoyant force belongs to this record")
+        seeds = 0 if control.law == "active-bound" else seed_count(self.validation_seeds, statistic)
+        start = None if self.start is None else self._start(model, base, design, bounds)
         out = replace(self, parameters=params, scenario=scenario, design=design, method=method,
                       bounds=bounds, limits=limits, grid=grid, statistic=statistic, sigma=sigma,
-                      scenarios=scenarios, aggregate=aggregate, control=control)
+                      scenarios=scenarios, aggregate=aggregate, control=control, rattle=rattle,
+                      start=start, validation_seeds=seeds)
         out.__dict__["_validated"] = True  # not a field: replace() and asdict() leave it behind
         return out
 
@@ -363,6 +396,28 @@ class ProblemSpec:
         if len(set(names)) != len(names):
             raise UsageError("--design lists a variable twice")
         return names
+
+    def _start(self, model: VehicleModel, base: Mapping[str, float], design: tuple[str, ...],
+               bounds: Mapping[str, tuple[float, float]]) -> dict[str, float]:
+        """The start design's values of the design variables, checked against the problem.
+
+        Its other parameters must equal the problem's (they are not tuned, so a different
+        value would be a different car); every start value must lie within its bounds.
+        """
+        where = self.start_file or "the start design"
+        params = dict(self.start)  # numbers: the design file's reader checked them
+        missing = [n for n in design if n not in params]
+        if missing:
+            raise UsageError(f"{where}: no value for the design variable(s) {', '.join(missing)}")
+        other = [n for n, v in params.items() if n not in design and v != base[n]]
+        if other:
+            raise UsageError(f"{where}: {', '.join(f'{n}={params[n]:g}' for n in other)} differs from "
+                             "the problem's; set it with --set or [parameters], or tune it with --design")
+        for n in design:
+            lo, hi = bounds[n]
+            if not lo <= params[n] <= hi:
+                raise UsageError(f"{where}: start {n}={params[n]:g} is outside its bounds {lo:g}:{hi:g}")
+        return {n: params[n] for n in design}
 
     def _entries(self, model: VehicleModel, params: Mapping[str, float], scenario: Scenario,
                  design: tuple[str, ...], statistic: str) -> list[dict[str, Any]]:
@@ -483,6 +538,23 @@ def car_parameters(model: VehicleModel, given: Mapping[str, Any]) -> dict[str, A
         raise ParameterError("b2 has no meaning with a damper curve: the measured table replaces b2 v "
                              "(scale it with curve_compression_scale and curve_rebound_scale)")
     return out
+
+
+def split_parameters(values: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, float]]:
+    """Parameter values (``--set``, ``[parameters]``, the API's ``parameters``) as numbers (the
+    damper table as given), split into (vehicle parameter overrides, travel limits in m); the
+    lower control arm must be longer than a given ``rattle_space``
+    (:func:`models.parameters.check_travel`)."""
+    from qcar.models.parameters import check_travel
+    from qcar.models.validity import split_rattle
+
+    over = {k: parameter_value(k, v) for k, v in values.items()}
+    try:
+        vehicle, rattle = split_rattle(over)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    check_travel(vehicle, rattle)
+    return vehicle, rattle
 
 
 def to_float(value: Any, what: str) -> float:
@@ -618,6 +690,30 @@ def read_toml(path: str | Path, what: str = "file") -> dict:
         raise deep
     return doc
 
+
+
+def check_seed_count(value: Any) -> int:
+    """``--validate K``: a whole number ``0..MAX_SEEDS``, else a one-line :class:`UsageError`."""
+    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= MAX_SEEDS:
+        raise UsageError(f"--validate must be a whole number 0..{MAX_SEEDS}, got {value!r}")
+    return int(value)
+
+
+def seed_count(value: Any, statistic: str = "record") -> int:
+    """The unseen seeds of a run from ``--validate K`` as given (None: not given).
+
+    The one rule of ``--validate``, for :meth:`ProblemSpec.validate` (the command line and
+    the Python API): K is :func:`check_seed_count`'s whole number; not given, the record
+    statistic takes :data:`DEFAULT_SEEDS` and the stationary statistic, which has no unseen
+    records, none; a K > 0 with the stationary statistic is an error, never ignored.
+    """
+    if value is None:
+        return 0 if statistic == "stationary" else DEFAULT_SEEDS
+    count = check_seed_count(value)
+    if statistic == "stationary" and count:
+        raise UsageError("--validate applies to --statistic record only (the stationary optimum is "
+                         "verified by a simulation over a full road period)")
+    return count
 
 
 #: At most this many local solves in the global phase (``--starts``; each screens 32 designs).

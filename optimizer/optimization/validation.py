@@ -14,41 +14,16 @@ from dataclasses import replace
 from typing import Any
 
 from ..formulation.objectives import measure_simulation, objective_value
+from ..formulation.spec import DEFAULT_SEEDS as DEFAULT_SEEDS
+from ..formulation.spec import MAX_SEEDS as MAX_SEEDS
+from ..formulation.spec import check_seed_count, seed_count
 
-#: Unseen seeds of ``qcar optimize`` by default (``--validate K``, 0 = off).
-DEFAULT_SEEDS = 10
 #: The unseen mean gain is "much smaller" below this fraction of the training gain.
 WARN_FRACTION = 0.5
-#: At most this many validation seeds (each is one simulation of two designs).
-MAX_SEEDS = 1000
 
-
-def check_count(value: Any) -> int:
-    """``--validate K``: a whole number ``0..MAX_SEEDS``, else a one-line :class:`UsageError`."""
-    from ..formulation.errors import UsageError
-
-    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= MAX_SEEDS:
-        raise UsageError(f"--validate must be a whole number 0..{MAX_SEEDS}, got {value!r}")
-    return int(value)
-
-
-def seeds(value: Any, statistic: str = "record") -> int:
-    """The unseen seeds of a run from ``--validate K`` as given (None: not given).
-
-    The one rule of ``--validate``, for the command line and the Python API: K is
-    :func:`check_count`'s whole number; not given, the record statistic takes
-    :data:`DEFAULT_SEEDS` and the stationary statistic, which has no unseen records,
-    none; a K > 0 with the stationary statistic is an error, never ignored.
-    """
-    from ..formulation.errors import UsageError
-
-    if value is None:
-        return 0 if statistic == "stationary" else DEFAULT_SEEDS
-    count = check_count(value)
-    if statistic == "stationary" and count:
-        raise UsageError("--validate applies to --statistic record only (the stationary optimum is "
-                         "verified by a simulation over a full road period)")
-    return count
+# the rule of --validate belongs to the problem's spec (checked by ProblemSpec.validate)
+check_count = check_seed_count
+seeds = seed_count
 
 
 def unseen_seeds(training: Iterable[int], count: int) -> list[int]:

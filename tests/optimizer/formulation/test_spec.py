@@ -111,16 +111,16 @@ def test_a_study_rejects_unknown_optimize_keys_with_the_nearest(tmp_path):
 
 def test_the_explicit_command_line_model_wins_over_the_config(tmp_path):
     from qcar.optimizer.cli import build_parser
-    from qcar.optimizer.commands.optimize import resolve
+    from qcar.optimizer.commands.optimize import read_spec
 
     cfg = tmp_path / "c.toml"
     cfg.write_text('model = "qc2"\n[scenario]\nduration_s = 0.5\nlead_in_s = 0.2\n')
     args = build_parser().parse_args(["optimize", "--config", str(cfg), "--model", "seat3"])
-    prob, *_ = resolve(args)
-    assert prob.model.name == "seat3"
+    spec, _ = read_spec(args)
+    assert spec.model == "seat3"
     args = build_parser().parse_args(["optimize", "--config", str(cfg)])
-    prob, *_ = resolve(args)
-    assert prob.model.name == "qc2"  # without --model, the file decides
+    spec, _ = read_spec(args)
+    assert spec.model == "qc2"  # without --model, the file decides
 
 
 def test_spec_keys_are_declared_once():
