@@ -277,7 +277,10 @@ def run(args: argparse.Namespace) -> int:
         return 0
     best = shown.params_for(res.values)
     # every parameter that differs from the model's nominal: the design from a plain command line
-    changed = tuple(n for n in prob.model.parameters if best[n] != prob.model.nominal[n]) or prob.design
+    changed = tuple(n for n in prob.model.parameters if best[n] != prob.model.nominal[n])
+    # and the nonlinear elements' numbers (a damper table is given by --damper-curve, not --set)
+    changed = (changed + tuple(n for n, v in best.items()
+                               if n not in prob.model.parameters and n != "damper_curve")) or prob.design
     print(f"as options: {designfile.set_line(best, changed)}")
     print(f"status: optimal; wrote {target}/optimum.json, {designfile.NAME}, nominal.csv, optimal.csv, "
           "report.html, report.md and plots")

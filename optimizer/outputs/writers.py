@@ -287,8 +287,18 @@ def write_comparison_plots(out, nominal, optimal, problem) -> None:
                         "dynamic tyre force (N)", "Dynamic tyre force",
                         None if lim is None else lim * static, "limit tire_load x static load",
                         lift_off=static)  # unloading side: the road pushes with W - f
-    figures.transmissibility(out.path("weighted_transmissibility.png"), problem.model,
-                             [("nominal", nominal.params), ("optimal", optimal.params)])
+    if problem.nonlinear:  # the frequency response of the car linearised, named so
+        from qcar.models.nonlinear import compression_rates
+
+        def one(v):
+            return float(np.asarray(v).reshape(-1)[0]) if np.ndim(v) else v
+
+        shown_designs = [(f"{name} (linearised, compression rates)",
+                          compression_rates(problem.model, {k: one(v) for k, v in sim.params.items()}))
+                         for name, sim in (("nominal", nominal), ("optimal", optimal))]
+    else:
+        shown_designs = [("nominal", nominal.params), ("optimal", optimal.params)]
+    figures.transmissibility(out.path("weighted_transmissibility.png"), problem.model, shown_designs)
     figures.acceleration_psd(out.path("seat_acceleration_psd.png"), problem.model,
                              [("nominal", nominal), ("optimal", optimal)])
     figures.road_psd(out.path("road_psd.png"), problem.scenario, nominal.road)
