@@ -54,6 +54,9 @@ def columns(study: Study) -> list[str]:
         cols += ["status", "objective", "objective_nominal", "objective_optimal"]
         cols += [f"opt_{d}" for d in opt["design"]]
         cols += ["rel_error", "constraints_ok", "iterations"]
+        if opt.get("validate"):  # the optimum on unseen road seeds (qcar optimize --validate)
+            cols += ["validation_improvement_mean_pct", "validation_improvement_min_pct",
+                     "validation_improvement_max_pct", "validation_seeds_exceeding"]
         if opt.get("scenarios"):
             cols.append("worst_case")
             for i in range(1, len(opt["scenarios"]) + 1):
@@ -197,14 +200,26 @@ def _optimize_case(spec, params: dict, scenario, opt: dict) -> dict[str, Any]:
     from ..outputs.writers import optimum_document
 
     try:
-        prob = resolve(replace(spec, parameters=dict(params), scenario=scenario))
-        res = optimize(prob, method=prob.spec.method, validate=0)
+        params = dict(params)
+        design = params.pop("design", None)  # a varied design (a [[vary]] of design)
+        case_spec = replace(spec, parameters=params, scenario=scenario)
+        if design is not None:
+            case_spec = replace(case_spec, design=design)
+        prob = resolve(case_spec)
+        res = optimize(prob, method=prob.spec.method,
+                       validate=opt.get("validate", 0) if prob.road.random else 0)
         doc = optimum_document(res)
         row: dict[str, Any] = {"status": doc["status"]}
         obj = doc["objective"]
         row.update(objective=obj["name"], objective_nominal=obj["nominal"], objective_optimal=obj["optimal"])
         for d in opt["design"]:
-            row[f"opt_{d}"] = res.values[d] if res.ok else None
+            row[f"opt_{d}"] = res.values.get(d) if res.ok else None
+        val = res.validation if res.ok else None
+        if val and "improvement_pct" in val:
+            gain = val["improvement_pct"]
+            row.update(validation_improvement_mean_pct=gain["mean"],
+                       validation_improvement_min_pct=gain["min"], validation_improvement_max_pct=gain["max"],
+                       validation_seeds_exceeding=val["seeds_exceeding_limit_nominal_met"])
         row["rel_error"] = doc["verification"]["rel_error"]
         row["constraints_ok"] = doc["verification"]["constraints_ok"]
         row["iterations"] = res.iterations
@@ -218,7 +233,9 @@ def _optimize_case(spec, params: dict, scenario, opt: dict) -> dict[str, Any]:
             row["worst_case"] = doc["worst_case"]
         if res.ok:
             sim = res.simulation  # the worst case's record, with load cases
-            row.update(_with_warnings(metric_rows(simulation_metrics(sim), sim.static_load),
+            # a nonlinear car has no stationary (Lyapunov) values
+            metrics = simulation_metrics(sim, stationary=not prob.nonlinear)
+            row.update(_with_warnings(metric_rows(metrics, sim.static_load),
                                       sim.scenario)[0])
         return row
     except Exception as exc:

@@ -166,7 +166,13 @@ class _Ctx:
 
 
 def _field_value(ctx: _Ctx, name: str, value: Any, where: str) -> Any:
-    """Type-check one value of a vehicle parameter or scenario field."""
+    """Type-check one value of a vehicle parameter or scenario field (or of an optimize study's
+    ``design``: a list of names, kept as the text ``b1,b2,k1,k2``, as ``--design`` takes it)."""
+    if name == "design":
+        if not (isinstance(value, list) and value and all(isinstance(x, str) for x in value)):
+            raise ctx.fail(f"{where} must be a non-empty list of design variable names, got "
+                           f"{describe(value)}")
+        return ",".join(value)
     if name == "road":
         return ctx.string(value, where)
     if name == "seed":
@@ -255,13 +261,17 @@ def load_study(path: str | Path) -> Study:
     optimize = None
 
     if kind in ("variation", "grid", "optimize"):
-        vary = _vary(ctx, raw.get("vary"), known_fields, model, kind)
+        # an optimize study may also vary its design variables (each value a list of names)
+        vary = _vary(ctx, raw.get("vary"), known_fields + (("design",) if kind == "optimize" else ()),
+                     model, kind)
     if kind == "sample":
         sample = _sample(ctx, raw, known_fields, model)
     pareto = None
     spec = None
     if kind in ("optimize", "pareto"):
-        spec, optimize = _optimize(ctx, raw.get("optimize", {}), model, base_scenario, overrides)
+        designs_varied = next((v["values"] for v in vary if v["name"] == "design"), None)
+        spec, optimize = _optimize(ctx, raw.get("optimize", {}), model, base_scenario, overrides,
+                                   designs_varied)
     if kind == "pareto":
         pareto = _pareto(ctx, raw.get("pareto"), model, optimize)
     reference = None
@@ -292,6 +302,9 @@ def load_study(path: str | Path) -> Study:
         params = {**base_params, **filled}
         scenario = dict(base_scenario)
         for k, v in values.items():
+            if k == "design":  # the case's design variables, not a parameter (see _optimize_case)
+                params["design"] = v
+                continue
             if k != "control":
                 (scenario if k in SCENARIO_FIELDS else params)[k] = v
         key = tuple(scenario[k] for k in SCENARIO_FIELDS)
@@ -305,7 +318,8 @@ def load_study(path: str | Path) -> Study:
             checked.add(key)
         law = values.get("control", control)
         if nonlinear or law != "passive":  # the elements' rules (a gap needs stop_k, ...), with the law's
-            _case_car(ctx, model, {k: v for k, v in params.items() if k in overrides or k in values},
+            _case_car(ctx, model, {k: v for k, v in params.items()
+                                   if k != "design" and (k in overrides or k in values)},
                       law, f"case {i} ({_show(values)})")
         if law != "passive" or "control" in fields:
             params["control"] = law  # the case's law (cases.py simulates each law's cases together)
@@ -363,8 +377,8 @@ def _check_field(ctx: _Ctx, name: Any, known: tuple, model, where: str) -> str:
 
 def _check_values(ctx: _Ctx, model, name: str, values: list, where: str) -> None:
     """Validate the range of every value of a parameter or scenario field."""
-    if name in SCENARIO_FIELDS or name in NONLINEAR_UNITS or name == "control":
-        return  # each case's scenario, or car with nonlinear elements, is checked while expanding
+    if name in SCENARIO_FIELDS or name in NONLINEAR_UNITS or name in ("control", "design"):
+        return  # each case's scenario, car with nonlinear elements, law or design is checked elsewhere
     for v in values:
         _params(ctx, model, {name: v}, where)
 
@@ -434,15 +448,19 @@ def _sample(ctx: _Ctx, raw: dict, known: tuple, model) -> dict[str, Any]:
     return {"n": n, "method": method, "seed": seed, "ranges": ranges}
 
 
-def _optimize(ctx: _Ctx, raw: Any, model, scenario: dict,
-              overrides: dict) -> tuple[ProblemSpec, dict[str, Any]]:
+def _optimize(ctx: _Ctx, raw: Any, model, scenario: dict, overrides: dict,
+              designs: list | None = None) -> tuple[ProblemSpec, dict[str, Any]]:
     """``[optimize]``: the keys of :class:`optimizer.spec.ProblemSpec` a study may set,
     checked by its one :meth:`~optimizer.spec.ProblemSpec.validate` with the study's
     model, scenario and parameters (as ``qcar optimize`` checks them).
 
     Returns the spec as given (each case resolves it over its own design) and the
     table as ``study.json`` records it."""
-    raw = ctx.table(raw, "[optimize]")
+    raw = dict(ctx.table(raw, "[optimize]"))
+    # validate: unseen road seeds on which each case's optimum is checked (qcar optimize --validate)
+    seeds = ctx.integer(raw.pop("validate"), "optimize.validate", lo=0) if "validate" in raw else 0
+    if designs is not None and "design" in raw:
+        raise ctx.fail("[optimize] design and a [[vary]] of design: give the design variables once")
     try:
         given = ProblemSpec.from_mapping(raw, study=True)
     except UsageError as exc:
@@ -450,11 +468,17 @@ def _optimize(ctx: _Ctx, raw: Any, model, scenario: dict,
     given = replace(given, model=model.name, parameters=dict(overrides), scenario=dict(scenario))
     try:
         spec = given.validate()
+        for d in designs or ():  # each varied design, checked as qcar optimize checks it
+            replace(given, design=d).validate()
     except INPUT_ERRORS as exc:
         raise ctx.fail(f"[optimize]: {exc}") from None
     statistic = spec.statistic
+    if seeds and statistic != "record":
+        raise ctx.fail("optimize.validate applies to the record statistic only")
     # the record of a stationary study names the record statistic's default method, as it always has
-    out = {"objective": spec.objective, "design": list(spec.design),
+    tuned = (list(spec.design) if designs is None
+             else list(dict.fromkeys(n for d in designs for n in d.split(","))))
+    out = {"objective": spec.objective, "design": tuned,
            "bounds": {k: list(spec.bounds[k]) for k in raw.get("bounds", {})},
            "limits": dict(spec.limits), "method": spec.method if statistic == "record" else RECORD_METHODS[0]}
     if statistic == "stationary":  # record studies keep their resolved form (and bytes)
@@ -462,6 +486,8 @@ def _optimize(ctx: _Ctx, raw: Any, model, scenario: dict,
     if spec.scenarios is not None:
         out["scenarios"] = [dict(e) for e in spec.scenarios]  # each one checked by validate()
         out["aggregate"] = spec.aggregate
+    if seeds:
+        out["validate"] = seeds
     return given, out
 
 

@@ -6,12 +6,16 @@ from pathlib import Path
 from typing import Any
 
 from qcar.models.metrics import METRIC_UNITS
-from qcar.models.parameters import DESCRIPTIONS, UNITS
+from qcar.models.parameters import DESCRIPTIONS, NONLINEAR_DESCRIPTIONS, NONLINEAR_UNITS
+from qcar.models.parameters import UNITS as _LINEAR_UNITS
 
 from ..formulation.objectives import OBJECTIVES
 from . import paper
 from .cases import fmt
 from .config import SCENARIO_UNITS, Study
+
+#: Units of every parameter, the nonlinear elements' included.
+UNITS = {**_LINEAR_UNITS, **NONLINEAR_UNITS}
 
 #: Metrics shown in the plots (one panel each).
 PLOT_METRICS = ("seat_wrms", "seat_acc_max", "seat_acc_rms", "seat_disp_max",
@@ -25,7 +29,7 @@ SCENARIO_LABELS = {"road": "road", "speed_kmh": "speed", "duration_s": "duration
 def field_label(name: str) -> str:
     """Axis label of a varied field, with its unit."""
     if name in UNITS:
-        return f"{DESCRIPTIONS[name]} {name} ({UNITS[name]})"
+        return f"{DESCRIPTIONS.get(name) or NONLINEAR_DESCRIPTIONS[name]} {name} ({UNITS[name]})"
     unit = SCENARIO_UNITS.get(name, "")
     return f"{SCENARIO_LABELS.get(name, name)} ({unit})" if unit else SCENARIO_LABELS.get(name, name)
 

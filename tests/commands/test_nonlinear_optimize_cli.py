@@ -30,7 +30,8 @@ def test_optimize_a_dual_rate_car_writes_its_rebound_rate(cli, tmp_path):
 
 def test_airborne_time_is_reported_without_a_limit(cli, tmp_path):
     out = tmp_path / "o"
-    code, _, err = cli("optimize", "--design", "b2,k2", "--set", "tire_lift_off=1", "--road", "bump:h=0.05,l=0.5",
+    code, _, err = cli("optimize", "--design", "b2,k2", "--set", "tire_lift_off=1",
+                       "--road", "bump:h=0.05,l=0.5",
                        "--duration", "2", "--lead-in", "0.5", "--method", "shooting", "--global", "off",
                        "--quiet", "--out", out)
     assert code == 0, err
