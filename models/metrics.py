@@ -84,6 +84,30 @@ def actuator_metrics(force: np.ndarray, rel_vel: np.ndarray, dt: float) -> dict[
             "energy_net_J": net}
 
 
+#: Metrics of the nonlinear elements (flattened), each only for a car with the element:
+#: bump stops, tyre lift-off, the lower control arm (see :func:`element_columns`).
+STOP_COLUMNS = ("stops_hits", "stops_time_s")
+LIFT_OFF_COLUMNS = ("tire_lift_offs", "tire_airborne_s")
+ARM_COLUMNS = ("arm_angle_max", "arm_angle_rms", "arm_rate_max", "arm_rate_rms", "arm_acc_max", "arm_acc_rms")
+METRIC_UNITS.update({"stops_hits": "-", "stops_time_s": "s", "tire_lift_offs": "-", "tire_airborne_s": "s",
+                     "arm_angle_max": "rad", "arm_angle_rms": "rad", "arm_rate_max": "rad/s",
+                     "arm_rate_rms": "rad/s", "arm_acc_max": "rad/s^2", "arm_acc_rms": "rad/s^2"})
+
+
+def element_columns(params: Mapping[str, Any]) -> tuple[str, ...]:
+    """The nonlinear elements' metric columns of a car with parameters ``params`` (given or
+    validated): :data:`STOP_COLUMNS` with a stop gap, :data:`LIFT_OFF_COLUMNS` with
+    ``tire_lift_off = 1``, :data:`ARM_COLUMNS` with ``arm_length``; none for a linear car."""
+    out: tuple[str, ...] = ()
+    if "stop_gap_compression" in params or "stop_gap_rebound" in params:
+        out += STOP_COLUMNS
+    if np.any(np.asarray(params.get("tire_lift_off", 0.0)) != 0):
+        out += LIFT_OFF_COLUMNS
+    if "arm_length" in params:
+        out += ARM_COLUMNS
+    return out
+
+
 def _mx(y: np.ndarray) -> np.ndarray:
     """``max |y|`` along the last axis: the larger of ``max y`` and ``-min y``, without an ``abs``
     temporary of the whole record (the same values; ``+ 0.0`` turns a -0 of an all -0 record
@@ -117,6 +141,17 @@ def batch_metrics(sim: Simulation) -> dict[str, np.ndarray]:
     out["tire_load_ratio_max"] = out["tire_load_max"] / sim.static_load
     # one-sided: the unloading side only (+W lifts the tyre off; -W is twice the static load)
     out["tire_lift_off_ratio"] = s["tire_force"].max(axis=-1) / sim.static_load
+    counts = getattr(sim, "counts", None) or {}
+    if "stops" in counts:
+        out["stops_hits"] = np.asarray(counts["stops"]["hits"], float)
+        out["stops_time_s"] = np.asarray(counts["stops"]["time_s"], float)
+    if "tire" in counts:
+        out["tire_lift_offs"] = np.asarray(counts["tire"]["lift_offs"], float)
+        out["tire_airborne_s"] = np.asarray(counts["tire"]["airborne_s"], float)
+    if "arm_angle" in s:
+        for k in ("angle", "rate", "acc"):
+            out[f"arm_{k}_max"] = _mx(s[f"arm_{k}"])
+            out[f"arm_{k}_rms"] = comfort.rms(s[f"arm_{k}"], dt)
     return out
 
 
@@ -207,7 +242,9 @@ def metrics_document(sim: Simulation, index: int = 0) -> dict:
     """The nested ``metrics.json`` sections for one design of ``sim``.
 
     Sections ``seat``, ``body``, ``seat_suspension``, ``suspension``,
-    ``tire`` and, on ISO 8608 roads for a linear car, ``stationary``; non-finite values are
+    ``tire`` and, on ISO 8608 roads for a linear car, ``stationary``; for a car with the
+    element, ``stops`` (``hits``, ``time_s``), ``tire``'s ``lift_offs`` and ``airborne_s``,
+    and ``arm`` (max and r.m.s. of the angle, rate and acceleration); non-finite values are
     written as null.
     """
     flat = {k: v[index] for k, v in batch_metrics(sim).items()}
@@ -223,6 +260,14 @@ def metrics_document(sim: Simulation, index: int = 0) -> dict:
                  ("defl_max", "defl_rms", "load_max", "load_rms", "load_ratio_max", "lift_off_ratio")},
     }
     doc["tire"]["static_load"] = float(sim.static_load[index])
+    if "stops_hits" in flat:  # the nonlinear elements' counts and the arm, only where fitted
+        doc["stops"] = {"hits": int(flat["stops_hits"]), "time_s": _f(flat["stops_time_s"])}
+    if "tire_lift_offs" in flat:
+        doc["tire"]["lift_offs"] = int(flat["tire_lift_offs"])
+        doc["tire"]["airborne_s"] = _f(flat["tire_airborne_s"])
+    if "arm_angle_max" in flat:
+        doc["arm"] = {k: _f(flat[f"arm_{k}"]) for k in
+                      ("angle_max", "angle_rms", "rate_max", "rate_rms", "acc_max", "acc_rms")}
     control = getattr(sim, "control", None)
     if control is not None and not control.passive:  # the law's own section; no passive statistic
         doc["control"] = control_document(sim, index)

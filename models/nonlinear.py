@@ -119,6 +119,19 @@ def is_nonlinear(params: Mapping[str, Any] | None) -> bool:
     return any(k in NONLINEAR_UNITS for k in (params or {}))
 
 
+def arm_reach(sim: Simulation, index: int = 0) -> tuple[float, float] | None:
+    """``(peak |x2 - x3| m, arm_length m)`` of design ``index`` when the suspension travel
+    reached or passed the lower control arm's reach (``asin(d / arm_length)`` undefined, so no
+    ``arm_angle``), else None (also for a car without an arm)."""
+    if "arm_length" not in sim.params or "arm_angle" not in sim.signals:
+        return None
+    length = float(np.broadcast_to(sim.params["arm_length"], (sim.n_designs,))[index])
+    peak = float(np.abs(sim.signals["susp_defl"][index]).max())
+    if peak < length and np.all(np.isfinite(sim.signals["arm_angle"][index])):
+        return None
+    return peak, length
+
+
 def compression_rates(model: VehicleModel, params: Mapping[str, Any]) -> dict[str, Any]:
     """The model's own parameters of the car linearised about its static state with the
     compression rates: ``b2`` (and ``b1``) as given, a dual-rate damper's compression value;
@@ -659,8 +672,9 @@ def _finish(model, p, scenario, u, hist, regions, names, stepper, outputs) -> No
     if "arm_length" in p:
         d = sig_all["susp_defl"]
         length = p["arm_length"] if np.ndim(p["arm_length"]) == 0 else p["arm_length"][:, None]
-        arm = arm_kinematics(length, d, sig_all["body_vel"] - sig_all["wheel_vel"],
-                             sig_all["body_acc"] - sig_all["wheel_acc"])
+        with np.errstate(invalid="ignore", divide="ignore"):  # beyond the arm's reach: NaN (see arm_reach)
+            arm = arm_kinematics(length, d, sig_all["body_vel"] - sig_all["wheel_vel"],
+                                 sig_all["body_acc"] - sig_all["wheel_acc"])
         sig.update({k: full(v)[:, lead:] for k, v in arm.items()})
     hist_s = lead * h
     sig["seat_wacc"] = weighting.apply(sig_all["seat_acc"], h, "wk", hist_s)[:, lead:]

@@ -94,7 +94,9 @@ def physical(flat: Mapping[str, Any], rattle: Mapping[str, float] | None = None,
     ----------
     flat : mapping
         ``tire_lift_off_ratio`` (-, the one-sided unloading ratio) and, for rattle checks,
-        ``suspension_defl_max`` / ``seat_suspension_defl_max`` (m).
+        ``suspension_defl_max`` / ``seat_suspension_defl_max`` (m). With ``tire_lift_offs``
+        (a car whose tyre may leave the road, ``tire_lift_off = 1``) lift-off is no finding:
+        the model holds there, and the counts say how often and how long.
     rattle : mapping, optional
         :data:`RATTLE_PARAMETERS` limits (m).
     who : str
@@ -102,7 +104,8 @@ def physical(flat: Mapping[str, Any], rattle: Mapping[str, float] | None = None,
     """
     out = []
     ratio = flat.get("tire_lift_off_ratio")
-    if ratio is not None and math.isfinite(float(ratio)) and float(ratio) >= LIFT_OFF:
+    modelled = flat.get("tire_lift_offs") is not None  # tire_lift_off = 1: leaving the road is the model's
+    if not modelled and ratio is not None and math.isfinite(float(ratio)) and float(ratio) >= LIFT_OFF:
         out.append(Finding(
             "tyre_lift_off",
             f"{who}peak unloading dynamic tyre force is {float(ratio):.3g} x the static wheel load: "

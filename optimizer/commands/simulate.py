@@ -11,10 +11,13 @@ __all__ = ["COLUMNS", "DESCRIPTION", "add_arguments", "design_params", "document
            "run", "summary_table", "timeseries_columns", "write_files", "write_plots"]
 
 DESCRIPTION = (
-    "Simulate the quarter car over a road with the exact LTI time stepper. Writes "
+    "Simulate the quarter car over a road with the exact LTI time stepper (a car with nonlinear "
+    "elements, --set b2_rebound=... or --damper-curve FILE: the event-located exact stepper). Writes "
     "DIR/timeseries.csv (SI columns: t s, road m, *_disp m, *_vel m/s, *_acc m/s^2, seat_wacc "
     "m/s^2 (ISO 2631-1 Wk), seat_defl = x1-x2 m, susp_defl = x2-x3 m, tire_defl = x3-xr m, "
-    "tire_force N (dynamic)), DIR/metrics.json and PNG plots."
+    "tire_force N (dynamic); a nonlinear car adds damper_force, spring_force, stop_force N, "
+    "tire_contact and with arm_length arm_angle rad, arm_rate rad/s, arm_acc rad/s^2), "
+    "DIR/metrics.json and PNG plots (damper_curve.png for a damper curve or dual-rate damper)."
 )
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -30,7 +33,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def write_plots(out, sim, label_suffix: str = "") -> None:
     """Road against distance, seat (body) displacement and acceleration, tyre deflection with the
-    lift-off line, transmissibility, road PSD against its ISO 8608 class, acceleration PSD."""
+    lift-off line, transmissibility, road PSD against its ISO 8608 class, acceleration PSD; for a
+    car with a damper curve or a dual-rate damper, the damper force against velocity."""
     from qcar.models.nonlinear import compression_rates, is_nonlinear
 
     from ..outputs import figures, plots
@@ -66,6 +70,11 @@ def write_plots(out, sim, label_suffix: str = "") -> None:
                                  [("design", {k: float(v) for k, v in sim.params.items()})])
     if controlled:
         figures.control_force(out.path("control_force.png"), sim)
+    one = {k: _one(v) for k, v in sim.params.items()}
+    if "damper_curve" in one or "b2_rebound" in one:  # the damper law and where the run used it
+        figures.damper_curve(out.path("damper_curve.png"), one,
+                             sim.signals["body_vel"][i] - sim.signals["wheel_vel"][i],
+                             sim.signals["damper_force"][i])
     figures.road_psd(out.path("road_psd.png"), sim.scenario, sim.road)
     figures.acceleration_psd(out.path("seat_acceleration_psd.png"), sim.model, [("design", sim)])
 
@@ -111,6 +120,16 @@ def summary_table(doc: dict) -> str:
     ]
     if "stationary" in doc:
         rows.append(("stationary seat a_w", doc["stationary"]["seat_wrms"], "m/s^2"))
+    if "stops" in doc:
+        rows += [("bump-stop hits", doc["stops"]["hits"], "-"),
+                 ("time on the stops", doc["stops"]["time_s"], "s")]
+    if "lift_offs" in doc["tire"]:
+        rows += [("tyre lift-offs", doc["tire"]["lift_offs"], "-"),
+                 ("time airborne", doc["tire"]["airborne_s"], "s")]
+    if "arm" in doc:
+        rows += [("arm angle max", doc["arm"]["angle_max"], "rad"),
+                 ("arm rate max", doc["arm"]["rate_max"], "rad/s"),
+                 ("arm acceleration max", doc["arm"]["acc_max"], "rad/s^2")]
     lines = [f"  {name:<28s} {number(val):>12s} {unit}" for name, val, unit in rows]
     lines.append(f"  {'ISO 2631-1 comfort':<28s} {doc['seat']['comfort'] or 'n/a'}")
     if "note" in doc["seat"]:
@@ -169,13 +188,22 @@ def document(sim, params, rattle=None, index: int = 0) -> tuple[dict, list]:
     Raises
     ------
     NonFiniteResult
-        A metric that must be finite is not.
+        A metric that must be finite is not, or the suspension travel passed the lower
+        control arm's reach (``arm_angle`` undefined).
     """
     from qcar.models import validity
     from qcar.models.metrics import flatten, metrics_document
+    from qcar.models.nonlinear import arm_reach
 
     from ..outputs.writers import record
 
+    reach = arm_reach(sim, index)
+    if reach is not None:
+        from ..formulation.errors import NonFiniteResult
+
+        raise NonFiniteResult(f"arm_angle is undefined: the suspension deflection reached {reach[0]:.4g} m, "
+                              f"beyond the lower control arm's reach (arm_length {reach[1]:g} m); "
+                              "nothing written")
     doc = metrics_document(sim, index)
     require_finite(doc)
     findings = validity.sampling(sim.scenario) + validity.physical(flatten(doc), rattle)

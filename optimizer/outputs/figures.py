@@ -237,4 +237,57 @@ def control_force(path: Path, sim, index: int = 0) -> None:
     bx.set_title("force against relative velocity (P = -F v delivered)")
     bx.grid(True, alpha=0.3)
     bx.legend(loc="best", fontsize=8)
+
+
+def damper_law(params: Mapping, velocity: np.ndarray) -> np.ndarray:
+    """The main damper's force (N, ``f_susp``'s sign) at relative velocities ``velocity``
+    (m/s, rebound > 0) for one design's parameters, from the model's own force law
+    (:func:`models.vehicle.element_forces` with the indicators of its switches)."""
+    from qcar.models.vehicle import element_forces, element_switches
+
+    v = np.asarray(velocity, float)
+    zero = 0.0 * v
+    sw = element_switches(params, None, zero, v, zero, zero, 0.0)
+    on = {k: (np.asarray(s) > 0).astype(float) for k, s in sw.items()}
+    p = {**params, "tire_lift_off": 0.0}  # the damper alone: no tyre switch
+    return np.asarray(element_forces(p, zero, v, zero, zero, 0.0, on)["damper"], float) + zero
+
+
+def damper_curve(path: Path, params: Mapping, rate: np.ndarray, force: np.ndarray) -> None:
+    """Damper force (N) against relative velocity x2' - x3' (m/s, rebound > 0): the law used
+    (the measured table minus its gas offset, scaled, or the dual rates), the measured points,
+    and the run's operating range (``rate``, ``force``: its samples) marked."""
+    table = params.get("damper_curve")
+    lo, hi = float(np.min(rate)), float(np.max(rate))
+    span = max(hi - lo, 1e-6)
+    a, b = lo - 0.25 * span, hi + 0.25 * span
+    if table is not None:
+        vs = np.asarray(table[0], float)
+        a, b = min(a, float(vs[0])), max(b, float(vs[-1]))
+    v = np.linspace(a, b, 801)
+    if table is not None:  # the breakpoints exactly, so the drawn law has its corners
+        v = np.union1d(v, np.asarray(table[0], float)[(table[0] >= a) & (table[0] <= b)])
+    fig, ax = plots.subplots(figsize=(7, 3.8))
+    ax.axvspan(lo, hi, color="tab:green", alpha=0.12,
+               label=f"range in this run: {lo:.3g} to {hi:.3g} m/s")
+    ax.plot(rate, force, ".", ms=1.5, color="tab:green", alpha=0.5, label="this run's samples")
+    if table is None:
+        law = (f"law used: b2 {float(params['b2']):g} N s/m (compression), "
+               f"b2_rebound {float(params.get('b2_rebound', params['b2'])):g} N s/m")
+    else:
+        law = (f"law used: table x {float(params.get('curve_compression_scale', 1.0)):g} (compression), "
+               f"x {float(params.get('curve_rebound_scale', 1.0)):g} (rebound)")
+    ax.plot(v, damper_law(params, v), lw=1.2, color="tab:blue", label=law)
+    if table is not None:
+        offset = float(params.get("curve_offset", 0.0))
+        ax.plot(table[0], np.asarray(table[1], float) - offset, "o", ms=4, mfc="none", color="k",
+                label="measured points" + (f" minus curve_offset {offset:g} N" if offset else ""))
+    ax.axhline(0.0, color="0.6", lw=0.6)
+    ax.axvline(0.0, color="0.6", lw=0.6)
+    peak = float(np.max(np.abs(force)))
+    ax.set_xlabel("relative velocity x2' - x3' (m/s; rebound > 0, compression < 0)")
+    ax.set_ylabel("damper force (N)")
+    ax.set_title(f"Damper force against velocity (peak |force| in this run {peak:.4g} N)", fontsize=10)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize=7)
     plots.save(fig, path)

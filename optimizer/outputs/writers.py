@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from qcar.models.parameters import NONLINEAR_UNITS, curve_arrays
 from qcar.models.parameters import UNITS as _LINEAR_UNITS
+from qcar.models.vehicle import ARM_OUTPUTS, NONLINEAR_OUTPUTS
 
 from ..formulation.objectives import CONSTRAINTS, OBJECTIVES
 from ..solvers.backoff import margins
@@ -49,12 +50,18 @@ TIMESERIES_COLUMNS = ("t", "road", "seat_disp", "seat_vel", "seat_acc", "seat_wa
 
 
 def timeseries_columns(sim, index: int = 0) -> dict:
-    """The ``timeseries.csv`` columns (SI, :data:`TIMESERIES_COLUMNS` order) of design ``index``."""
+    """The ``timeseries.csv`` columns (SI, :data:`TIMESERIES_COLUMNS` order) of design ``index``;
+    a car with nonlinear elements adds :data:`models.vehicle.NONLINEAR_OUTPUTS` and, with
+    ``arm_length``, :data:`models.vehicle.ARM_OUTPUTS`."""
     cols = {"t": sim.t, "road": sim.road}
     for c in TIMESERIES_COLUMNS[2:]:
         cols[c] = sim.signals[c][index]
     for c in control_columns(sim):
         cols[c] = sim.signals[c][index]
+    if any(k in NONLINEAR_UNITS for k in sim.params):  # a car with nonlinear elements (the arm: arm_length)
+        for c in NONLINEAR_OUTPUTS + ARM_OUTPUTS:
+            if c in sim.signals and c not in cols:
+                cols[c] = sim.signals[c][index]
     return cols
 
 

@@ -24,7 +24,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from qcar.models.metrics import METRIC_COLUMNS, STATIONARY_COLUMNS, metric_rows
+from qcar.models.metrics import METRIC_COLUMNS, STATIONARY_COLUMNS, element_columns, metric_rows
+from qcar.models.parameters import NONLINEAR_UNITS
 
 from ..execution.executor import Executor
 from ..execution.process import check_interrupt
@@ -63,8 +64,11 @@ def columns(study: Study) -> list[str]:
                 cols += [f"scenario_{i}_objective_nominal", f"scenario_{i}_objective_optimal",
                          f"scenario_{i}_active"]
     cols += list(METRIC_COLUMNS)
-    if any(c.scenario["road"].strip().lower().startswith("iso8608") for c in study.cases):
-        cols += list(STATIONARY_COLUMNS)
+    car = {**study.parameters, **{k: 0.0 for k in study.fields}}  # the elements the cases' car has
+    nonlinear = any(k in NONLINEAR_UNITS for k in car)
+    cols += list(element_columns(car))
+    if not nonlinear and any(c.scenario["road"].strip().lower().startswith("iso8608") for c in study.cases):
+        cols += list(STATIONARY_COLUMNS)  # a nonlinear car has no stationary (Lyapunov) values
     if study.controlled:
         cols += list(CONTROL_COLUMNS)
     cols += ["warnings", "error"]

@@ -48,3 +48,27 @@ def test_damper_curve_as_a_pair_and_as_a_file(tmp_path):
 def test_the_table_given_twice_is_a_usage_error():
     with pytest.raises(qcar.UsageError, match="twice"):
         qcar.simulate(parameters={"damper_curve": [(-1, -1), (1, 1)]}, damper_curve=([-1, 1], [-1, 1]))
+
+
+@pytest.mark.parametrize("parameters, curve, word", [
+    ({}, ([-1, 0, 1], [-100, 50, 30]), "monotone"),
+    ({}, ([-1, 0, 1], [-100, 50, 300]), "pass through"),
+    ({}, ([-1, 0, 1], [-100, float("nan"), 300]), "finite"),
+    ({"b2": 2000.0}, ([-1, 0, 1], [-100, 0, 300]), "b2"),
+    ({"b2_rebound": 2000.0}, ([-1, 0, 1], [-100, 0, 300]), "b2_rebound"),
+    ({"stop_gap_compression": -0.01, "stop_k": 1e5}, None, "stop_gap_compression"),
+    ({"tire_lift_off": 2}, None, "tire_lift_off"),
+    ({"arm_length": 0.04, "rattle_space": 0.05}, None, "rattle_space"),
+    ({"arm_length": 0.04, "stop_gap_rebound": 0.05, "stop_k": 1e5}, None, "stop_gap_rebound"),
+    ({}, "/nonexistent/dyno.csv", "dyno.csv"),
+])
+def test_bad_input_is_a_usage_error_before_any_work(parameters, curve, word, tmp_path):
+    with pytest.raises(qcar.UsageError, match=word):
+        qcar.simulate(parameters=parameters, damper_curve=curve, duration_s=0.2)
+
+
+def test_arm_beyond_its_reach_is_a_non_finite_result_naming_arm_angle():
+    from qcar.optimizer.formulation.errors import NonFiniteResult
+
+    with pytest.raises(NonFiniteResult, match="arm_angle"):
+        qcar.simulate(parameters={"arm_length": 0.021}, road="bump:h=0.05,l=0.5", duration_s=1.0)
