@@ -237,6 +237,7 @@ def control_force(path: Path, sim, index: int = 0) -> None:
     bx.set_title("force against relative velocity (P = -F v delivered)")
     bx.grid(True, alpha=0.3)
     bx.legend(loc="best", fontsize=8)
+    plots.save(fig, path)
 
 
 def damper_law(params: Mapping, velocity: np.ndarray) -> np.ndarray:
