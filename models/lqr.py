@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from . import stationary
-from .control import ControlSpec
+from .control import ControlError, ControlSpec
 from .vehicle import ACTUATOR_GAIN, VehicleModel
 
 
@@ -120,16 +120,24 @@ def design(model: VehicleModel, params: Mapping[str, Any], control: ControlSpec)
 
     Raises
     ------
-    ValueError
-        If the Riccati equation has no stabilising solution (a car without damping and no
-        weight that makes it detectable).
+    models.control.ControlError
+        If the Riccati equation has no stabilising solution for these weights and this car
+        (``w_force`` so small that the gain is not finite, say): one line, exit status 2.
     """
     from scipy.linalg import solve_continuous_are  # deferred: ~0.25 s to import
 
     plant, q, r, n = cost_matrices(model, params, weights_of(control))
     a, b, c, d, names, bd, dd = plant
-    p = solve_continuous_are(a, bd[:, None], q, r, s=n)
-    gain = np.linalg.solve(r, bd[None, :] @ p + n.T)[0]
+    try:
+        with np.errstate(all="ignore"):
+            p = solve_continuous_are(a, bd[:, None], q, r, s=n)
+            gain = np.linalg.solve(r, bd[None, :] @ p + n.T)[0]
+            stable = np.all(np.isfinite(gain)) and np.linalg.eigvals(a - np.outer(bd, gain)).real.max() < 0
+    except (np.linalg.LinAlgError, ValueError):
+        stable = False
+    if not stable:
+        raise ControlError(f"control {control}: the LQR's Riccati equation has no stabilising solution for "
+                           "these weights and this car (try a larger w_force)")
     return LQRDesign(gain=gain, state_names=state_names(model), a=a, b_road=b, b_force=bd, c=c, d_road=d,
                      d_force=dd, outputs=tuple(names))
 

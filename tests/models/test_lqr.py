@@ -136,3 +136,9 @@ def test_the_saturated_law_matches_an_independent_solve_ivp():
     fref = np.clip(-ref @ des.gain, -fmax, fmax)
     assert np.abs(sim.signals["actuator_force"][0] - fref).max() <= 1e-6 * fmax
     assert np.mean(np.abs(fref) >= fmax * (1 - 1e-9)) > 0.01  # it saturates
+
+
+def test_weights_without_a_stabilising_gain_are_a_usage_error(cli, tmp_path):
+    code, _, err = cli("simulate", "--control", "lqr:w_force=1e-300", "--out", tmp_path / "o")
+    assert code == 2 and "no stabilising solution" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "o").exists()
