@@ -95,10 +95,12 @@ def not_design_reason(name: str) -> str | None:
 
 def start_value(base: Mapping[str, Any], name: str) -> float:
     """The starting value (SI) of design variable ``name``: the parameter's own, or, for a
-    rebound rate not given, its compression rate's (the linear car)."""
+    rebound rate not given, its compression rate's (the linear car), for a table's scale 1."""
     if name in base:
         return float(base[name])
-    return float(base[COMPRESSION_RATE[name]])
+    if name in COMPRESSION_RATE:
+        return float(base[COMPRESSION_RATE[name]])
+    return 1.0  # a damper table's scale not given: the table as measured
 
 
 def default_box(model: VehicleModel, base: Mapping[str, Any], name: str,

@@ -176,7 +176,10 @@ def simulate(model, params: Mapping[str, Any], scenario, outputs: tuple[str, ...
     if state is None:
         return direct(model, params, scenario, outputs, road_samples)
     rounds, index = state
-    rows = max([np.size(v) for v in params.values()] + [1])
+    from qcar.models.nonlinear import SHARED_PARAMETERS
+
+    # designs in the request (a damper table every design shares is not one per design)
+    rows = max([np.size(v) for k, v in params.items() if k not in SHARED_PARAMETERS] + [1])
     key = (id(model), id(scenario), tuple(outputs))
     req = _Request(key, model, dict(params), scenario, tuple(outputs), road_samples, rows)
     return rounds.request(index, req)

@@ -175,3 +175,48 @@ def test_airborne_time_limit_collocation_agrees_with_shooting():
     assert coll.status == shoot.status == "optimal"
     assert coll.objective_resim <= shoot.objective_resim * (1 + 1e-3)
     assert prob.evaluate(coll.solution.values)["airborne_time"] <= 0.035 * (1 + 1e-3)
+
+
+# ------------------------------------------------------------------ damper tables and bump stops
+CURVE = [(-1.0, -600.0), (-0.1, -150.0), (0.0, 0.0), (0.1, 450.0), (1.0, 1800.0)]  # synthetic
+STOP_BUMP = {"road": "bump:h=0.02,l=0.5", "duration_s": 2.0, "lead_in_s": 0.5}
+STOP = {"stop_gap_compression": 0.01, "stop_k": 1e5}  # a 10 mm gap: the 2 cm bump engages it
+
+
+def test_collocation_of_a_table_a_stop_and_lift_off_against_the_exact_simulator():
+    from qcar.optimizer.solvers.collocation import Grid, Transcription
+
+    cases = [
+        (dict(scenario=SHORT, design=("k2", "curve_rebound_scale"), parameters={"damper_curve": CURVE}),
+         {"k2": 24000.0, "curve_rebound_scale": 1.5}, 150, 5e-3),
+        (dict(scenario=BUMP, design=("b2", "k2"), parameters=LIFT), {"b2": 1550.0, "k2": 24000.0}, 150, 1e-2),
+        # a stop is stiff: on a bump the grid's error at the contact dominates (2.3 % at 150/s)
+        (dict(scenario=STOP_BUMP, design=("b2", "stop_gap_compression"), parameters=STOP),
+         {"b2": 1550.0, "stop_gap_compression": 0.01}, 600, 2e-3),
+    ]
+    for keys, design, rate, peak_tol in cases:
+        prob = problem_of(**keys)
+        tr = Transcription(prob, Grid(intervals_per_s=rate))
+        colloc, exact = tr.measure(tr.guess(design)), prob.evaluate(design)
+        assert colloc["wrms"] == pytest.approx(exact["wrms"], rel=1e-3), keys
+        for c in ("susp_defl", "seat_defl", "tire_load"):
+            assert colloc[c] == pytest.approx(exact[c], rel=peak_tol), (keys, c)
+
+
+@pytest.mark.parametrize("keys", [
+    dict(scenario=SHORT, design=("k2", "curve_rebound_scale", "curve_compression_scale"),
+         parameters={"damper_curve": CURVE}),
+    dict(scenario=STOP_BUMP, design=("b2", "stop_gap_compression", "stop_k"), parameters=STOP),
+])
+def test_table_scales_and_stops_are_tuned_and_verified(keys):
+    from qcar.optimizer.optimization.driver import optimize
+
+    prob = problem_of(**keys)
+    run = optimize(prob, method="shooting", global_phase=False)
+    assert run.status == "optimal"
+    exact = prob.evaluate(run.solution.values)
+    for c, lim in prob.limits.items():
+        assert exact[c] <= lim * (1 + 1e-3), c
+    assert run.objective_resim < prob.objective_value(prob.nominal)
+    for n, (lo, hi) in prob.bounds.items():
+        assert lo <= run.solution.values[n] <= hi
