@@ -187,19 +187,44 @@ def _product(coef: np.ndarray, hb: np.ndarray, y: np.ndarray, rows, cols: slice)
         y[rows, :, cols] = np.matmul(coef, hb)
 
 
+class Workspace:
+    """Output buffers that one caller reuses from batch to batch.
+
+    A batch's outputs are tens of MB: allocated afresh, every page of them is a
+    page fault the kernel must zero (a quarter of a metrics batch's CPU time).
+    A caller that is done with one batch's signals before it simulates the next
+    (:func:`models.metrics.evaluate`) passes the same workspace to each
+    :func:`simulate`; the signals returned live in its buffers until the next use.
+    Not for sharing between threads.
+    """
+
+    def __init__(self) -> None:
+        self._flat: dict[str, np.ndarray] = {}
+
+    def array(self, name: str, shape: tuple[int, ...]) -> np.ndarray:
+        """An uninitialised float array of ``shape`` in buffer ``name`` (grown when needed)."""
+        size = int(np.prod(shape))
+        flat = self._flat.get(name)
+        if flat is None or flat.size < size:
+            flat = self._flat[name] = np.empty(size)
+        return flat[:size].reshape(shape)
+
+
 class _Out:
     """Where the stepper writes: every output row from sample ``start`` on (``tail``,
     (N, ny, T - start)) and, before it, only the rows ``whole`` (``history``,
     (N, len(whole), start)). With ``start = 0`` the tail is the whole record."""
 
-    def __init__(self, nd: int, ny: int, nt: int, start: int = 0, whole: tuple[int, ...] = ()) -> None:
+    def __init__(self, nd: int, ny: int, nt: int, start: int = 0, whole: tuple[int, ...] = (),
+                 workspace: Workspace | None = None) -> None:
         self.start, self.whole = start, tuple(whole)
         # the rows of the products before ``start``: at least two, since numpy computes a
         # one-row product as a matrix-vector one (other bits) and every row as a matrix product
         self.product_rows = self.whole + tuple(i for i in range(ny) if i not in self.whole)[
             :max(0, min(2, ny) - len(self.whole))]
-        self.tail = np.empty((nd, ny, nt - start))
-        self.history = np.empty((nd, len(self.whole), start))
+        shapes = {"tail": (nd, ny, nt - start), "history": (nd, len(self.whole), start)}
+        new = workspace.array if workspace is not None else (lambda _, shape: np.empty(shape))
+        self.tail, self.history = (new(k, v) for k, v in shapes.items())
 
     def put(self, rows, k0: int, coef: np.ndarray, hb: np.ndarray, history: bool = False) -> None:
         """The product ``coef @ hb`` of samples ``k0 .. k0 + nb`` for designs ``rows`` (a slice
@@ -274,12 +299,14 @@ def propagate(ss: StateSpace, u: np.ndarray, dt: float, x0: np.ndarray) -> np.nd
 
 
 def propagate_from(ss: StateSpace, u: np.ndarray, dt: float, x0: np.ndarray, start: int = 0,
-                   whole: tuple[int, ...] = ()) -> tuple[np.ndarray, np.ndarray]:
+                   whole: tuple[int, ...] = (), workspace: Workspace | None = None
+                   ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`propagate`, every output from sample ``start`` on and only the rows ``whole`` before it.
 
     A simulator's lead-in is needed only for the history of the signals it
     weights: the other outputs' products and storage are skipped there. Every
-    value is the same arithmetic as :func:`propagate`'s (the same bits).
+    value is the same arithmetic as :func:`propagate`'s (the same bits). With a
+    :class:`Workspace` the two arrays are its buffers.
 
     Returns
     -------
@@ -289,7 +316,7 @@ def propagate_from(ss: StateSpace, u: np.ndarray, dt: float, x0: np.ndarray, sta
         Outputs ``whole`` at samples ``.. start - 1``.
     """
     nd, ny = ss.A.shape[0], ss.C.shape[1]
-    out = _Out(nd, ny, u.size, start, whole)
+    out = _Out(nd, ny, u.size, start, whole, workspace)
     slope = np.gradient(u, dt) if np.any(ss.D1) else None
     for lo in range(0, nd, CHUNK):
         sl = slice(lo, lo + CHUNK)
@@ -345,7 +372,8 @@ def _force_response(model: VehicleModel, p, outputs, ss: StateSpace, force: np.n
 
 def simulate(model: VehicleModel, params: Mapping[str, Any] | None = None,
              scenario: Scenario | None = None, outputs: tuple[str, ...] = OUTPUTS,
-             road_samples: np.ndarray | None = None, force: np.ndarray | None = None) -> Simulation:
+             road_samples: np.ndarray | None = None, force: np.ndarray | None = None,
+             workspace: Workspace | None = None) -> Simulation:
     """Simulate one or many designs over a scenario.
 
     Parameters
@@ -367,6 +395,9 @@ def simulate(model: VehicleModel, params: Mapping[str, Any] | None = None,
         linear between samples (first-order hold, like the road); one row for every
         design or one per design. Stepped exactly by superposition: the car is
         linear, so its response to the force is added to its response to the road.
+    workspace : Workspace, optional
+        Buffers to reuse for the outputs (the unweighted signals then live in
+        them until the workspace's next use).
 
     Returns
     -------
@@ -388,7 +419,7 @@ def simulate(model: VehicleModel, params: Mapping[str, Any] | None = None,
     lead = scenario.lead_steps
     # of the lead-in only the weighted signals' history is used: the other outputs start at t = 0
     weighted = (ss.row("seat_acc"),) + ((ss.row("body_acc"),) if "body_acc" in outputs else ())
-    tail, history = propagate_from(ss, u, scenario.dt, x0, lead, weighted)
+    tail, history = propagate_from(ss, u, scenario.dt, x0, lead, weighted, workspace)
     if force is not None:  # the car is linear: the force's response from rest is added
         yf = _force_response(model, p, want, ss, np.asarray(force, dtype=float), u.size, scenario.dt)
         tail += yf[:, :, lead:]

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from . import comfort
-from .linear import Simulation, simulate
+from .linear import Simulation, Workspace, simulate
 from .parameters import NONLINEAR_UNITS
 from .road import ISO8608Road
 from .scenario import Scenario
@@ -180,7 +180,7 @@ def simulation_metrics(sim: Simulation, stationary: bool = True) -> dict[str, np
 
 def evaluate(model: VehicleModel, params: Mapping[str, Any] | None, scenario: Scenario,
              stationary: bool = True, road_samples: np.ndarray | None = None,
-             chunk: int = 512) -> dict[str, np.ndarray]:
+             chunk: int = 512, workspace: Workspace | None = None) -> dict[str, np.ndarray]:
     """Flattened metrics of many designs on one scenario, in batches.
 
     Parameters
@@ -193,6 +193,10 @@ def evaluate(model: VehicleModel, params: Mapping[str, Any] | None, scenario: Sc
         Precomputed road samples to share.
     chunk : int
         Designs per simulation batch (bounds memory).
+    workspace : models.linear.Workspace, optional
+        The simulations' output buffers, reused from batch to batch (and, when
+        the caller passes the same one, from call to call); by default one for
+        this call.
 
     Returns
     -------
@@ -205,9 +209,10 @@ def evaluate(model: VehicleModel, params: Mapping[str, Any] | None, scenario: Sc
     full = {k: np.broadcast_to(np.asarray(v, float), (nd,)) for k, v in p.items()}
     u = scenario.road_samples() if road_samples is None else road_samples
     parts: list[dict] = []
+    ws = Workspace() if workspace is None else workspace  # each batch is done before the next
     for lo in range(0, nd, chunk):
         sub = {k: v[lo:lo + chunk] for k, v in full.items()}
-        parts.append(batch_metrics(simulate(model, sub, scenario, METRIC_SIGNALS, u)))
+        parts.append(batch_metrics(simulate(model, sub, scenario, METRIC_SIGNALS, u, workspace=ws)))
     out = {k: np.concatenate([pt[k] for pt in parts]) for k in parts[0]}
     if stationary:
         st = stationary_metrics(model, full, scenario)

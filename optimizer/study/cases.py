@@ -18,6 +18,7 @@ import csv
 import io
 import os
 import sys
+import threading
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -110,6 +111,21 @@ def make_tasks(study: Study) -> list[Task]:
     return tasks
 
 
+#: Each thread's simulation output buffers, reused from batch to batch (a fresh batch's
+#: pages cost a quarter of its CPU time in page faults); a worker thread's own, since a
+#: Dask worker runs tasks in threads.
+_LOCAL = threading.local()
+
+
+def _workspace():
+    """The calling thread's :class:`models.linear.Workspace` (made on first use)."""
+    from qcar.models.linear import Workspace
+
+    if not hasattr(_LOCAL, "workspace"):
+        _LOCAL.workspace = Workspace()
+    return _LOCAL.workspace
+
+
 def _metrics_rows(model, params: list[dict], scenario) -> list[dict[str, Any]]:
     """Flattened metrics of many designs on one scenario, one vectorised call."""
     from qcar.models.metrics import evaluate
@@ -125,7 +141,7 @@ def _metrics_rows(model, params: list[dict], scenario) -> list[dict[str, Any]]:
         return [row for p in params for row in _metrics_rows(model, [p], scenario)]
     shared = ("damper_curve", "tire_lift_off")  # the elements a car has: the study's, every case's
     arrays = {k: (params[0][k] if k in shared else np.array([p[k] for p in params], float)) for k in names}
-    m = evaluate(model, arrays, scenario)
+    m = evaluate(model, arrays, scenario, workspace=_workspace())
     masses = {k: arrays[k] for k in model.masses}
     return _with_warnings(metric_rows(m, model.static_wheel_load(masses)), scenario)
 

@@ -206,3 +206,23 @@ def test_lead_in_of_the_weighted_rows_only_gives_the_same_bits():
     one = simulate(SEAT3, designs, sc, ("seat_acc", "susp_defl"))
     assert np.array_equal(one.signals["seat_wacc"], wk)
     assert np.array_equal(one.signals["susp_defl"], full[:, 1, lead:])
+
+
+def test_a_reused_workspace_gives_the_fresh_bits():
+    # models.linear.Workspace: one caller's output buffers, reused batch after batch (the study's
+    # workers keep one per thread). Batches of other sizes and designs in between must leave no
+    # trace: every metric is the bits of a fresh evaluation.
+    from qcar.models.linear import Workspace
+    from qcar.models.metrics import evaluate
+
+    sc = Scenario(duration_s=1.0, lead_in_s=0.6, seed=5)
+    rng = np.random.default_rng(7)
+    ws = Workspace()
+    for n in (7, 3, 7, 1):
+        p = {"b2": rng.uniform(800, 3100, n), "k2": rng.uniform(12000, 48000, n)}
+        fresh = evaluate(SEAT3, p, sc)
+        reused = evaluate(SEAT3, p, sc, workspace=ws)
+        for k, v in fresh.items():
+            assert np.array_equal(reused[k], v, equal_nan=True), (n, k)
+    sim = simulate(SEAT3, p, sc, ("susp_defl",), workspace=ws)
+    assert np.shares_memory(sim.signals["susp_defl"], ws.array("tail", (1,)))  # its buffer, not a copy
