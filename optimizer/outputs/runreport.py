@@ -288,6 +288,7 @@ def optimize_blocks(doc: Mapping[str, Any], out, figures: Sequence[tuple[str, st
     blocks.append(para("Margin = 1 - value / limit: positive inside the limit."))
     if doc.get("scenarios"):
         blocks += _load_case_blocks(doc)
+    blocks += element_blocks(doc.get("vehicle") or {}, doc if ok else {})
     if doc.get("control"):
         blocks += _control_blocks(doc["control"], ok)
     else:
@@ -301,6 +302,39 @@ def optimize_blocks(doc: Mapping[str, Any], out, figures: Sequence[tuple[str, st
     blocks += warning_blocks(doc.get("warnings"))
     blocks += figure_blocks(out, figures)
     return blocks
+
+
+def element_blocks(vehicle: Mapping[str, Any], counts: Mapping[str, Any]) -> list[Block]:
+    """The nonlinear elements of a car (``vehicle``: its recorded parameters) as a table of
+    value, unit and meaning (a damper table by its points and range), with the optimum's stop
+    and lift-off counts from ``counts`` (``optimum.json``'s ``stops`` and ``tire``); none for a
+    linear car."""
+    from qcar.models.parameters import NONLINEAR_DESCRIPTIONS, NONLINEAR_UNITS
+
+    names = [n for n in NONLINEAR_UNITS if n in vehicle]
+    if not names or names == ["tire_lift_off"] and not vehicle["tire_lift_off"]:
+        return []
+    rows = []
+    for n in names:
+        v = vehicle[n]
+        if n == "damper_curve":
+            vs, fs = [p[0] for p in v], [p[1] for p in v]
+            shown = (f"{len(vs)} points, {num(vs[0])} to {num(vs[-1])} m/s, "
+                     f"{num(fs[0])} to {num(fs[-1])} N (replaces b2 v)")
+            rows.append((n, shown, NONLINEAR_UNITS[n], NONLINEAR_DESCRIPTIONS[n]))
+        else:
+            rows.append((n, num(v), NONLINEAR_UNITS[n], NONLINEAR_DESCRIPTIONS[n]))
+    out = [heading("Nonlinear elements"), table(("element", "value", "unit", "meaning"), rows)]
+    facts = []
+    if "stops" in counts:
+        facts.append(f"bump stops hit {counts['stops'].get('hits')} times, engaged "
+                     f"{num(counts['stops'].get('time_s'))} s")
+    if "lift_offs" in (counts.get("tire") or {}):
+        facts.append(f"the tyre left the road {counts['tire'].get('lift_offs')} times, airborne "
+                     f"{num(counts['tire'].get('airborne_s'))} s")
+    if facts:
+        out.append(para("The optimum, simulated exactly: " + "; ".join(facts) + "."))
+    return out
 
 
 def _control_blocks(control: Mapping[str, Any], ok: bool) -> list[Block]:

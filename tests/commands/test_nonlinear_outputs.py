@@ -171,3 +171,36 @@ def test_the_synthetic_damper_ships_and_the_force_is_its_table(cli, tmp_path):
     np.testing.assert_allclose(ts["damper_force"], expect, rtol=1e-8, atol=1e-6)
     assert np.ptp(v) > 0.3  # the run crossed several breakpoints
     assert (tmp_path / "r" / "damper_curve.png").is_file()
+
+
+def test_the_optimize_report_shows_the_elements_and_the_optimums_counts(cli, tmp_path):
+    from qcar.models.parameters import NONLINEAR_UNITS
+
+    out = tmp_path / "o"
+    code, _, err = cli("optimize", "--design", "b2,k2", "--set", "stop_gap_compression=0.01",
+                       "--set", "stop_k=1e5", "--set", "tire_lift_off=1", "--road", "bump:h=0.05,l=0.5",
+                       "--duration", "1", "--lead-in", "0.5", "--method", "shooting", "--global", "off",
+                       "--quiet", "--out", out)
+    assert code == 0, err
+    doc = json.loads((out / "optimum.json").read_text())
+    md = (out / "report.md").read_text()
+    section = md.split("## Nonlinear elements", 1)[1].split("\n## ", 1)[0]
+    for name in ("stop_gap_compression", "stop_k", "tire_lift_off"):
+        row = next(line for line in section.splitlines() if line.startswith(f"| {name} |"))
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        assert float(cells[1]) == pytest.approx(doc["vehicle"][name], rel=1e-4)
+        assert cells[2] == NONLINEAR_UNITS[name]
+    assert f"hit {doc['stops']['hits']} times" in section
+    assert f"left the road {doc['tire']['lift_offs']} times" in section
+    assert "<h2>Nonlinear elements</h2>" in (out / "report.html").read_text()
+
+
+def test_the_report_shows_a_damper_table_by_its_range():
+    from qcar.optimizer.outputs.runreport import element_blocks
+
+    blocks = element_blocks({"b2": 1.0, "damper_curve": [[-1.0, -300.0], [0.0, 0.0], [2.0, 900.0]],
+                             "curve_rebound_scale": 1.5}, {})
+    rows = {r[0]: r for r in blocks[1].rows}
+    assert rows["damper_curve"][1].startswith("3 points, -1 to 2 m/s, -300 to 900 N")
+    assert rows["curve_rebound_scale"][1] == "1.5"
+    assert element_blocks({"b2": 1.0, "k2": 2.0}, {}) == []
