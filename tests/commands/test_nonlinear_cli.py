@@ -168,3 +168,36 @@ def test_model_of_a_curve_car_uses_the_tables_compression_slope(cli, tmp_path):
     slope = (150.0 - 0.0) / 0.05 * 0.9  # the segment (-0.05, 0) to (0, 150), by hand
     code, lin, _ = cli("model", "--set", f"b2={slope!r}")
     assert [s for s in out.splitlines() if " Hz " in s] == [s for s in lin.splitlines() if " Hz " in s]
+
+
+def test_toml_files_with_a_bad_or_missing_curve_are_exit_2_before_any_work(cli, tmp_path):
+    (tmp_path / "bad.csv").write_text("velocity,force\n-1,-100\n0,50\n1,30\n")
+    (tmp_path / "opt.toml").write_text('[damper]\ncurve = "bad.csv"\n')
+    code, _, err = cli("optimize", "--config", tmp_path / "opt.toml", "--duration", "0.5",
+                       "--out", tmp_path / "o")
+    assert code == 2 and "monotone" in err and len(err.strip().splitlines()) == 1
+    (tmp_path / "s.toml").write_text('kind = "variation"\n[damper]\ncurve = "missing.csv"\n'
+                                     '[[vary]]\nname = "curve_rebound_scale"\nvalues = [1.5]\n')
+    code, _, err = cli("study", tmp_path / "s.toml", "--out", tmp_path / "s")
+    assert code == 2 and "missing.csv" in err and len(err.strip().splitlines()) == 1
+    (tmp_path / "d.toml").write_text('model = "seat3"\n[parameters]\nk2 = 2e4\n[damper]\ncurve = "bad.csv"\n'
+                                     'extra = 1\n')
+    code, _, err = cli("simulate", "--design", tmp_path / "d.toml", "--out", tmp_path / "d")
+    assert code == 2 and "extra" in err
+    assert not any((tmp_path / n).exists() for n in ("o", "s", "d"))
+
+
+def test_a_study_on_the_synthetic_curve_overwrites_never_its_curve(cli, tmp_path):
+    import shutil
+    from pathlib import Path
+
+    shipped = Path(__file__).resolve().parents[2] / "studies" / "curves" / "synthetic_damper.csv"
+    out = tmp_path / "r"
+    out.mkdir()
+    shutil.copy(shipped, out / "dyno.csv")
+    (out / "s.csv").write_text("x")
+    (tmp_path / "s.toml").write_text('kind = "variation"\n[scenario]\nduration_s = 0.5\n'
+                                     '[damper]\ncurve = "r/dyno.csv"\n'
+                                     '[[vary]]\nname = "curve_rebound_scale"\nvalues = [1.5]\n')
+    code, _, err = cli("study", tmp_path / "s.toml", "--out", out, "--overwrite")
+    assert code == 2 and "damper curve" in err and (out / "dyno.csv").is_file()
