@@ -92,15 +92,34 @@ class RecordCases:
         return [tr.measure(b) for tr, b in zip(self.trs, self.blocks(w))]
 
     def solve(self) -> Solution:
-        """Solve for every case's limits from the nominal design."""
-        p = np.concatenate([tr.limit_vector(lim) for tr, lim in zip(self.trs, self.limits)])
-        t0 = time.perf_counter()
-        with deferred():  # a Ctrl-C is raised once IPOPT returns (no CasADi warning)
-            res = self.solver(x0=self.w_nominal, lbx=self.lbw, ubx=self.ubw, lbg=self.lbg, ubg=self.ubg, p=p)
-        wall = time.perf_counter() - t0
-        stats = self.solver.stats()
-        w = np.asarray(res["x"]).reshape(-1)
+        """Solve for every case's limits from the nominal design.
+
+        As :meth:`optimizer.collocation.Transcription.solve`: while the solution lies farther
+        than :data:`optimizer.start_state.RADIUS` from the start-state models' centre, the models
+        are re-centred there and the NLP solved again from that solution (at most
+        :data:`~optimizer.start_state.MAX_RECENTRES` times; iterations and wall time add up).
+        A linear car's start state is nearly quadratic in the design, a nonlinear car's is not:
+        without re-centring a dual-rate optimum 1.6x from nominal read its deflection peak 1.7%
+        low."""
+        from .start_state import MAX_RECENTRES, RADIUS
+
         tr = self.trs[0]
+        w, iterations, wall = self.w_nominal, 0, 0.0
+        centre = tr.theta_nominal
+        for attempt in range(MAX_RECENTRES + 1):
+            p = np.concatenate([t.parameters(lim, centre) for t, lim in zip(self.trs, self.limits)])
+            t0 = time.perf_counter()
+            with deferred():  # a Ctrl-C is raised once IPOPT returns (no CasADi warning)
+                res = self.solver(x0=w, lbx=self.lbw, ubx=self.ubw, lbg=self.lbg, ubg=self.ubg, p=p)
+            wall += time.perf_counter() - t0
+            stats = self.solver.stats()
+            iterations += int(stats.get("iter_count", -1))
+            w = np.asarray(res["x"]).reshape(-1)
+            moved = np.max(np.abs(tr.start_model.centre(tr.theta_of(w)) - tr.start_model.centre(centre)))
+            if (not converged("ipopt", stats.get("return_status")) or moved <= RADIUS
+                    or attempt == MAX_RECENTRES or not self.problem.nonlinear):
+                break  # a linear car keeps its one solve (and its bytes)
+            centre = tr.theta_of(w)
         theta = tr.theta_of(w)
         values = {n: float(theta[i] * tr.scale_p[i]) for i, n in enumerate(self.problem.design)}
         per = self.case_measures(w)
@@ -108,6 +127,6 @@ class RecordCases:
                         status=str(stats.get("return_status")), code=str(stats.get("return_status")),
                         values=values, measures={n: max(m[n] for m in per) for n in per[0]},
                         objective=float(res["f"]) * self.f_ref,
-                        iterations=int(stats.get("iter_count", -1)), wall_s=wall, w=w,
+                        iterations=iterations, wall_s=wall, w=w,
                         lam_x=np.asarray(res["lam_x"]).reshape(-1),
                         lam_g=np.asarray(res["lam_g"]).reshape(-1))
