@@ -618,6 +618,7 @@ def study_blocks(doc: Mapping[str, Any], out, figures: Sequence[tuple[str, str]]
     if st.get("description"):
         blocks.append(para(str(st["description"])))
     blocks.append(_counts_table(c))
+    blocks += element_blocks(st.get("parameters") or {}, {})  # the nonlinear elements every case has
     blocks += [para(f"Note: {n}") for n in doc.get("notes") or []]
     summ = doc.get("summary") or {}
     left = doc.get("summary_left_out") or []

@@ -201,3 +201,14 @@ def test_a_study_on_the_synthetic_curve_overwrites_never_its_curve(cli, tmp_path
                                      '[[vary]]\nname = "curve_rebound_scale"\nvalues = [1.5]\n')
     code, _, err = cli("study", tmp_path / "s.toml", "--out", out, "--overwrite")
     assert code == 2 and "damper curve" in err and (out / "dyno.csv").is_file()
+
+
+def test_the_study_report_shows_the_elements_of_its_car(cli, tmp_path):
+    (tmp_path / "s.toml").write_text(
+        'kind = "variation"\n[scenario]\nduration_s = 0.5\nlead_in_s = 0.1\n'
+        '[parameters]\nstop_gap_rebound = 0.03\nstop_k = 2e5\n[[vary]]\nname = "b2"\nvalues = [1200.0]\n')
+    code, _, err = cli("study", tmp_path / "s.toml", "--out", tmp_path / "r", "--quiet")
+    assert code == 0, err
+    md = (tmp_path / "r" / "report.md").read_text()
+    assert "## Nonlinear elements" in md
+    assert "| stop_gap_rebound | 0.03 | m |" in md and "| stop_k | 200000 | N/m |" in md
