@@ -5,7 +5,7 @@ it in one line with exit status 2, and the Python API raises it (exported as
 ``qcar.UsageError``). It lives here, in the physics layer, so that the
 models' own input errors (:class:`ParameterError`, :class:`RoadError`,
 :class:`ScenarioError`) are usage errors too, while ``models/`` never imports
-the optimizer; :mod:`optimizer.errors` re-exports it. The module stays apart
+the optimizer; :mod:`optimizer.formulation.errors` re-exports it. The module stays apart
 from the modules that raise these (parameters, road, scenario import numpy),
 so that catching them costs no start-up time. Each is re-exported where it
 is raised.

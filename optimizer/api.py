@@ -1,6 +1,6 @@
 """The Python API: ``qcar.simulate``, ``qcar.optimize``, ``qcar.pareto``, ``qcar.run_study``.
 
-Each call builds a :class:`optimizer.spec.ProblemSpec` (the same one the
+Each call builds a :class:`optimizer.formulation.spec.ProblemSpec` (the same one the
 command line and the TOML files build), so it accepts and rejects exactly what
 they do, and returns a result object:
 
@@ -20,7 +20,7 @@ Every result carries ``.warnings``, the validity records its files hold
 
 Every value is SI (the scenario's speed is ``speed_kmh``, in km/h, as in files).
 Every argument is checked before any work, by the checks the command line
-uses: bad input raises a :class:`optimizer.errors.UsageError` (``qcar.UsageError``;
+uses: bad input raises a :class:`optimizer.formulation.errors.UsageError` (``qcar.UsageError``;
 the models' parameter, scenario and road errors are subclasses of it) with the
 message the CLI prints.
 """
@@ -400,7 +400,7 @@ def optimize(model: str | None = None, parameters: Mapping[str, Any] | None = No
         Unseen road seeds on which a record optimum is checked, 0..1000
         (default 10; 0 = off; the stationary statistic takes none).
     scenarios : list of dict, optional
-        Load cases (``[[scenarios]]`` entries, see :mod:`optimizer.scenarios`).
+        Load cases (``[[scenarios]]`` entries, see :mod:`optimizer.formulation.scenarios`).
     aggregate : {"mean", "max"}, optional
         Weighted mean (default) or worst case of the load cases' objectives.
     control : str or models.control.ControlSpec, optional
@@ -416,7 +416,7 @@ def optimize(model: str | None = None, parameters: Mapping[str, Any] | None = No
 
     Raises
     ------
-    optimizer.errors.UsageError
+    optimizer.formulation.errors.UsageError
         On bad options (the messages of the command line), before any solve.
     """
     spec = _spec(model, parameters, scenario, scenario_fields, damper_curve,

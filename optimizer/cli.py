@@ -3,7 +3,7 @@
 Bad input is one line on stderr and exit status 2; an internal failure is
 one line and exit status 1. No traceback is shown unless ``QCAR_DEBUG=1``.
 Ctrl-C at any moment prints ``interrupted`` and exits 130 (see
-:mod:`optimizer.process`); a closed stdout (``qcar simulate | head``) ends the
+:mod:`optimizer.execution.process`); a closed stdout (``qcar simulate | head``) ends the
 run quietly with 141 (128 + SIGPIPE), as other command-line tools do.
 """
 from __future__ import annotations

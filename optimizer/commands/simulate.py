@@ -216,7 +216,7 @@ def document(sim, params, rattle=None, index: int = 0) -> tuple[dict, list]:
 
 def write_files(out, sim, doc: dict) -> None:
     """``timeseries.csv``, ``metrics.json`` (``doc``) and the plots of a simulation into
-    ``out``, an open :class:`optimizer.output.OutputDir` (the caller commits it)."""
+    ``out``, an open :class:`optimizer.outputs.output.OutputDir` (the caller commits it)."""
     from ..outputs.output import write_json
     from ..outputs.writers import timeseries_columns, write_csv
 

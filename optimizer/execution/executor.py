@@ -101,7 +101,7 @@ class Executor:
             pending = set(futures)
             while pending:
                 finished, pending = wait(pending, timeout=0.1, return_when=FIRST_COMPLETED)
-                check_interrupt()  # a safe point (see optimizer.process)
+                check_interrupt()  # a safe point (see optimizer.execution.process)
                 self._drain(progress)
                 for fut in finished:
                     t = futures[fut]

@@ -86,7 +86,7 @@ def disarm() -> None:
 
 
 def committed() -> None:
-    """The run's result is in place (:meth:`optimizer.output.OutputDir.commit`), or its
+    """The run's result is in place (:meth:`optimizer.outputs.output.OutputDir.commit`), or its
     exit status is decided: from now on a SIGINT is ignored and raises nothing."""
     _state["done"] = True
 
@@ -108,7 +108,7 @@ def deferred():
     CasADi calls Python's signal handlers from inside IPOPT and prints a warning
     (``KeyboardInterruptException``) when one raises there; inside this block the
     handler only sets the flag, IPOPT's iteration callback asks it to stop
-    (:func:`optimizer.progress.ipopt_callback`), and :func:`check_interrupt`
+    (:func:`optimizer.execution.progress.ipopt_callback`), and :func:`check_interrupt`
     raises on the way out. Only the main thread's blocks count: signal handlers
     run there.
     """

@@ -65,7 +65,7 @@ def ipopt_callback(nx: int, ng: int, lbg: np.ndarray, ubg: np.ndarray, report: R
     It receives the iterate ``(x, f, g, lam_x, lam_g, lam_p)`` after every
     IPOPT iteration and calls ``report(iteration, f, violation(g))`` (if
     given); it stops the solve only once a Ctrl-C is pending
-    (:func:`optimizer.process.deferred`), which the caller then raises.
+    (:func:`optimizer.execution.process.deferred`), which the caller then raises.
     """
     import casadi as ca
 

@@ -2,7 +2,7 @@
 
 Keys: ``model``, ``objective``, ``design`` (list or comma string), ``method``,
 ``statistic`` (record or stationary), ``sigma`` (K of the stationary K sigma limits),
-``[[scenarios]]`` load cases and ``aggregate`` (mean or max; see :mod:`optimizer.scenarios`),
+``[[scenarios]]`` load cases and ``aggregate`` (mean or max; see :mod:`optimizer.formulation.scenarios`),
 ``[scenario]`` (road, speed_kmh, duration_s, seed, dt, lead_in_s),
 ``[parameters]`` (vehicle overrides, SI, the nonlinear elements' too), ``[damper]``
 (``curve = "FILE.csv"``, relative to the config file), ``[bounds]`` (name = [lo, hi]),

@@ -124,7 +124,7 @@ def parse_float(text: str, what: str) -> float:
     """Command-line text to a finite float (``--set k2=20000``, ``--limit``, ``--sigma``).
 
     The text form belongs to the command line only: files and the Python API give
-    numbers, checked by :func:`optimizer.spec.to_float`, which refuses a string.
+    numbers, checked by :func:`optimizer.formulation.spec.to_float`, which refuses a string.
     """
     try:
         v = float(text)
@@ -135,7 +135,7 @@ def parse_float(text: str, what: str) -> float:
 
 def parse_float_pair(text: str, what: str) -> tuple[float, float]:
     """``"LO:HI"`` command-line text (``--bounds``, ``--range``) to two floats; their order and
-    range are checked with the files' pairs by :func:`optimizer.spec.parse_pair`."""
+    range are checked with the files' pairs by :func:`optimizer.formulation.spec.parse_pair`."""
     lo, sep, hi = text.partition(":")
     if not sep:
         raise UsageError(f"{what} must be LO:HI, got '{text}'")

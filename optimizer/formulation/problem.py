@@ -1,6 +1,6 @@
 """The design problem: what is tuned, within which bounds, against which limits.
 
-A validated :class:`optimizer.spec.ProblemSpec` is resolved here, once, into a
+A validated :class:`optimizer.formulation.spec.ProblemSpec` is resolved here, once, into a
 frozen :class:`DesignProblem`: every default filled in, the road parsed (its
 harmonics computed, a csv profile read) once, and the nominal design
 simulated once. Methods, the driver and the sweeps read it and never change
@@ -78,11 +78,11 @@ class DesignProblem:
         The validated spec the problem was resolved from.
     statistic : {"record", "stationary"}
         What the measures are evaluated on: the scenario's finite record, or
-        the stationary response to its ISO 8608 road (see :mod:`optimizer.statistic`).
+        the stationary response to its ISO 8608 road (see :mod:`optimizer.formulation.statistic`).
     sigma : float
         K of ``K sigma <= limit`` for peak names under the stationary statistic.
     cases : tuple of LoadCase
-        Load cases (:mod:`optimizer.scenarios`), each a complete
+        Load cases (:mod:`optimizer.formulation.scenarios`), each a complete
         single-scenario problem; empty for one scenario. With cases, the
         fields above are those of the first case.
     aggregate : {"mean", "max"}
@@ -194,7 +194,7 @@ def resolve(spec: ProblemSpec, default_constraints: tuple[str, ...] = DEFAULT_CO
     Raises
     ------
     UsageError, ParameterError, ScenarioError, RoadError
-        From :meth:`optimizer.spec.ProblemSpec.validate`.
+        From :meth:`optimizer.formulation.spec.ProblemSpec.validate`.
     """
     spec = spec.validate()
     if not spec.control.passive and spec.control.law != "active-bound":  # the bound: optimization.bound

@@ -40,7 +40,7 @@ class LoadCase:
 
     name: str
     weight: float
-    problem: Any  # DesignProblem (optimizer.problem imports this module)
+    problem: Any  # DesignProblem (optimizer.formulation.problem imports this module)
     overrides: dict[str, float]
 
 

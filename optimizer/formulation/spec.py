@@ -4,7 +4,7 @@ The command line, ``--config`` TOML files, study files and the Python API all
 build a :class:`ProblemSpec` and check it with the one
 :meth:`ProblemSpec.validate`, so that they accept and reject the same things
 with the same messages. A validated spec is then resolved into a frozen
-:class:`optimizer.problem.DesignProblem` (defaults filled in, the road parsed,
+:class:`optimizer.formulation.problem.DesignProblem` (defaults filled in, the road parsed,
 the nominal design simulated).
 
 Adding a key
@@ -52,7 +52,7 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 #: Methods of the record statistic (``--method``), the first the default. Classes in
-#: :mod:`optimizer.methods`; a new method adds its name here.
+#: :mod:`optimizer.solvers.methods`; a new method adds its name here.
 RECORD_METHODS = ("collocation", "shooting")
 #: The stationary statistic's one method, its Lyapunov NLP.
 STATIONARY_METHOD = "lyapunov"
@@ -68,7 +68,7 @@ def solving_method(method: Any, statistic: str = "record", cases: bool = False) 
     """The method that solves a problem: ``method`` as asked (None: the default) for ``statistic``.
 
     The one rule of the method name, used by :meth:`ProblemSpec.validate` and the
-    driver (:func:`optimizer.driver.optimize`): the record statistic takes one of
+    driver (:func:`optimizer.optimization.driver.optimize`): the record statistic takes one of
     :data:`RECORD_METHODS` (default the first); the stationary statistic is solved by
     :data:`STATIONARY_METHOD` only, so another method there is an error, never
     ignored; load cases (``cases``) are one NLP, so not ``shooting``.
@@ -166,7 +166,7 @@ class ProblemSpec:
                                    "ISO 8608 roads)")
     sigma: float | None = key(None, f"K of the stationary K sigma <= limit of peak names (stationary "
                                     f"only; default {DEFAULT_SIGMA:g})")
-    scenarios: list | None = key(None, "[[scenarios]] load cases (optimizer.scenarios)")
+    scenarios: list | None = key(None, "[[scenarios]] load cases (optimizer.formulation.scenarios)")
     aggregate: str = key("mean", "mean | max of the load cases' objectives")
     grid: dict[str, Any] = key(dict, "collocation grid: intervals_per_s (1/s), degree",
                                table=GRID_FIELDS, study=False)
@@ -257,7 +257,7 @@ class ProblemSpec:
             For vehicle parameters or scenario fields out of range.
 
         A spec this returned is returned as it is (the command line validates
-        before resolving, and :func:`optimizer.problem.resolve` validates what it
+        before resolving, and :func:`optimizer.formulation.problem.resolve` validates what it
         is given): a changed spec is a new object (:meth:`merged`,
         :func:`dataclasses.replace`), checked again.
         """
@@ -563,7 +563,7 @@ def to_float(value: Any, what: str) -> float:
     The one check of a numeric value from a ``--config`` file, a study file, a
     ``design.toml`` and the Python API: a number is an int or a float, not a
     boolean (TOML ``true`` would read as 1.0) and not a string (``"0.02"``).
-    Command-line text is converted first, by :func:`optimizer.options.parse_float`.
+    Command-line text is converted first, by :func:`optimizer.formulation.options.parse_float`.
     """
     if isinstance(value, bool):
         raise UsageError(f"{what} must be a number, got the boolean {str(value).lower()}")
@@ -593,7 +593,7 @@ def describe(value: Any) -> str:
 def parse_pair(value: Any, what: str, lo_min: float | None = None) -> tuple[float, float]:
     """A pair ``[lo, hi]`` of numbers to floats with ``lo < hi`` (and ``lo >= lo_min``).
 
-    Command-line text ``LO:HI`` is split by :func:`optimizer.options.parse_float_pair` first.
+    Command-line text ``LO:HI`` is split by :func:`optimizer.formulation.options.parse_float_pair` first.
     """
     if isinstance(value, (str, bytes, Mapping)):
         raise UsageError(f"{what} must be a pair [LO, HI] of numbers, got {describe(value)}")
@@ -725,7 +725,7 @@ def global_plan(global_phase: bool | None, starts: int | None, start: bool = Fal
     """Whether the global phase runs, and its local solves, from the options as given.
 
     The one rule for ``--global``, ``--starts`` and ``--start``, used by the
-    command line and the driver (:func:`optimizer.driver.optimize`) alike:
+    command line and the driver (:func:`optimizer.optimization.driver.optimize`) alike:
 
     * the global phase runs by default on one record scenario, except with a
       start design (``--start``: the start is the candidate); ``--start`` with

@@ -1,7 +1,7 @@
 """The stationary statistic: long-run r.m.s. values on an ISO 8608 road.
 
 With ``statistic = "stationary"`` the objective and constraint names of
-:mod:`optimizer.objectives` keep their meaning but are evaluated on the
+:mod:`optimizer.formulation.objectives` keep their meaning but are evaluated on the
 stationary response instead of one finite record:
 
 * objectives ``wrms``, ``rms`` and ``tire-load`` are the stationary r.m.s.
@@ -153,6 +153,13 @@ def check_scenario(scenario: Scenario) -> Scenario:
                     seed=scenario.seed, dt=scenario.dt, lead_in_s=scenario.lead_in_s)
 
 
+def row_ok(row: Mapping[str, Mapping[str, float]], tolerance: float = SIMULATION_TOLERANCE) -> bool:
+    """Whether one design's long simulation agrees with its Lyapunov values within ``tolerance``
+    (a row of :func:`simulation_check`; a value that is zero in both, such as a seat-less
+    model's seat deflection, agrees)."""
+    return all(v["rel_error"] <= tolerance for v in row.values() if v["lyapunov"] > 0 or v["simulated"] > 0)
+
+
 def simulation_check(model: VehicleModel, designs: list[Mapping[str, float]], scenario: Scenario,
                      tolerance: float = SIMULATION_TOLERANCE) -> dict[str, Any]:
     """Lyapunov r.m.s. values against one long exact simulation of each design.
@@ -203,9 +210,8 @@ def simulation_check(model: VehicleModel, designs: list[Mapping[str, float]], sc
             if sig == "tire_force":
                 ref = math.sqrt(max(ref ** 2 - q * float(arrays["kt"][i]) ** 2 / (math.pi * w_max), 0.0))
             rel = abs(got / ref - 1.0) if ref > 0 else abs(got)
-            if ref > 0 or got > 0:  # a seat-less model has no seat deflection at all
-                ok = ok and rel <= tolerance
             row[key] = {"simulated": got, "lyapunov": ref, "rel_error": rel}
+        ok = ok and row_ok(row, tolerance)
         rows.append(row)
     return {"duration_s": sc.duration_s, "dt": sc.dt, "seed": sc.seed, "tolerance": tolerance,
             "tyre_band_tail_removed": True, "ok": bool(ok), "designs": rows}

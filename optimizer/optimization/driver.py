@@ -2,7 +2,7 @@
 
 Status rules (never optimistic):
 
-* ``optimal``: the solver's status is accepted (:func:`optimizer.solution.converged`:
+* ``optimal``: the solver's status is accepted (:func:`optimizer.solvers.solution.converged`:
   SLSQP 0, or 8 when a restart finds no descent; IPOPT ``Solve_Succeeded`` or
   ``Solved_To_Acceptable_Level``), the exact re-simulation meets every limit
   within ``tolerance`` (default 0.1 %), and no verified candidate of the run
@@ -39,8 +39,9 @@ from ..solvers.collocation import Grid, grid_intervals
 from ..solvers.methods import make_method
 from ..solvers.solution import Solution, is_active
 from .result import TOLERANCE, OptimizationRun, VerifiedResult
-
-INFEASIBLE_STATUSES = ("Infeasible_Problem_Detected", "Restoration_Failed", "Local_Infeasibility")
+from .status import INFEASIBLE_STATUSES as INFEASIBLE_STATUSES
+from .status import OPTIMUM_OF, long_checks, verdict
+from .status import classify as classify
 
 
 @dataclass
@@ -103,47 +104,6 @@ def hold_lift_off(problem: DesignProblem, tolerance: float = TOLERANCE) -> Desig
     return problem
 
 
-#: What a status message calls the optimum of each method (``the SLSQP optimum violates ...``).
-OPTIMUM_OF = {"collocation": "collocation", "shooting": "SLSQP", "lyapunov": "Lyapunov"}
-
-
-def classify(converged: bool, solver_status: str, resim: dict[str, float],
-             limits: dict[str, float], tolerance: float = TOLERANCE,
-             optimum: str = "collocation", lift_off_modelled: bool = False) -> tuple[str, str]:
-    """Status and message of a solve from its re-simulated constraint values.
-
-    ``optimal`` only when the solver converged and every limit holds on exact
-    re-simulation within ``tolerance`` (relative); ``infeasible`` when the
-    solver reports infeasibility or stopped with a limit violated; ``failed``
-    otherwise. Never optimistic. A design whose tyre lifts off (one-sided
-    unloading ratio ``lift_off`` = max f / W >= 1) is never ``optimal``, whatever
-    the limits. ``optimum`` names what found the design in the message of a
-    converged design over a limit (``the collocation optimum violates ...``;
-    :data:`OPTIMUM_OF`), so that no caller rewrites the message. With ``lift_off_modelled``
-    (``tire_lift_off = 1``) a lift-off is the model's own, not a failure.
-    """
-    excess = {c: resim[c] / lim - 1.0 for c, lim in limits.items()}
-    violated = [c for c, e in excess.items() if e > tolerance]
-    # with tire_lift_off = 1 the tyre may leave the road: the model holds there (airborne_time)
-    lift = None if lift_off_modelled else resim.get("lift_off")
-    if converged and not violated and lift is not None and lift >= LIFT_OFF:
-        return "failed", (f"the tyre lifts off the road (unloading ratio max f/W {lift:.3g} >= 1) on "
-                          "exact re-simulation: the linear model is not valid there, and lift-off is "
-                          "a hard limit; choose a smoother road or a lower speed")
-    if converged and not violated:
-        return "optimal", "converged; the re-simulated design meets every limit"
-    if converged:
-        return "failed", (f"the {optimum} optimum violates " + ", ".join(
-            f"{c} by {100 * excess[c]:.2f}%" for c in violated) +
-            " on exact re-simulation; refine the grid (--grid-rate) or tighten that limit")
-    if any(s in solver_status for s in INFEASIBLE_STATUSES) or violated:
-        names = violated or [c for c, e in excess.items() if e > 0] or list(limits)
-        return "infeasible", ("no design within the bounds meets the limits on " + ", ".join(names) +
-                              f" (solver: {solver_status}); loosen those limits or widen --bounds")
-    return "failed", (f"the solver stopped with '{solver_status}'; try wider --bounds, looser "
-                      "--limit values or another --grid-rate")
-
-
 def resimulate(problem: DesignProblem, designs: Sequence[Mapping[str, float]]
                ) -> tuple[list[dict[str, float]], list[dict[str, float]]]:
     """Exact-simulator measures and flattened record metrics of many designs (one batch).
@@ -181,12 +141,15 @@ def verify_batch(problem: DesignProblem, solutions: Sequence[Solution],
                  resim: Sequence[Mapping[str, float]] | None = None,
                  metrics: Sequence[Mapping[str, float]] | None = None,
                  active_limits: Sequence[Mapping[str, float]] | None = None,
-                 optimum: str = "collocation") -> list[VerifiedResult]:
-    """Verify many designs at once: re-simulate them (one batch), classify, margins.
+                 optimum: str = "collocation", found: str = "converged",
+                 long_check: bool = False) -> list[VerifiedResult]:
+    """Verify many designs at once: re-simulate them (one batch), judge, margins.
 
     The one verification path of ``qcar optimize`` (:func:`verify`) and the three
-    front methods (their points): every design is judged by :func:`classify` on
-    its exact measures against its own limits, exactly as it would be alone.
+    front methods (their points): every design is judged by :func:`verdict` on
+    its exact measures against its own limits, exactly as it would be alone (load
+    cases are judged by the same :func:`verdict`, over every case at once:
+    :mod:`.multicase`).
 
     Parameters
     ----------
@@ -212,8 +175,13 @@ def verify_batch(problem: DesignProblem, solutions: Sequence[Solution],
     active_limits : sequence of dict, optional
         The limits the method saw (calibrated or backed off): a constraint is
         active when its method value is within 0.1 % of these (default the true ones).
-    optimum : str
-        What found the designs, as :func:`classify`'s messages name it (:data:`OPTIMUM_OF`).
+    optimum, found : str
+        What found the designs and how, as :func:`classify`'s messages name it
+        (:data:`OPTIMUM_OF`).
+    long_check : bool
+        Under the stationary statistic, also simulate the nominal design and every design
+        over one road period (:func:`long_checks`, one batch): an optimum that disagrees
+        with its Lyapunov values is ``failed``.
 
     Returns
     -------
@@ -235,34 +203,31 @@ def verify_batch(problem: DesignProblem, solutions: Sequence[Solution],
         sims = [_one_of(batch, i) for i in range(n)]
     else:
         measured = []
-    f_nominal = problem.objective_value(problem.nominal) if compare_nominal else math.nan
+    f_nominal = problem.objective_value(problem.nominal) if compare_nominal else None
+    checks: list[dict[str, Any] | None] = (long_checks(problem, [s.values for s in solutions])
+                                           if long_check and problem.statistic == "stationary" and n
+                                           else [None] * n)
     out = []
     for i, (sol, m, lim) in enumerate(zip(solutions, measured, held)):
         obj = problem.objective_value(m)
         solver_vals = {k: sol.measures[k] for k in problem.measures if k in sol.measures}
         seen = active_limits[i] if active_limits is not None else lim
         active = {c: is_active(solver_vals.get(c, m[c]), seen[c]) for c in lim}
-        status, msg = classify(sol.success, sol.status, m, lim, tolerance, optimum,
-                               lift_off_modelled=problem.lift_off_modelled)
-        if compare_nominal:
-            nominal_ok = all(problem.nominal[c] <= v * (1 + tolerance) for c, v in lim.items())
-            if status == "optimal" and nominal_ok and obj > f_nominal * (1 + 1e-9):
-                # a converged local optimum worse than a feasible start is not a success
-                status, msg = "failed", "the solver converged to a design worse than nominal"
-            elif status == "optimal" and not nominal_ok:
-                # limits tighter than the nominal design's own values: the optimum may cost comfort
-                msg += " (the nominal design does not meet these limits, so the optimum may be worse than it)"
+        status, msg = verdict(sol, m, lim, tolerance, optimum, found, objective=obj,
+                              nominal=problem.nominal if compare_nominal else None,
+                              nominal_objective=f_nominal, checks=[(None, checks[i])],
+                              lift_off_modelled=problem.lift_off_modelled)
         out.append(VerifiedResult(problem=problem, solution=sol, status=status, message=msg, resim=m,
                                   solver_values=solver_vals, objective_resim=obj, active=active,
                                   simulation=sims[i], tolerance=tolerance, limits=lim,
-                                  margins=margins(m, lim), metrics=rows[i]))
+                                  margins=margins(m, lim), metrics=rows[i], simulation_check=checks[i]))
     return out
 
 
 def verify(problem: DesignProblem, solution: Solution, tolerance: float = TOLERANCE,
            compare_nominal: bool = True, simulation=None,
            active_limits: dict[str, float] | None = None,
-           optimum: str = "collocation") -> VerifiedResult:
+           optimum: str = "collocation", long_check: bool = False) -> VerifiedResult:
     """Re-simulate ``solution``'s design once with the exact stepper (every output
     signal, for the files) and decide its status: :func:`verify_batch` of one design.
 
@@ -271,7 +236,7 @@ def verify(problem: DesignProblem, solution: Solution, tolerance: float = TOLERA
     """
     sim = simulation if simulation is not None else problem.simulate(solution.values)
     return verify_batch(problem, [solution], None, tolerance, compare_nominal=compare_nominal,
-                        simulations=[sim], optimum=optimum,
+                        simulations=[sim], optimum=optimum, long_check=long_check,
                         active_limits=None if active_limits is None else [active_limits])[0]
 
 
@@ -310,7 +275,7 @@ def infeasibility_search(problem: DesignProblem, cloud: globalsearch.Cloud,
     For each limit that neither the nominal design nor any screened design meets
     (or, if each is met by some design, those the least violating design
     breaks), the exact epigraph search of the front's tight end
-    (:func:`optimizer.frontseed.tightest_exact`: minimise the measure with every
+    (:func:`optimizer.solvers.frontseed.tightest_exact`: minimise the measure with every
     sample constrained and the other limits held, SLSQP on the exact simulator)
     runs from :data:`INFEASIBILITY_STARTS` starts side by side: the nominal design
     and the screened designs of smallest measure under the other limits.
@@ -348,7 +313,7 @@ def infeasibility_search(problem: DesignProblem, cloud: globalsearch.Cloud,
         by_measure = replace(problem, objective=((c, 1.0),))
         starts = [d for d, _ in frontseed.starts_for(cloud, by_measure, others, INFEASIBILITY_STARTS - 1,
                                                      [nominal])]
-        # side by side, one batched simulation a round (optimizer.lockstep)
+        # side by side, one batched simulation a round (optimizer.solvers.lockstep)
         runs = lockstep.run([partial(frontseed.tightest_exact, problem, others, c, d) for d in starts],
                             stats)
         held = [(value, design) for value, design, ok in runs if ok]
@@ -417,7 +382,7 @@ def optimize(problem: DesignProblem, method: str | None = None, grid: Grid | Non
     """Solve ``problem`` and verify the optimum with the exact simulator.
 
     The status rule (README, Status): ``optimal`` when the solver's status is
-    accepted (:func:`optimizer.solution.converged`), every limit holds on exact
+    accepted (:func:`optimizer.solvers.solution.converged`), every limit holds on exact
     re-simulation within ``tolerance``, and no verified candidate is better: the
     local solve's result, the global phase's candidates and the start design are
     all candidates, and the best verified one is reported (``result_from``).
@@ -425,33 +390,33 @@ def optimize(problem: DesignProblem, method: str | None = None, grid: Grid | Non
     Parameters
     ----------
     problem : DesignProblem
-        The resolved problem (see :func:`optimizer.problem.resolve`); it is not changed.
+        The resolved problem (see :func:`optimizer.formulation.problem.resolve`); it is not changed.
     method : {"collocation", "shooting", "lyapunov"}
         Direct collocation with IPOPT, or SLSQP over the exact simulator, for
         the record statistic. A stationary problem is always solved by the
-        Lyapunov NLP (:mod:`optimizer.lyapunov`); ``collocation`` then means it.
+        Lyapunov NLP (:mod:`optimizer.solvers.lyapunov`); ``collocation`` then means it.
     grid : Grid, optional
         Collocation grid (intervals per second, degree).
     tolerance : float
         Relative excess over a limit accepted on re-simulation.
     starts : int, optional
-        Local solves of the global phase (:func:`optimizer.globalsearch.search`;
-        default :data:`optimizer.globalsearch.DEFAULT_STARTS`).
+        Local solves of the global phase (:func:`optimizer.solvers.globalsearch.search`;
+        default :data:`optimizer.solvers.globalsearch.DEFAULT_STARTS`).
     global_phase : bool, optional
         Run the global phase first. Default (None): on for one record scenario,
-        off with a ``start`` (:func:`optimizer.spec.global_plan`, the rule
+        off with a ``start`` (:func:`optimizer.formulation.spec.global_plan`, the rule
         shared with the command line: an option that would be ignored is a
         :class:`UsageError`).
     validate : int
         Unseen road seeds on which a record optimum is checked
-        (:mod:`optimizer.validation`); 0 turns it off.
+        (:mod:`optimizer.optimization.validation`); 0 turns it off.
     start : dict, optional
         Starting values of the design variables (SI, ``qcar optimize --start``):
         the local solve starts there, and the design itself is a candidate; with
         the global phase, also one more start of its local solves.
     progress : callable, optional
         ``progress(iteration, objective, infeasibility)`` after every solver
-        iteration (:mod:`optimizer.progress`).
+        iteration (:mod:`optimizer.execution.progress`).
     """
     global_phase, starts = global_plan(global_phase, starts, bool(start), problem.statistic,
                                        bool(problem.cases))
@@ -459,7 +424,7 @@ def optimize(problem: DesignProblem, method: str | None = None, grid: Grid | Non
     if problem.cases:
         from .multicase import optimize_cases
 
-        return optimize_cases(problem, method, tolerance, classify, OptimizationRun, grid)
+        return optimize_cases(problem, method, tolerance, grid)
     if method == "collocation":
         # a grid too fine is a usage error before any work (the global phase's simulations)
         grid_intervals(problem.scenario.duration_s, grid or Grid())
@@ -493,7 +458,7 @@ def optimize(problem: DesignProblem, method: str | None = None, grid: Grid | Non
     mrec = m.record()
     record.update(grid=mrec.grid, nlp_constraints=mrec.nlp_constraints,
                   simulations=gs.simulations if gs is not None and m.exact else mrec.simulations,
-                  transcription=getattr(m, "transcription", None))
+                  transcription=mrec.nlp)
     if local is not None:
         record.update(backoff_rounds=local.backoff_rounds, backoff=local.backoff, solve_s=local.solve_s,
                       result_from=m.name)
@@ -506,15 +471,13 @@ def optimize(problem: DesignProblem, method: str | None = None, grid: Grid | Non
     # the record counts every solve of the back-off
     sol = replace(sol, iterations=int(iterations))
     res = verify(problem, sol, tolerance, simulation=simulation(sol.values), active_limits=nlp,
-                 optimum=OPTIMUM_OF.get(record["result_from"], "SLSQP"))
+                 optimum=OPTIMUM_OF.get(record["result_from"], "SLSQP"), long_check=True)
     status, msg = res.status, res.message
     if status == "optimal" and record["result_from"] == "start":
         lost = ("" if local is None else f" (the local solve's verified objective: {f_local:.6g})"
                 if f_local is not None else " (the local solve's result did not verify)")
         msg = ("the start design is the best verified candidate: it meets every limit on exact "
                "re-simulation, and no solve from it found a better verified design" + lost)
-    if problem.statistic == "stationary":
-        record["simulation_check"], status, msg = _stationary_check(problem, sol, status, msg)
     if validate and problem.statistic == "record" and status == "optimal":
         record["validation"] = _validation(problem, sol, res, validate)
     fields_ = {k: getattr(res, k) for k in VerifiedResult.__dataclass_fields__}
@@ -544,11 +507,11 @@ def _shared_simulations(problem: DesignProblem):
 def _local_solve(m, problem: DesignProblem, first: globalsearch.Candidate | None,
                  start: dict[str, float] | None, evaluate, tolerance: float,
                  gs: globalsearch.GlobalSearch | None) -> LocalSolve | None:
-    """The local solve of method ``m`` (:class:`optimizer.methods.Method`), through its protocol.
+    """The local solve of method ``m`` (:class:`optimizer.solvers.methods.Method`), through its protocol.
 
     A method whose measures are not the exact ones (collocation) starts from the first
     candidate's guess, with the limits calibrated by its bias there, and is backed off
-    until the exact re-simulation holds them (:func:`optimizer.backoff.solve_with_backoff`).
+    until the exact re-simulation holds them (:func:`optimizer.solvers.backoff.solve_with_backoff`).
     An exact method solves once from the start design (or the nominal one); after the
     global phase, whose local solves were already its own (shooting), it solves no more
     (None).
@@ -600,27 +563,9 @@ def _choose(problem: DesignProblem, local: LocalSolve | None, cands: list[global
     return sol, nlp, iterations, None, f_local
 
 
-def _stationary_check(problem: DesignProblem, sol: Solution, status: str, msg: str):
-    """The stationary statistic's long simulation of the nominal and the optimal design
-    (:func:`optimizer.statistic.simulation_check`): ``(check, status, message)``, an
-    ``optimal`` status ``failed`` when the simulation differs from the Lyapunov values."""
-    from ..formulation.statistic import simulation_check
-
-    check = simulation_check(problem.model, [problem.base, problem.params_for(sol.values)],
-                             problem.scenario)
-    if status == "optimal" and not check["ok"]:
-        worst = max(((k, v["rel_error"]) for d in check["designs"] for k, v in d.items()),
-                    key=lambda kv: kv[1])
-        status, msg = "failed", (
-            f"the long simulation ({check['duration_s']:.0f} s, one road period) differs from the "
-            f"Lyapunov value of {worst[0]} by {100 * worst[1]:.2f}% (tolerance "
-            f"{100 * check['tolerance']:g}%): the road's band (nmin, nmax) is too narrow for the "
-            "stationary idealisation; use the default band or --statistic record")
-    return check, status, msg
-
-
 def _validation(problem: DesignProblem, sol: Solution, res: VerifiedResult, validate: int) -> dict[str, Any]:
-    """The record optimum checked on ``validate`` unseen road seeds (:mod:`optimizer.validation`);
+    """The record optimum checked on ``validate`` unseen road seeds
+    (:mod:`optimizer.optimization.validation`);
     a deterministic road has none."""
     if not problem.road.random:
         return {"skipped": f"the road '{problem.scenario.road}' is deterministic: "

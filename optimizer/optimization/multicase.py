@@ -1,10 +1,10 @@
 """Solve and verify a problem over load cases (``[[scenarios]]``).
 
 One NLP holds every case with the design shared: for the stationary
-statistic one Lyapunov block per case (:class:`optimizer.lyapunov.LyapunovNLP`).
+statistic one Lyapunov block per case (:class:`optimizer.solvers.lyapunov.LyapunovNLP`).
 Each case is then verified exactly as a single-scenario run (the numpy
 Lyapunov values and one long simulation), and the status rules of
-:mod:`optimizer.driver` apply to every constraint of every case at once.
+:mod:`optimizer.optimization.driver` apply to every constraint of every case at once.
 The worst case is the one with the largest optimal objective (for
 ``aggregate = "max"``, the case that sets it); the console table, the CSVs
 and the plots show it.
@@ -16,6 +16,8 @@ from typing import Any
 
 from ..formulation.scenarios import aggregate_values
 from ..solvers.solution import is_active
+from .result import OptimizationRun
+from .status import OPTIMUM_OF, long_checks, verdict
 
 
 def _flat(problem, per_case: list[dict[str, float]]) -> dict[str, float]:
@@ -23,13 +25,13 @@ def _flat(problem, per_case: list[dict[str, float]]) -> dict[str, float]:
     return {f"{c} [{lc.name}]": m[c] for lc, m in zip(problem.cases, per_case) for c in lc.problem.limits}
 
 
-def optimize_cases(problem, method: str, tolerance: float, classify, result_type, grid=None):
+def optimize_cases(problem, method: str, tolerance: float, grid=None) -> OptimizationRun:
     """Solve ``problem`` (with ``problem.cases``) and verify every case.
 
-    ``classify`` and ``result_type`` are the driver's status rule and result
-    record (passed in: the driver calls this module, not the other way round).
+    The status is :func:`optimizer.optimization.status.verdict`'s, the rule of every
+    verified design, here over every constraint of every case at once.
     ``grid`` is the collocation grid of a record problem.
-    Returns a ``result_type`` whose ``problem`` is the worst case's
+    Returns an :class:`OptimizationRun` whose ``problem`` is the worst case's
     single-scenario problem and whose ``cases`` holds every case's
     nominal, solver and verified values.
     """
@@ -39,7 +41,7 @@ def optimize_cases(problem, method: str, tolerance: float, classify, result_type
     cases = problem.cases
     weights = [lc.weight for lc in cases]
     record: dict[str, Any] = {}  # the result's record fields
-    from ..formulation.statistic import simulation_check, stationary_road
+    from ..formulation.statistic import stationary_road
 
     if problem.statistic == "stationary":
         from ..solvers.lyapunov import Case, LyapunovNLP
@@ -68,21 +70,12 @@ def optimize_cases(problem, method: str, tolerance: float, classify, result_type
     obj_resim = aggregate_values(f_opt, weights, problem.aggregate)
     obj_nom = aggregate_values(f_nom, weights, problem.aggregate)
     limits = {f"{c} [{lc.name}]": v for lc in cases for c, v in lc.problem.limits.items()}
-    status, msg = classify(sol.success, sol.status, _flat(problem, resim_cases), limits, tolerance)
-    nominal_flat = _flat(problem, [lc.problem.nominal for lc in cases])
-    nominal_ok = all(nominal_flat[k] <= v * (1 + tolerance) for k, v in limits.items())
-    if status == "optimal" and nominal_ok and obj_resim > obj_nom * (1 + 1e-9):
-        status, msg = "failed", "the solver converged to a design worse than nominal"
-    elif status == "optimal" and not nominal_ok:
-        msg += " (the nominal design does not meet these limits, so the optimum may be worse than it)"
-    checks = [simulation_check(lc.problem.model, [lc.problem.base, lc.problem.params_for(sol.values)],
-                               lc.problem.scenario) if problem.statistic == "stationary"
-              else {"ok": True, "tolerance": tolerance} for lc in cases]
-    bad = [lc.name for lc, ch in zip(cases, checks) if not ch["ok"]]
-    if status == "optimal" and bad:
-        status, msg = "failed", ("the long simulation differs from the Lyapunov values by more than "
-                                 f"{100 * checks[0]['tolerance']:g}% in " + ", ".join(bad)
-                                 + ": the road band is too narrow for the stationary idealisation")
+    # each case's long simulation (stationary), its nominal design and the optimum in one batch
+    checks = ([long_checks(lc.problem, [sol.values])[0] for lc in cases]
+              if problem.statistic == "stationary" else [None] * len(cases))
+    status, msg = verdict(sol, _flat(problem, resim_cases), limits, tolerance, OPTIMUM_OF[method],
+                          objective=obj_resim, nominal=_flat(problem, [lc.problem.nominal for lc in cases]),
+                          nominal_objective=obj_nom, checks=list(zip((lc.name for lc in cases), checks)))
     worst = max(range(len(cases)), key=lambda i: f_opt[i])
     wp = cases[worst].problem
     record["worst_case"] = cases[worst].name
@@ -104,7 +97,7 @@ def optimize_cases(problem, method: str, tolerance: float, classify, result_type
     record["aggregate"] = {"how": problem.aggregate, "nominal": obj_nom, "optimal": obj_resim}
     solver_w = {n: solver_cases[worst][n] for n in wp.measures if n in solver_cases[worst]}
     active = {c: is_active(solver_w.get(c, resim_cases[worst][c]), lim) for c, lim in wp.limits.items()}
-    return result_type(
+    return OptimizationRun(
         problem=wp, solution=sol, status=status, message=msg, resim=resim_cases[worst],
         solver_values=solver_w, objective_resim=obj_resim, active=active,
         simulation=wp.simulate(sol.values), tolerance=tolerance, method=method,

@@ -53,10 +53,13 @@ class VerifiedResult:
     limits : dict
         The limits the design was held to (the problem's, or a front point's own).
     margins : dict
-        Per limit, ``1 - value / limit`` on re-simulation (:func:`optimizer.backoff.margins`).
+        Per limit, ``1 - value / limit`` on re-simulation (:func:`optimizer.solvers.backoff.margins`).
     metrics : dict
         The design's flattened record metrics, when its simulation was a batch of
         :func:`verify_batch` (the fronts' files); else empty.
+    simulation_check : dict or None
+        The stationary statistic's long simulation of the nominal design and this one
+        (:func:`optimizer.formulation.statistic.simulation_check`), when it was run.
     """
 
     problem: DesignProblem
@@ -72,6 +75,7 @@ class VerifiedResult:
     limits: dict[str, float] = field(default_factory=dict)
     margins: dict[str, float] = field(default_factory=dict)
     metrics: dict[str, float] = field(default_factory=dict, repr=False)
+    simulation_check: dict[str, Any] | None = field(default=None, repr=False)
 
     @property
     def ok(self) -> bool:
@@ -112,13 +116,13 @@ class OptimizationRun(VerifiedResult):
     Attributes
     ----------
     grid : dict or None
-        The collocation grid (:meth:`optimizer.methods.Collocation.grid_record`).
+        The collocation grid (:meth:`optimizer.solvers.methods.Collocation.grid_record`).
     nlp_constraints : int or None
         Constraints of the NLP.
     simulations : int or None
         Designs simulated by the shooting method (or the global phase) itself.
     backoff_rounds : int or None
-        Back-off rounds of the local solve (:mod:`optimizer.backoff`); 0 for a method
+        Back-off rounds of the local solve (:mod:`optimizer.solvers.backoff`); 0 for a method
         on the exact simulator; None under the stationary statistic.
     backoff : list of dict or None
         Each back-off round's NLP limits, excess and iterations.
@@ -127,19 +131,19 @@ class OptimizationRun(VerifiedResult):
     result_from : str or None
         What found the reported design: the method, ``start``, ``global phase (shooting)``.
     global_search : dict or None
-        The global phase's record (:meth:`optimizer.globalsearch.GlobalSearch.describe`, no wall time).
+        The global phase's record (no wall time,
+        :meth:`optimizer.solvers.globalsearch.GlobalSearch.describe`).
     solve_s, global_s : float or None
         Wall times of the local solves and of the global phase (s).
     start : dict or None
         Of a ``--start`` design: its exact ``objective`` and ``max_excess``.
-    simulation_check : dict or None
-        The stationary statistic's long-simulation check (:func:`optimizer.statistic.simulation_check`).
     validation : dict or None
-        The unseen-seed validation (:mod:`optimizer.validation`).
+        The unseen-seed validation (:mod:`optimizer.optimization.validation`).
     infeasibility : dict or None
         The infeasibility search's record (:func:`infeasibility_search`).
     cases, worst_case, aggregate : list, str, dict or None
-        Load cases (:mod:`optimizer.multicase`): every case's values, the worst case, the aggregate.
+        Load cases (:mod:`optimizer.optimization.multicase`): every case's values, the worst
+        case, the aggregate.
     transcription : object or None
         The NLP that was solved (collocation, Lyapunov, load cases), for inspection.
     control : dict or None
@@ -165,7 +169,6 @@ class OptimizationRun(VerifiedResult):
     solve_s: float | None = None
     global_s: float | None = None
     start: dict[str, float] | None = None
-    simulation_check: dict[str, Any] | None = None
     validation: dict[str, Any] | None = None
     infeasibility: dict[str, Any] | None = None
     cases: list[dict[str, Any]] | None = None

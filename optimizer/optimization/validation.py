@@ -5,7 +5,7 @@ nominal and the optimal design are simulated on K further seeds of the same
 road class (same speed, duration, band and sampling), disjoint from the
 training seeds: the next K whole numbers above the largest training seed.
 Every objective term and constraint is measured on each seed exactly as on
-the training record (:func:`optimizer.objectives.measure_simulation`).
+the training record (:func:`optimizer.formulation.objectives.measure_simulation`).
 """
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
 """The content of the report figures: roads against distance, limit and lift-off lines,
-transmissibilities and PSDs, on the infrastructure of :mod:`optimizer.plots`.
+transmissibilities and PSDs, on the infrastructure of :mod:`optimizer.outputs.plots`.
 
 Every axis names its quantity and unit; every limit that exists is drawn; the
 legend of each design carries its a_w.

@@ -586,7 +586,7 @@ class OutputDir:
         ``last`` writes the file that completes the result in place (a study's
         ``study.json`` with status ``complete``, which is its commit when it has no
         staging folder). SIGINT is held off from the last check for an interrupt to
-        the end of the commit; :func:`optimizer.process.committed` is called inside.
+        the end of the commit; :func:`optimizer.execution.process.committed` is called inside.
         A folder that vanished (its parent deleted by another program) fails with
         :class:`SolverFailure` (exit 1): the result is not there.
         """

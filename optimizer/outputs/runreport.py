@@ -187,7 +187,7 @@ def to_markdown(title: str, blocks: Sequence[Block]) -> str:
 
 
 class Folder:
-    """A plain folder with the ``path(name)`` of :class:`optimizer.output.OutputDir`."""
+    """A plain folder with the ``path(name)`` of :class:`optimizer.outputs.output.OutputDir`."""
 
     def __init__(self, root: Path) -> None:
         self.root = Path(root)

@@ -312,7 +312,7 @@ def write_comparison_plots(out, nominal, optimal, problem) -> None:
 
 
 def write_optimize_files(out, res: OptimizationRun, doc: dict[str, Any]) -> None:
-    """Write a result into ``out``, an open :class:`optimizer.output.OutputDir` (the
+    """Write a result into ``out``, an open :class:`optimizer.outputs.output.OutputDir` (the
     caller commits it): ``optimum.json``, ``timings.json``, ``nominal.csv`` and, for
     an optimum, ``design.toml``, ``optimal.csv`` and the comparison plots; then
     ``report.html`` and ``report.md``.

@@ -44,7 +44,7 @@ default for one record, solves every point by SLSQP on the exact simulator
   out at 500 iterations and the next took 335, where cold solves took 26-27).
 * **Verification.** Every point is re-simulated with the exact time stepper
   (one batched simulation of all points and the nominal design); its status
-  follows :mod:`optimizer.driver`'s rules against its own limits.
+  follows :mod:`optimizer.optimization.driver`'s rules against its own limits.
 * **Non-dominated filtering** on (re-simulated trade-off measure,
   re-simulated objective) among the verified points. Dominated, infeasible
   and failed points stay in the output, flagged.

@@ -5,29 +5,29 @@ The collocation sweep (:mod:`.sweep`) spends most of its time in IPOPT
 iterations of a 40,000-variable NLP, and its designs can use part of the
 status rule's 0.1 % on re-simulation. Here every point is a 4-variable SLSQP
 problem over the exact simulator with every sample of the peaks constrained
-(:class:`optimizer.shooting.Shooting`), so a converged point holds its limits
+(:class:`optimizer.solvers.shooting.Shooting`), so a converged point holds its limits
 exactly (relative excess <= 1e-6, no back-off), and the solves of one round
-share one batched simulation (:mod:`optimizer.lockstep`):
+share one batched simulation (:mod:`optimizer.solvers.lockstep`):
 
-1. **The loose end**: the global phase (:func:`optimizer.globalsearch.search`)
+1. **The loose end**: the global phase (:func:`optimizer.solvers.globalsearch.search`)
    with the trade-off relaxed (ten times nominal). Its best candidate is the
    last point, and its value of the trade-off measure is where the limit
    stops being active. The phase's Sobol screen (:data:`SCREEN` designs) is
    the cloud the points start from.
-2. **The tight end**: :func:`optimizer.frontseed.tightest`, the epigraph
+2. **The tight end**: :func:`optimizer.solvers.frontseed.tightest`, the epigraph
    problem on the exact simulator from the loose end's design and the cloud
    design of smallest measure. The first point sits :data:`TIGHT_MARGIN`
    above it.
 3. **Every point** is polished from the best cloud design under its own limits
-   (:func:`optimizer.frontseed.starts_for`); all points at once, in lockstep,
+   (:func:`optimizer.solvers.frontseed.starts_for`); all points at once, in lockstep,
    split over ``jobs`` processes.
 4. **Neighbours**: a point is polished again from a neighbour's design where
    that design lies in another part of the design space (further than
-   :data:`optimizer.globalsearch.MIN_DISTANCE` of the bound range), for up to
+   :data:`optimizer.solvers.globalsearch.MIN_DISTANCE` of the bound range), for up to
    :data:`NEIGHBOUR_ROUNDS` rounds while that improves a point. A polish
    replaces a point only when it holds the limits and is better.
 5. **Carry**: a point worse than a tighter one takes its design
-   (:func:`optimizer.frontseed.carry_tighter`): it holds every looser limit.
+   (:func:`optimizer.solvers.frontseed.carry_tighter`): it holds every looser limit.
 6. **Verification** as in the collocation sweep: one batched re-simulation
    with every metric, the status rule against each point's own limits.
 
@@ -52,12 +52,12 @@ import numpy as np
 from ..execution.executor import Executor, report
 from ..formulation.errors import SolverFailure, UsageError
 from ..formulation.objectives import CONSTRAINTS
-from ..optimization.driver import OPTIMUM_OF, TOLERANCE, verify_batch
+from ..optimization.driver import OPTIMUM_OF, TOLERANCE
 from ..solvers import frontseed, globalsearch, lockstep
 from ..solvers.globalsearch import FEASIBLE_EXCESS, MIN_DISTANCE, Candidate, best_first, local_solve
 from ..solvers.shooting import Shooting
 from ..solvers.solution import is_active
-from .front import Front, Point, flag_dominated, judge
+from .front import Front, Point, assemble, with_tradeoff
 from .settings import DEFAULT_POINTS
 from .solves import RELAX_FACTOR, check_binds
 from .sweep import TIGHT_MARGIN, default_jobs, resimulate
@@ -88,7 +88,7 @@ def _solve(task: Task) -> Callable[[], Candidate]:
 
 
 def polish_group(tasks: Sequence[Task]) -> list[Candidate]:
-    """The polishes of one process, in lockstep (:func:`optimizer.lockstep.run`)."""
+    """The polishes of one process, in lockstep (:func:`optimizer.solvers.lockstep.run`)."""
     return lockstep.run([_solve(t) for t in tasks])
 
 
@@ -175,6 +175,11 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
     designs) and start every point from the best screened design under its limits;
     else from the nominal design. The front is the same for any ``jobs``.
 
+    The steps (the module's docstring): :func:`_auto_range` (the loose and the tight
+    end) or the cloud of a given range, :func:`_polish_points` (every point from the
+    cloud, then from its neighbours, then carried), and the verification of
+    :func:`.front.assemble`.
+
     Raises
     ------
     UsageError
@@ -189,38 +194,15 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
     tick = progress or (lambda _label: None)
     jobs = default_jobs() if jobs is None else jobs
     t_all = time.perf_counter()
-    problem = problem.with_limits({tradeoff: problem.limits.get(tradeoff, problem.nominal[tradeoff])},
-                                  {tradeoff: "sweep"})
+    problem = with_tradeoff(problem, tradeoff)
     others = {c: v for c, v in problem.limits.items() if c != tradeoff}
     timing: dict[str, float] = {"build_s": 0.0}
     loose, gs, cloud = None, None, None
     t0 = time.perf_counter()
     if range_ is None:
-        loose, relax, gs, relaxed = _loose_end(problem, tradeoff, global_phase, starts)
-        cloud = None if gs is None else gs.cloud
-        if global_phase and cloud is None:  # --starts 1: the phase screened nothing
-            cloud = globalsearch.screen_cloud(relaxed, SCREEN)
-        tick("loose end")
-        hi = float(loose.solution.measures[tradeoff])
-        extra = [loose.solution.values] + ([] if cloud is not None else [dict(problem.base)])
-        tight = frontseed.tightest(problem, cloud, others, tradeoff, extra)
-        if tight is None:
-            raise SolverFailure(
-                f"cannot find the tightest feasible {tradeoff} limit: no start reached a design "
-                "within the other limits; they may be infeasible within the bounds: loosen them, "
-                "widen --bounds or give --range LO:HI")
-        lo_min = tight[0]
-        tick("tight end")
-        lo = lo_min * (1 + TIGHT_MARGIN)
-        check_binds(tradeoff, lo_min, lo, hi)
-        source = "auto"
-        info = {"source": "auto", "tightest_feasible": lo_min, "tight_margin": TIGHT_MARGIN,
-                "tightest_by": "SLSQP epigraph on the exact simulator", "loosest_active": hi,
-                "relaxed_limit": relax,
-                "relaxed_solve": {"status": loose.solution.status, "iterations": loose.solution.iterations}}
+        lo, hi, info, loose, gs, cloud = _auto_range(problem, tradeoff, others, global_phase, starts, tick)
     else:
-        lo, hi = range_
-        source, info = "user", {"source": "user"}
+        (lo, hi), info = range_, {"source": "user"}
         if global_phase:
             relaxed = problem.with_limits({tradeoff: RELAX_FACTOR * problem.nominal[tradeoff]})
             cloud = globalsearch.screen_cloud(relaxed, SCREEN)
@@ -229,6 +211,67 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
     own = [{**others, tradeoff: v} for v in grid_limits]
 
     t0 = time.perf_counter()
+    best, how, rounds = _polish_points(problem, own, cloud, loose, gs, jobs, tick)
+    timing["sweep_s"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    measures, metrics = resimulate(problem, [b.solution.values for b in best] + [{}])
+    pts = [Point.of(k, grid_limits[k], how[k], b.solution) for k, b in enumerate(best)]
+    # SLSQP's constraints a solve: every sample of a peak limit, one per r.m.s. limit
+    samples = problem.scenario.steps + 1
+    constraints = sum(1 if CONSTRAINTS[c].power else samples for c in problem.limits)
+    return assemble(problem, tradeoff, pts, measures, metrics, others, tol, range_=(lo, hi),
+                    range_source=info["source"], range_info=info, timing=timing, started=(t0, t_all),
+                    optimum=OPTIMUM_OF["shooting"], grid=None, nlp_variables=len(problem.design),
+                    nlp_constraints=constraints,
+                    global_search=None if gs is None else {k: v for k, v in gs.describe().items()
+                                                           if k != "wall_s"},
+                    nlp_limits=dict(others), method="shooting",
+                    sweep={"neighbour_rounds": rounds,
+                           "screened": 0 if cloud is None else len(cloud.designs)})
+
+
+def _auto_range(problem, tradeoff: str, others: Mapping[str, float], global_phase: bool,
+                starts: int | None, tick: Callable[[str], None]):
+    """The automatic range: the loose end (the relaxed optimum, :func:`_loose_end`) and
+    the tight end (:func:`optimizer.solvers.frontseed.tightest` on the exact simulator).
+
+    Returns ``(lo, hi, range_info, the loose end's candidate, the global phase or None,
+    the cloud the points start from or None)``.
+    """
+    loose, relax, gs, relaxed = _loose_end(problem, tradeoff, global_phase, starts)
+    cloud = None if gs is None else gs.cloud
+    if global_phase and cloud is None:  # --starts 1: the phase screened nothing
+        cloud = globalsearch.screen_cloud(relaxed, SCREEN)
+    tick("loose end")
+    hi = float(loose.solution.measures[tradeoff])
+    extra = [loose.solution.values] + ([] if cloud is not None else [dict(problem.base)])
+    tight = frontseed.tightest(problem, cloud, dict(others), tradeoff, extra)
+    if tight is None:
+        raise SolverFailure(
+            f"cannot find the tightest feasible {tradeoff} limit: no start reached a design "
+            "within the other limits; they may be infeasible within the bounds: loosen them, "
+            "widen --bounds or give --range LO:HI")
+    lo_min = tight[0]
+    tick("tight end")
+    lo = lo_min * (1 + TIGHT_MARGIN)
+    check_binds(tradeoff, lo_min, lo, hi)
+    info = {"source": "auto", "tightest_feasible": lo_min, "tight_margin": TIGHT_MARGIN,
+            "tightest_by": "SLSQP epigraph on the exact simulator", "loosest_active": hi,
+            "relaxed_limit": relax,
+            "relaxed_solve": {"status": loose.solution.status, "iterations": loose.solution.iterations}}
+    return lo, hi, info, loose, gs, cloud
+
+
+def _polish_points(problem, own: Sequence[Mapping[str, float]], cloud, loose: Candidate | None,
+                   gs, jobs: int, tick: Callable[[str], None]) -> tuple[list[Candidate], list[str], int]:
+    """Every point's design (steps 3-5 of the module's docstring): polished from the cloud
+    (or the nominal design), then from its neighbours' designs, then carried from a
+    tighter point where that is better; the loose end's candidate is the last point.
+
+    Returns ``(each point's candidate, how it was found, the neighbour rounds run)``.
+    """
+    points = len(own)
     best: list[Candidate | None] = [None] * points
     how: list[str] = [""] * points
     solved = list(range(points))
@@ -248,6 +291,20 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
     _take(best, how, owner, polish_all(tasks, jobs, tick))
     if loose is not None:
         tick(f"point {points - 1}")
+    rounds = _neighbour_rounds(problem, own, best, how, solved, jobs, tick)
+    verified = [b.objective if _held(b) else None for b in best]
+    for k, j in enumerate(frontseed.carry_tighter(verified)):
+        if j is not None:
+            best[k], how[k] = best[j], f"{how[k]}, kept point {j}'s design"
+    return best, how, rounds  # type: ignore[return-value]
+
+
+def _neighbour_rounds(problem, own: Sequence[Mapping[str, float]], best: list, how: list[str],
+                      solved: Sequence[int], jobs: int, tick: Callable[[str], None]) -> int:
+    """Polish each point again from a held neighbour's design in another part of the
+    design space, for up to :data:`NEIGHBOUR_ROUNDS` rounds while that changes a point
+    (in place); the rounds run."""
+    points = len(own)
     rounds = 0
     changed = set(range(points))
     while changed and rounds < NEIGHBOUR_ROUNDS:
@@ -263,35 +320,7 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
             break
         rounds += 1
         changed = _take(best, how, owner, polish_all(tasks, jobs, tick))
-    verified = [b.objective if _held(b) else None for b in best]
-    for k, j in enumerate(frontseed.carry_tighter(verified)):
-        if j is not None:
-            best[k], how[k] = best[j], f"{how[k]}, kept point {j}'s design"
-    timing["sweep_s"] = time.perf_counter() - t0
-
-    t0 = time.perf_counter()
-    measures, metrics = resimulate(problem, [b.solution.values for b in best] + [{}])
-    pts = [Point(index=k, limit=grid_limits[k], start=how[k], converged=bool(b.solution.success),
-                 solver_status=b.solution.status, iterations=int(b.solution.iterations),
-                 wall_s=float(b.solution.wall_s), values=dict(b.solution.values),
-                 solver_measures=dict(b.solution.measures)) for k, b in enumerate(best)]
-    judge(pts, verify_batch(problem, [p.solution() for p in pts], own, tol, resim=measures[:-1],
-                            metrics=metrics[:-1], optimum=OPTIMUM_OF["shooting"]))
-    flag_dominated(pts, tradeoff)
-    timing["resim_s"] = time.perf_counter() - t0
-    timing["total_s"] = time.perf_counter() - t_all
-    # SLSQP's constraints a solve: every sample of a peak limit, one per r.m.s. limit
-    samples = problem.scenario.steps + 1
-    constraints = sum(1 if CONSTRAINTS[c].power else samples for c in problem.limits)
-    return Front(problem=problem, tradeoff=tradeoff, points=pts, range=(float(lo), float(hi)),
-                 range_source=source, limits=others, range_info=info, nominal_metrics=metrics[-1],
-                 nominal_objective=problem.objective_value(measures[-1]), grid=None,
-                 nlp_variables=len(problem.design), nlp_constraints=constraints, timing=timing,
-                 nominal_resim=measures[-1],
-                 global_search=None if gs is None else {k: v for k, v in gs.describe().items()
-                                                        if k != "wall_s"},
-                 nlp_limits=dict(others), method="shooting",
-                 sweep={"neighbour_rounds": rounds, "screened": 0 if cloud is None else len(cloud.designs)})
+    return rounds
 
 
 def _take(best: list, how: list[str], owner: Sequence[int], cands: Sequence[Candidate]) -> set[int]:

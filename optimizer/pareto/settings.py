@@ -112,7 +112,8 @@ class FrontSpec:
 
 def parse_range(text: Any) -> tuple[float, float]:
     """A pair of numbers to ``(lo, hi)`` with ``0 < lo < hi``; one-line :class:`UsageError` otherwise
-    (the command line's ``LO:HI`` text is split by :func:`optimizer.options.parse_float_pair` first)."""
+    (the command line's ``LO:HI`` text is split by
+    :func:`optimizer.formulation.options.parse_float_pair` first)."""
     try:
         lo, hi = parse_pair(text, "--range")
     except UsageError as exc:

@@ -4,7 +4,7 @@
   its nominal value, raised again while it is still active); its value of the
   trade-off measure is where the constraint stops being active;
 * the *tight end*: the smallest value of the trade-off measure that the other
-  limits and the bounds allow (:meth:`optimizer.methods.Collocation.minimise_limit`,
+  limits and the bounds allow (:meth:`optimizer.solvers.methods.Collocation.minimise_limit`,
   the epigraph form of the same NLP).
 """
 from __future__ import annotations
@@ -12,20 +12,18 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-import numpy as np
-
 from ..formulation.errors import SolverFailure
-from ..solvers.methods import Collocation
+from ..solvers.methods import Collocation, Guess, Lyapunov, Method
 from ..solvers.solution import Solution, is_active
 
 #: The trade-off limit of the relaxed solve, as a multiple of its nominal value.
 RELAX_FACTOR = 10.0
 
 
-def loosest(method: Collocation, limits: Mapping[str, float], tradeoff: str,
-            start: np.ndarray | None = None) -> tuple[Solution, float]:
+def loosest(method: Method, limits: Mapping[str, float], tradeoff: str,
+            start: Guess | None = None) -> tuple[Solution, float]:
     """Optimum with the trade-off constraint relaxed, and the relaxed limit used.
-    ``start``: a decision vector to start from (the global phase's candidate).
+    ``start``: the method's guess at the global phase's candidate (None: the nominal design).
 
     Raises
     ------
@@ -39,7 +37,7 @@ def loosest(method: Collocation, limits: Mapping[str, float], tradeoff: str,
             relax *= RELAX_FACTOR  # still active: relax it further
         lim = dict(limits)
         lim[tradeoff] = relax
-        sol = method.transcription.solve(lim, start=start)
+        sol = method.solve(lim, start)
         if not sol.success:
             raise SolverFailure(
                 f"cannot find where the {tradeoff} limit stops being active: the optimisation "
@@ -50,9 +48,10 @@ def loosest(method: Collocation, limits: Mapping[str, float], tradeoff: str,
     return sol, relax  # the relaxed limit of the last solve
 
 
-def tightest(method: Collocation, limits: Mapping[str, float],
-             tradeoff: str) -> tuple[float, np.ndarray, dict[str, Any]]:
-    """Smallest feasible trade-off value, the primal point there, and the solve's record."""
+def tightest(method: Collocation | Lyapunov, limits: Mapping[str, float],
+             tradeoff: str) -> tuple[float, Guess, dict[str, Any]]:
+    """Smallest feasible trade-off value, the design and the NLP's primal point there (a
+    :class:`Guess`), and the solve's record."""
     return method.minimise_limit(limits, tradeoff)
 
 

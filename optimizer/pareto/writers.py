@@ -275,7 +275,7 @@ def write(front: Front, out, versions: dict[str, str] | None = None,
           extra: dict[str, dict] | None = None):
     """Write ``pareto.csv``, ``pareto.json``, ``pareto.png``, the run report (and the
     JSON documents ``extra``, name -> document) into ``out`` and commit it; ``out``
-    is an open :class:`optimizer.output.OutputDir` (checked and locked before the
+    is an open :class:`optimizer.outputs.output.OutputDir` (checked and locked before the
     solves) or a folder path."""
     from ..outputs import runreport
 
@@ -296,7 +296,7 @@ def write(front: Front, out, versions: dict[str, str] | None = None,
 def progress_bar(total: int, desc: str, quiet: bool):
     """A tqdm bar on stderr, as the study runner's; returns (bar, tick).
 
-    Shown only when stderr is a terminal and not ``quiet`` (:func:`optimizer.progress.on_terminal`).
+    Shown only when stderr is a terminal and not ``quiet`` (:func:`optimizer.execution.progress.on_terminal`).
     """
     from tqdm import tqdm
 

@@ -4,7 +4,7 @@ The evaluated window ``0 .. T`` is cut into equal intervals; on each, the
 states (vehicle plus the Wk filter of the seat acceleration) are a
 polynomial through Radau points (degree 3 by default). The discarded lead-in
 is not on the grid: the state at t = 0 is a local second-order model of the
-design from exact propagations (:mod:`optimizer.start_state`), re-centred
+design from exact propagations (:mod:`optimizer.solvers.start_state`), re-centred
 until the solution lies within 2% of its centre. One interval's
 defects, quadratures and path-constraint values form an SX Function that is
 ``map``-ped over the grid, so building the NLP costs milliseconds.
@@ -318,7 +318,7 @@ class Transcription:
     def __init__(self, problem: DesignProblem, grid: Grid | None = None, progress=None,
                  first: str = "cold") -> None:
         """Build the NLP; ``progress(iteration, objective, infeasibility)`` is called by IPOPT
-        after every iteration of every solver when given (see :mod:`optimizer.progress`).
+        after every iteration of every solver when given (see :mod:`optimizer.execution.progress`).
 
         ``first`` is the kind of the first solve (:data:`SOLVER_KINDS`: ``cold``
         or ``started``, see :meth:`solve`): its IPOPT solver is built with the
@@ -336,7 +336,7 @@ class Transcription:
         d = self.grid.degree
         self.h, self.k = grid_intervals(problem.scenario.duration_s, self.grid)
         self.k_eval = self.k
-        self.k_lead = 0  # the lead-in is the start-state model's (optimizer.start_state)
+        self.k_lead = 0  # the lead-in is the start-state model's (optimizer.solvers.start_state)
         self.hk = np.full(self.k, self.h)
         tau, cmat, _, bq = radau_coefficients(d)
         self.tau, self.bq = tau, bq
@@ -575,9 +575,9 @@ class Transcription:
         or from ``start``, a good design's :meth:`guess`, with :data:`STARTED_OPTIONS`.
 
         The start-state model is centred at the start's design. While the
-        solution lies farther than :data:`optimizer.start_state.RADIUS` from
+        solution lies farther than :data:`optimizer.solvers.start_state.RADIUS` from
         the centre, the model is re-centred there and the NLP solved again,
-        warm from that solution (at most :data:`~optimizer.start_state.MAX_RECENTRES`
+        warm from that solution (at most :data:`~optimizer.solvers.start_state.MAX_RECENTRES`
         times); iterations and wall time add up. The result depends only on the
         arguments, never on earlier solves.
         """
@@ -641,7 +641,7 @@ class Transcription:
     def nlp(self) -> dict:
         """The NLP as CasADi expressions ``{"x", "f", "g", "p"}`` (decision vector,
         scaled objective, constraints, limit parameters), for special solves built
-        on the same transcription (see :mod:`optimizer.methods`)."""
+        on the same transcription (see :mod:`optimizer.solvers.methods`)."""
         return dict(self._nlp)
 
     def guess(self, values: dict[str, float]) -> np.ndarray:

@@ -5,18 +5,18 @@ neighbour follows one basin along the whole front: where the feasible set
 falls apart (the peak limits make it rugged), the chain stays in a worse
 window, and at the tight end its collocation optimum can sit on a limit that
 the exact simulator reads higher, so back-off fails. The global phase's Sobol
-screen (:func:`optimizer.globalsearch.screen_cloud`) already holds a cloud of
+screen (:func:`optimizer.solvers.globalsearch.screen_cloud`) already holds a cloud of
 designs with every exact measure; for each point this module
 
 1. picks the best few cloud designs under that point's own limits (within
    them by objective, then the rest by excess; none closer than
-   :data:`optimizer.globalsearch.MIN_DISTANCE` of the bound range to another
+   :data:`optimizer.solvers.globalsearch.MIN_DISTANCE` of the bound range to another
    start), plus any designs the caller adds (the point's own collocation
    optimum, its neighbour's);
 2. polishes each with SLSQP over the exact simulator
-   (:class:`optimizer.shooting.Shooting`, per-sample peak constraints: a
+   (:class:`optimizer.solvers.shooting.Shooting`, per-sample peak constraints: a
    converged polish holds every limit on exact re-simulation);
-3. returns the candidates best first (:func:`optimizer.globalsearch.best_first`).
+3. returns the candidates best first (:func:`optimizer.solvers.globalsearch.best_first`).
 
 The sweep keeps the better of its own verified point and the best candidate
 that holds the point's limits within the status tolerance.
@@ -103,7 +103,7 @@ def polish(problem: DesignProblem, limits: Mapping[str, float],
     if not starts:
         return []
     own = dataclasses.replace(problem, limits=dict(limits))
-    # side by side, one batched simulation a round (optimizer.lockstep)
+    # side by side, one batched simulation a round (optimizer.solvers.lockstep)
     return best_first(lockstep.run([partial(local_solve, own, Shooting(own), dict(d), src)
                                     for d, src in starts]))
 
@@ -192,7 +192,7 @@ def tightest_exact(problem: DesignProblem, limits: Mapping[str, float], tradeoff
     The epigraph problem on the exact simulator: minimise ``e`` over the design
     and ``e`` subject to ``|s_k| <= e * scale`` at every sample of the trade-off's
     signal (one constraint of the r.m.s. for an r.m.s. trade-off) and every other
-    limit per sample, as :class:`optimizer.shooting.Shooting` imposes them; SLSQP
+    limit per sample, as :class:`optimizer.solvers.shooting.Shooting` imposes them; SLSQP
     from ``start``.
 
     Parameters
@@ -213,7 +213,7 @@ def tightest_exact(problem: DesignProblem, limits: Mapping[str, float], tradeoff
     (value, design, ok)
         The trade-off measure of the design found (re-simulated, in the
         trade-off's unit), the design (SI), and whether SLSQP converged by the
-        status rule (:func:`optimizer.shooting.slsqp`) with every other limit
+        status rule (:func:`optimizer.solvers.shooting.slsqp`) with every other limit
         held on exact re-simulation (relative excess <= 1e-6).
     """
     from scipy.optimize import minimize
@@ -270,7 +270,7 @@ def tightest(problem: DesignProblem, cloud: Cloud | None, limits: Mapping[str, f
     starts = [d for d, _ in starts_for(cloud, dataclasses.replace(problem, objective=((tradeoff, 1.0),)),
                                        others, count, extra)] if cloud is not None else list(extra)
     best = None
-    # side by side, one batched simulation a round (optimizer.lockstep)
+    # side by side, one batched simulation a round (optimizer.solvers.lockstep)
     for value, design, ok in lockstep.run([partial(tightest_exact, problem, others, tradeoff, d)
                                           for d in starts]):
         if ok and (best is None or value < best[0]):

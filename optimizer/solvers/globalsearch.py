@@ -5,15 +5,15 @@ into separate windows (peak suspension deflection is not monotone in k2, for
 one), and a local solver stays in the window it starts in. The global phase:
 
 1. **Screens** a scrambled Sobol sample of the bounds (``scipy.stats.qmc``'s
-   points, computed by :mod:`optimizer.sobol` without importing scipy.stats;
+   points, computed by :mod:`optimizer.solvers.sobol` without importing scipy.stats;
    fixed seed, so the same inputs give the same result) with one batched
    exact simulation: every design's objective and limits at once.
 2. **Ranks** the screened designs: those that meet every limit by objective,
    then the rest by their largest relative excess.
 3. **Solves locally** with SLSQP over the exact simulator
-   (:class:`optimizer.shooting.Shooting`) from the nominal design and from the
+   (:class:`optimizer.solvers.shooting.Shooting`) from the nominal design and from the
    best-ranked screened designs that are not close to an earlier start, ``starts``
-   solves in all, side by side (:mod:`optimizer.lockstep`: one batched simulation
+   solves in all, side by side (:mod:`optimizer.solvers.lockstep`: one batched simulation
    a round, the same results as one after another).
 4. Returns the local optima, best first (feasible by objective, then the rest
    by excess): the candidates the collocation solve starts from.
@@ -284,7 +284,7 @@ def search(problem: DesignProblem, starts: int = DEFAULT_STARTS, screen: int | N
     if extra:
         chosen.append((np.clip([extra.get(n, problem.base[n]) for n in names], lo, hi), "start"))
     # the local solves side by side, one batched simulation a round (the same
-    # candidates as one after another: optimizer.lockstep)
+    # candidates as one after another: optimizer.solvers.lockstep)
     shs = [Shooting(problem) for _ in chosen]
     cands = lockstep.run([partial(local_solve, problem, s, dict(zip(names, map(float, x))), source)
                           for s, (x, source) in zip(shs, chosen)])

@@ -2,10 +2,10 @@
 
 A simulation batch costs about 30 ms however few designs it holds, and about
 1.2 ms more per design (the default 4 s record, measured): an SLSQP iteration
-of :class:`optimizer.shooting.Shooting` simulates 9 designs (the design and
+of :class:`optimizer.solvers.shooting.Shooting` simulates 9 designs (the design and
 its central differences), so most of a lone solve's time is that fixed cost.
 :func:`run` runs several such solves (any callables that simulate through
-:class:`optimizer.shooting.Shooting`) side by side in threads and serves their
+:class:`optimizer.solvers.shooting.Shooting`) side by side in threads and serves their
 simulations in *rounds*: a round waits until every unfinished solve has asked
 for its next batch, simulates all of them as one batch, and hands each its
 rows. The threads only invert the control flow (scipy's SLSQP calls back for
@@ -189,7 +189,7 @@ def run(solves: Sequence[Callable[[], T]], stats: Stats | None = None) -> list[T
     """Run ``solves`` (callables without arguments) in lockstep; their results, in order.
 
     Every simulation a solve makes through :func:`simulate` (as
-    :class:`optimizer.shooting.Shooting` does) joins the round's batch. A solve
+    :class:`optimizer.solvers.shooting.Shooting` does) joins the round's batch. A solve
     that raises stops the others (they raise :class:`Aborted`), and its
     exception is raised here; so is a ``KeyboardInterrupt`` of this thread.
 

@@ -21,7 +21,7 @@ Wk filter of the seat acceleration is ``x' = A(theta) x + B(theta) w`` with
   case (epigraph variable ``t >= f_c``); constraints ``k^2 c P c^T /
   limit^2 <= 1`` (no root, smooth). The limits are NLP parameters.
 
-The interface mirrors :class:`optimizer.collocation.Transcription` where it
+The interface mirrors :class:`optimizer.solvers.collocation.Transcription` where it
 overlaps (``solve``, ``measure``, ``w_nominal``, ``limit_vector``), so the
 driver and the Pareto sweep use either.
 """
@@ -255,7 +255,7 @@ class LyapunovNLP:
     @property
     def nlp(self) -> dict:
         """The NLP as CasADi expressions ``{"x", "f", "g", "p"}``, for special solves
-        built on it (:func:`optimizer.methods.minimise_limit`)."""
+        built on it (:func:`optimizer.solvers.methods.minimise_limit`)."""
         return dict(self._nlp)
 
     def start_point(self, values: Mapping[str, float]) -> np.ndarray:

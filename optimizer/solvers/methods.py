@@ -1,20 +1,20 @@
 """Solution methods behind one protocol (:class:`Method`): ``guess``, ``solve``, ``measure``,
 ``warm`` and ``record``.
 
-A method is built once for a :class:`optimizer.problem.DesignProblem` and then
+A method is built once for a :class:`optimizer.formulation.problem.DesignProblem` and then
 solved as often as needed, with other limits (a Pareto sweep, a back-off
 loop) and other starts (a warm start from an earlier solution, a design from
-a global phase). The driver (:mod:`optimizer.driver`) verifies what it
+a global phase). The driver (:mod:`optimizer.optimization.driver`) verifies what it
 returns; nothing here simulates for verification.
 
-* :class:`Collocation`: direct collocation (:mod:`optimizer.collocation`), IPOPT.
-* :class:`Shooting`: SLSQP over the exact simulator (:mod:`optimizer.shooting`),
+* :class:`Collocation`: direct collocation (:mod:`optimizer.solvers.collocation`), IPOPT.
+* :class:`Shooting`: SLSQP over the exact simulator (:mod:`optimizer.solvers.shooting`),
   the independent reference.
 * :class:`Lyapunov`: the stationary statistic's symbolic Lyapunov NLP
-  (:mod:`optimizer.lyapunov`), IPOPT.
+  (:mod:`optimizer.solvers.lyapunov`), IPOPT.
 
 A new method implements :class:`Method`, adds its name to
-:data:`optimizer.spec.METHODS` and its class to :data:`METHODS` here.
+:data:`optimizer.formulation.spec.METHODS` and its class to :data:`METHODS` here.
 """
 from __future__ import annotations
 
@@ -26,7 +26,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from ..execution.process import check_interrupt, deferred
-from ..formulation.errors import SolverFailure, UsageError
+from ..formulation.errors import SolverFailure
 from ..formulation.problem import DesignProblem
 from .collocation import IPOPT_OPTIONS, Grid, Transcription
 from .shooting import Shooting as _SLSQP
@@ -38,16 +38,17 @@ class Guess:
     """A start built from a design by :meth:`Method.guess`: the design, and the method's
     own point there (collocation: the decision vector of its trajectory; None for a
     method that starts from the design itself). A solve from a guess starts near it
-    (collocation: with :data:`optimizer.collocation.STARTED_OPTIONS`)."""
+    (collocation: with :data:`optimizer.solvers.collocation.STARTED_OPTIONS`)."""
 
     design: dict[str, float]
     point: np.ndarray | None = field(default=None, repr=False)
 
 
 #: A start: None (the nominal design), an earlier :class:`Solution` (a warm start
-#: where the method can use one, :meth:`Method.warm`), a :class:`Guess`, or a design
-#: ``{name: value}`` (SI).
-Start = Solution | Guess | Mapping[str, float] | None
+#: where the method can use one, :meth:`Method.warm`), a :class:`Guess`, a design
+#: ``{name: value}`` (SI), or the method's own point (a :attr:`Guess.point`, solved from
+#: as it is: an NLP's primal vector, without the guess's started options).
+Start = Solution | Guess | Mapping[str, float] | np.ndarray | None
 
 
 @dataclass(frozen=True)
@@ -63,11 +64,15 @@ class MethodRecord:
         Constraints of the NLP (collocation, Lyapunov).
     simulations : int or None
         Designs the method simulated itself, gradients included (shooting).
+    nlp : object or None
+        The NLP the method solves (collocation's transcription, the Lyapunov NLP), for
+        inspection; never written.
     """
 
     grid: dict[str, Any] | None = None
     nlp_constraints: int | None = None
     simulations: int | None = None
+    nlp: Any = field(default=None, repr=False, compare=False)
 
 
 @runtime_checkable
@@ -77,7 +82,7 @@ class Method(Protocol):
     Attributes
     ----------
     name : str
-        The method's name (:data:`optimizer.spec.METHODS`).
+        The method's name (:data:`optimizer.formulation.spec.METHODS`).
     problem : DesignProblem
         The problem it was built for.
     build_s : float
@@ -106,7 +111,7 @@ class Method(Protocol):
 
     def measure(self, start: Start = None) -> dict[str, float]:
         """The method's own values of every measure at ``start`` (None: the nominal design):
-        what :func:`optimizer.driver.calibrated_limits` compares with the exact ones."""
+        what :func:`optimizer.optimization.driver.calibrated_limits` compares with the exact ones."""
 
     def warm(self, solution: Solution) -> Start:
         """The start of the next solve from an earlier ``solution`` of this method (primal
@@ -127,11 +132,12 @@ def ipopt_options(method: str = "collocation") -> dict[str, Any]:
 
 
 def minimise_limit(tr, problem: DesignProblem, limits: Mapping[str, float],
-                   name: str) -> tuple[float, np.ndarray, dict]:
+                   name: str) -> tuple[float, Guess, dict]:
     """The smallest value of constraint ``name`` that the other limits and the bounds
     allow, on the NLP ``tr`` (a collocation transcription or the Lyapunov NLP): the
     same NLP with that limit made a variable ``E`` and minimised (epigraph form).
-    Returns ``(value, primal point, {status, iterations, wall_s})``.
+    Returns ``(value, the design there and the NLP's primal point, {status, iterations,
+    wall_s})``.
 
     Raises
     ------
@@ -167,33 +173,40 @@ def minimise_limit(tr, problem: DesignProblem, limits: Mapping[str, float],
             f"cannot find the tightest feasible {name} limit (solver: {info['status']}); "
             "the other limits may be infeasible within the bounds: loosen them, widen --bounds "
             "or give --range LO:HI")
-    return float(x[-1] * scale), x[:-1], info
+    point = x[:-1]
+    theta = tr.theta_of(point)
+    design = {n: float(theta[i] * tr.scale_p[i]) for i, n in enumerate(problem.design)}
+    return float(x[-1] * scale), Guess(design, point), info
 
 
 class Collocation:
-    """Direct collocation: the NLP built once (:class:`optimizer.collocation.Transcription`)."""
+    """Direct collocation: the NLP built once (:class:`optimizer.solvers.collocation.Transcription`)."""
 
     name = "collocation"
     exact = False  # its peaks are read at the collocation points: calibrated and backed off
 
     def __init__(self, problem: DesignProblem, grid: Grid | None = None, progress=None,
-                 started: bool = False) -> None:
+                 started: bool = False, warm: bool = False) -> None:
         """Build the NLP and the IPOPT solver of its first solve: the started one when
-        ``started`` (the first solve starts from a good design), else the cold one."""
+        ``started`` (the first solve starts from a good design), else the cold one; with
+        ``warm`` also the warm-start solver (a sweep's chains: built once, before worker
+        processes fork, so that they share it)."""
         self.problem = problem
         self.transcription = Transcription(problem, grid, progress, "started" if started else "cold")
         self.build_s = self.transcription.build_s
         self.nlp_variables = int(self.transcription.nlp_variables)
+        if warm:
+            self.transcription.prepare("warm")
 
     def limits(self) -> dict[str, float]:
         """The problem's exact limits: the collocation's bias at a peak is corrected by
-        calibration and back-off (:mod:`optimizer.backoff`), not by loosening them."""
+        calibration and back-off (:mod:`optimizer.solvers.backoff`), not by loosening them."""
         return dict(self.problem.limits)
 
     def solve(self, limits: Mapping[str, float], start: Start = None) -> Solution:
         """One IPOPT solve; a :class:`Solution` with multipliers starts warm (primal and dual),
         a design (or another method's solution) from its own trajectory with
-        :data:`optimizer.collocation.STARTED_OPTIONS`."""
+        :data:`optimizer.solvers.collocation.STARTED_OPTIONS`."""
         tr = self.transcription
         if isinstance(start, Guess):  # a design's trajectory, IPOPT kept near it
             return tr.solve(dict(limits), start=self._point(start))
@@ -207,7 +220,7 @@ class Collocation:
             return tr.solve(dict(limits), start=tr.guess(dict(start)))
         return tr.solve(dict(limits))
 
-    def minimise_limit(self, limits: Mapping[str, float], name: str) -> tuple[float, np.ndarray, dict]:
+    def minimise_limit(self, limits: Mapping[str, float], name: str) -> tuple[float, Guess, dict]:
         """The smallest feasible value of constraint ``name`` (:func:`minimise_limit`)."""
         return minimise_limit(self.transcription, self.problem, limits, name)
 
@@ -239,7 +252,8 @@ class Collocation:
 
     def record(self) -> MethodRecord:
         """Grid and NLP size (the IPOPT options are :func:`ipopt_options`)."""
-        return MethodRecord(grid=self.grid_record(), nlp_constraints=int(self.transcription.nlp_constraints))
+        return MethodRecord(grid=self.grid_record(), nlp_constraints=int(self.transcription.nlp_constraints),
+                            nlp=self.transcription)
 
 
 class Shooting:
@@ -288,7 +302,7 @@ class Shooting:
 
 class Lyapunov:
     """The stationary statistic's NLP: the covariance's Lyapunov equation as equalities
-    (:class:`optimizer.lyapunov.LyapunovNLP`), built once."""
+    (:class:`optimizer.solvers.lyapunov.LyapunovNLP`), built once."""
 
     name = "lyapunov"
     exact = True  # the covariance's Lyapunov equation, solved exactly
@@ -298,7 +312,6 @@ class Lyapunov:
 
         self.problem = problem
         self.nlp = LyapunovNLP(problem)
-        self.transcription = self.nlp  # what the sweep's range solves call (as Collocation's)
         self.build_s = self.nlp.build_s
         self.nlp_variables = int(self.nlp.nlp_variables)
 
@@ -317,7 +330,7 @@ class Lyapunov:
         values = start.values if isinstance(start, Solution) else (dict(start) if start else None)
         return self.nlp.solve(dict(limits), start=values)
 
-    def minimise_limit(self, limits: Mapping[str, float], name: str) -> tuple[float, np.ndarray, dict]:
+    def minimise_limit(self, limits: Mapping[str, float], name: str) -> tuple[float, Guess, dict]:
         """The smallest feasible value of constraint ``name`` (:func:`minimise_limit`)."""
         return minimise_limit(self.nlp, self.problem, limits, name)
 
@@ -342,7 +355,7 @@ class Lyapunov:
 
     def record(self) -> MethodRecord:
         """NLP size (the IPOPT options are :func:`ipopt_options`)."""
-        return MethodRecord(nlp_constraints=int(self.nlp.nlp_constraints))
+        return MethodRecord(nlp_constraints=int(self.nlp.nlp_constraints), nlp=self.nlp)
 
 
 def grid_of(keys: Mapping[str, Any]) -> Grid:
@@ -351,20 +364,21 @@ def grid_of(keys: Mapping[str, Any]) -> Grid:
                 degree=keys.get("degree", Grid.degree))
 
 
-#: Methods by name (the names are :data:`optimizer.spec.METHODS`); each implements :class:`Method`.
+#: Methods by name (the names are :data:`optimizer.formulation.spec.METHODS`); each implements
+#: :class:`Method`.
 METHODS: dict[str, type] = {"collocation": Collocation, "shooting": Shooting, "lyapunov": Lyapunov}
 
 
 def make_method(name: str, problem: DesignProblem, grid: Grid | None = None, progress=None,
-                started: bool = False) -> Method:
+                started: bool = False, warm: bool = False) -> Method:
     """Build method ``name`` for ``problem`` (the NLP, if any, is built here, once);
     ``progress(iteration, objective, infeasibility)`` is reported by its solver.
     ``started``: the first solve starts from a good design (collocation then builds
-    that solver with its NLP, not the cold one)."""
-    try:
-        cls = METHODS[name]
-    except KeyError:
-        raise UsageError(f"unknown method '{name}' ({', '.join(METHODS)})") from None
+    that solver with its NLP, not the cold one); ``warm``: its solves will start warm
+    from each other (a sweep's chains: collocation builds that solver now, once). ``name``
+    is one of :data:`METHODS`, as :func:`optimizer.formulation.spec.solving_method` (the one
+    check of a method name) returns it."""
+    cls = METHODS[name]  # a name :func:`optimizer.formulation.spec.solving_method` returned
     if cls is Collocation:
-        return Collocation(problem, grid, progress, started=started)
+        return Collocation(problem, grid, progress, started=started, warm=warm)
     return cls(problem, grid, progress)

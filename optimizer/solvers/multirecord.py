@@ -1,6 +1,6 @@
 """Record load cases: one collocation NLP with a trajectory block per scenario.
 
-Each case's transcription (:class:`optimizer.collocation.Transcription`,
+Each case's transcription (:class:`optimizer.solvers.collocation.Transcription`,
 its own road, speed, duration and vehicle) keeps its banded block of
 variables and constraints; the blocks are stacked into one NLP and their
 design copies tied together by ``theta_k = theta_1`` on the first interval,

@@ -26,12 +26,12 @@ RECHECKS = 2
 def slsqp(run: Callable[[np.ndarray], Any], x0: np.ndarray,
           merit: Callable[[np.ndarray], tuple[float, float]], rechecks: int = RECHECKS
           ) -> tuple[Any, bool, int]:
-    """SLSQP from ``x0`` judged by the status rule (:func:`optimizer.solution.converged`).
+    """SLSQP from ``x0`` judged by the status rule (:func:`optimizer.solvers.solution.converged`).
 
-    An exit mode of :data:`optimizer.solution.SLSQP_RECHECKED` is re-checked by a
+    An exit mode of :data:`optimizer.solvers.solution.SLSQP_RECHECKED` is re-checked by a
     restart from the returned point (a fresh quasi-Newton estimate): a feasible
-    point where the restart finds no descent (:func:`optimizer.solution.no_descent`)
-    is accepted; a descent (:func:`optimizer.solution.descended`) carries on from
+    point where the restart finds no descent (:func:`optimizer.solvers.solution.no_descent`)
+    is accepted; a descent (:func:`optimizer.solvers.solution.descended`) carries on from
     the restart's result, which is judged the same way; anything else (a stop with
     the constraints violated that the restart cannot improve) is not accepted.
 
@@ -69,7 +69,7 @@ def slsqp(run: Callable[[np.ndarray], Any], x0: np.ndarray,
         res = again[0]  # the restart went further down: judge where it ended
     return res, False, iterations
 
-#: The shooting result is the one :class:`optimizer.solution.Solution` type.
+#: The shooting result is the one :class:`optimizer.solvers.solution.Solution` type.
 ShootingSolution = Solution
 
 _SIGNALS = ("seat_acc", "seat_defl", "susp_defl", "tire_force")
@@ -97,6 +97,12 @@ class Shooting:
             p[n] = thetas[:, i] * self.scale[i]
         self.evaluations += thetas.shape[0]
         return lockstep.simulate(self.problem.model, p, self.problem.scenario, _SIGNALS, self.u)
+
+    def measures_of(self, designs: np.ndarray) -> np.ndarray:
+        """The exact measures (columns :attr:`names`) of a batch of designs, one row each:
+        ``designs`` holds the design variables in SI, one design a row (one batched
+        simulation, counted in :attr:`evaluations`)."""
+        return self._measures(np.asarray(designs, float) / self.scale)
 
     def _measures(self, thetas: np.ndarray) -> np.ndarray:
         sim = self._simulate(thetas)

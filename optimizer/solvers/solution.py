@@ -17,8 +17,8 @@ module holds the first part, the accepted statuses:
 * IPOPT: ``Solve_Succeeded`` or ``Solved_To_Acceptable_Level``.
 
 The limits and the comparison with the other candidates are checked where the
-exact re-simulation is (:func:`optimizer.driver.classify`,
-:func:`optimizer.driver.optimize`).
+exact re-simulation is (:func:`optimizer.optimization.driver.classify`,
+:func:`optimizer.optimization.driver.optimize`).
 """
 from __future__ import annotations
 

@@ -13,7 +13,7 @@ whose coefficients and centre ``c`` are NLP parameters (:class:`StartModel`).
 They come from 1 + 2m + 2m(m - 1) exact propagations (33 for the four design
 variables) by central differences of step :data:`STEP` around ``c``, so the
 model equals the exact state at ``c`` and its gradient and curvature there to
-``O(STEP^2)``. :meth:`optimizer.collocation.Transcription.solve` centres it at
+``O(STEP^2)``. :meth:`optimizer.solvers.collocation.Transcription.solve` centres it at
 the start, and re-centres it at the solution and solves again (warm) until
 the solution lies within :data:`RADIUS` of the centre; there the model's
 error is ``O(RADIUS^3)``.

@@ -3,7 +3,7 @@
 Everything the user wrote is checked here, before any case runs and before
 anything is written: unknown keys (with the nearest valid key suggested),
 types, ranges, kinds, models, parameters and roads. Errors are
-:class:`optimizer.errors.UsageError` naming the file.
+:class:`optimizer.formulation.errors.UsageError` naming the file.
 """
 from __future__ import annotations
 
@@ -37,7 +37,7 @@ from ..pareto.settings import FrontSpec
 #: Study kinds run by this version.
 KINDS = ("variation", "grid", "sample", "optimize", "pareto")
 
-#: Units of the scenario fields (:data:`optimizer.spec.SCENARIO_FIELDS`).
+#: Units of the scenario fields (:data:`optimizer.formulation.spec.SCENARIO_FIELDS`).
 SCENARIO_UNITS = {"road": "", "speed_kmh": "km/h", "duration_s": "s", "seed": "-",
                   "dt": "s", "lead_in_s": "s"}
 
@@ -450,8 +450,8 @@ def _sample(ctx: _Ctx, raw: dict, known: tuple, model) -> dict[str, Any]:
 
 def _optimize(ctx: _Ctx, raw: Any, model, scenario: dict, overrides: dict,
               designs: list | None = None) -> tuple[ProblemSpec, dict[str, Any]]:
-    """``[optimize]``: the keys of :class:`optimizer.spec.ProblemSpec` a study may set,
-    checked by its one :meth:`~optimizer.spec.ProblemSpec.validate` with the study's
+    """``[optimize]``: the keys of :class:`optimizer.formulation.spec.ProblemSpec` a study may set,
+    checked by its one :meth:`~optimizer.formulation.spec.ProblemSpec.validate` with the study's
     model, scenario and parameters (as ``qcar optimize`` checks them).
 
     Returns the spec as given (each case resolves it over its own design) and the

@@ -15,7 +15,7 @@ from ..solvers.collocation import Grid
 def run_study(study, out, quiet: bool = False, jobs: int | None = None,
               record: dict[str, Any] | None = None) -> dict[str, Any]:
     """Run a ``kind = "pareto"`` study into ``out``, an open
-    :class:`optimizer.output.OutputDir` (or a folder path).
+    :class:`optimizer.outputs.output.OutputDir` (or a folder path).
 
     Writes the same ``pareto.csv``, ``pareto.json`` and ``pareto.png`` as
     ``qcar pareto``, plus ``study.json`` (with the keys of ``record``: the
