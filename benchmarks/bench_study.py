@@ -42,7 +42,7 @@ k2 = [12000.0, 48000.0]
 def run_study(n: int, workdir: Path) -> float:
     f = workdir / "bench.toml"
     f.write_text(STUDY.format(n=n))
-    out = workdir / "out"
+    out = Path(tempfile.mkdtemp(dir=workdir)) / "out"  # a fresh folder: a finished one is refused
     wall, r = timed([sys.executable, "-m", "qcar", "study", str(f), "--out", str(out),
                      "--quiet"])
     if r.returncode != 0:
