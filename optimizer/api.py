@@ -424,8 +424,13 @@ def optimize(model: str | None = None, parameters: Mapping[str, Any] | None = No
                  bounds=bounds, limits=limits, method=method, grid=_grid_keys(grid),
                  statistic=statistic, sigma=sigma, scenarios=scenarios, aggregate=aggregate,
                  control=control)
-    prob = resolve(spec)
-    res = run_driver(prob, method=spec.method, grid=grid_of(spec.grid), validate=spec.validation_seeds)
+    from .optimization import bound as active_bound  # the clairvoyant bound: its own solve
+
+    prob = resolve(spec, bound=True)
+    if active_bound.is_bound(prob):
+        res = active_bound.solve(prob, grid=grid_of(spec.grid))
+    else:
+        res = run_driver(prob, method=spec.method, grid=grid_of(spec.grid), validate=spec.validation_seeds)
     doc = optimum_document(res, versions())
     found = optimize_findings(res.problem, doc, spec.rattle)
     doc["warnings"] = validity.records(found)

@@ -198,7 +198,7 @@ def run(args: argparse.Namespace) -> int:
     from ..solvers.solution import is_active
 
     spec, cfg = read_spec(args)  # every option and rule, before any work
-    prob, method, start = resolve(spec), spec.method, spec.start
+    prob, method, start = resolve(spec, bound=True), spec.method, spec.start  # optimize solves a bound
     bound = is_bound(prob)
     if bound:
         method = BOUND_METHOD

@@ -185,11 +185,15 @@ class DesignProblem:
         return replace(self, limits=lim, limit_source=src)
 
 
-def resolve(spec: ProblemSpec, default_constraints: tuple[str, ...] = DEFAULT_CONSTRAINTS) -> DesignProblem:
+def resolve(spec: ProblemSpec, default_constraints: tuple[str, ...] = DEFAULT_CONSTRAINTS,
+            bound: bool = False) -> DesignProblem:
     """Validate ``spec`` and resolve every default into a :class:`DesignProblem`.
 
     The default constraints that apply to the model take the nominal design's
     own value on the same scenario; user limits are absolute.
+
+    ``bound``: the caller solves ``--control active-bound`` (:mod:`optimizer.optimization.bound`:
+    ``qcar optimize`` and :func:`qcar.optimize`); elsewhere (fronts, studies) it is refused.
 
     Raises
     ------
@@ -197,7 +201,10 @@ def resolve(spec: ProblemSpec, default_constraints: tuple[str, ...] = DEFAULT_CO
         From :meth:`optimizer.formulation.spec.ProblemSpec.validate`.
     """
     spec = spec.validate()
-    if not spec.control.passive and spec.control.law != "active-bound":  # the bound: optimization.bound
+    if spec.control.law == "active-bound" and not bound:
+        raise UsageError("--control active-bound: qcar pareto and studies do not sweep the bound in this "
+                         "version; run qcar optimize --control active-bound:force_max=N for each force")
+    if not spec.control.passive and spec.control.law != "active-bound":
         raise UsageError(f"--control {spec.control.law}: qcar optimize and qcar pareto tune passive cars "
                          "only in this version; simulate a controlled car with qcar simulate --control")
     if spec.scenarios is not None:

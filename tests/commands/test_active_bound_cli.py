@@ -75,3 +75,22 @@ def test_options_a_bound_would_ignore_are_refused_before_any_work(cli, tmp_path,
                        "--out", tmp_path / "o")
     assert code == 2 and needle in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "o").exists()
+
+
+def test_pareto_refuses_the_bound_before_any_work(cli, tmp_path):
+    code, _, err = cli("pareto", "--tradeoff", "susp_defl", "--control", "active-bound:force_max=500",
+                       *SHORT[:4], "--out", tmp_path / "f")
+    assert code == 2 and "qcar pareto and studies do not sweep the bound" in err
+    assert len(err.strip().splitlines()) == 1 and not (tmp_path / "f").exists()
+
+
+def test_the_api_solves_the_bound_as_the_command_does(tmp_path):
+    import qcar
+
+    res = qcar.optimize(control="active-bound:force_max=300", scenario={"duration_s": 1.0, "lead_in_s": 0.5},
+                        grid={"intervals_per_s": 100})
+    doc = res.to_dict()
+    assert doc["status"] == "optimal" and doc["control"]["parameters"] == {"force_max": 300.0}
+    assert doc["objective"]["optimal"] < doc["objective"]["nominal"]
+    with pytest.raises(qcar.UsageError, match="--validate with --control active-bound"):
+        qcar.optimize(control="active-bound:force_max=300", validate=3)
