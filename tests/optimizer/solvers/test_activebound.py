@@ -184,3 +184,20 @@ def test_power_and_energy_follow_their_definitions(bounds):
     assert res.control["force_rms"] == pytest.approx(np.sqrt(np.trapezoid(d ** 2, dx=dt) / 1.0), rel=1e-9)
     assert res.control["power_mean"] == pytest.approx(res.control["energy_net_J"] / 1.0, rel=1e-12)
     assert measure_simulation(sim, MEASURES)["wrms"] == res.objective_resim
+
+
+def test_the_bound_beats_a_saturated_lqr_of_the_same_force(bounds, loose):
+    from qcar.models import control
+    from qcar.models.nonlinear import simulate as simulate_controlled
+
+    prob, _ = loose
+    law = control.parse(f"lqr:force_max={FMAX:g}")  # the law's default weights, saturated at FMAX
+    sim = simulate_controlled(SEAT3, {}, prob.scenario, control=law)
+    assert np.abs(sim.signals["actuator_force"][0]).max() <= FMAX * (1 + 1e-9)
+    aw_lqr = OBJECTIVES["wrms"].from_samples(sim.signals["seat_wacc"][0], prob.scenario.dt)
+    load = SEAT3.static_wheel_load(SEAT3.nominal)
+    assert np.abs(sim.signals["susp_defl"][0]).max() <= LOOSE["susp_defl"]  # its limits hold too
+    assert np.abs(sim.signals["seat_defl"][0]).max() <= LOOSE["seat_defl"]
+    assert np.abs(sim.signals["tire_force"][0]).max() / load <= LOOSE["tire_load"]
+    assert aw_lqr < bounds[0.0].objective_resim  # a real controller, better than the passive car
+    assert bounds[FMAX].objective_resim <= aw_lqr
