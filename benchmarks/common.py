@@ -9,21 +9,21 @@ import time
 from pathlib import Path
 
 
-def timed(cmd: list[str]) -> tuple[float, subprocess.CompletedProcess]:
-    """Wall time (s) of running ``cmd`` to completion, and its result."""
+def timed(cmd: list[str], **kw) -> tuple[float, subprocess.CompletedProcess]:
+    """Wall time (s) of running ``cmd`` to completion, and its result (``kw``: ``env``, ...)."""
     t0 = time.perf_counter()
-    r = subprocess.run(cmd, capture_output=True, text=True)
+    r = subprocess.run(cmd, capture_output=True, text=True, **kw)
     return time.perf_counter() - t0, r
 
 
-def timed_cpu(cmd: list[str]) -> tuple[float, float, subprocess.CompletedProcess]:
+def timed_cpu(cmd: list[str], **kw) -> tuple[float, float, subprocess.CompletedProcess]:
     """Wall time (s), CPU time (user + system, s, the process and its children) and result.
 
     On a loaded machine the wall time measures the queue as much as the
     program; the CPU time is what the program itself needed.
     """
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    wall, r = timed(cmd)
+    wall, r = timed(cmd, **kw)
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     return wall, cpu, r

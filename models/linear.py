@@ -112,10 +112,12 @@ def _modal(a, bz, cz, xi0, u, h, d0, d1, slope, out, rows):
     if not ok.any():
         return ok
     sel = np.flatnonzero(ok)
+    two = u.ndim == 2  # a road per design
     for lo in range(0, sel.size, SUB):
         ii = sel[lo:lo + SUB]
-        _modal_part(lam[ii], v[ii], bz[ii], cz[ii], xi0[ii], u, h, d0[ii],
-                    None if d1 is None else d1[ii], slope, out, rows[ii])
+        _modal_part(lam[ii], v[ii], bz[ii], cz[ii], xi0[ii], u[ii] if two else u, h, d0[ii],
+                    None if d1 is None else d1[ii], slope[ii] if two and slope is not None else slope,
+                    out, rows[ii])
     return ok
 
 
@@ -127,8 +129,11 @@ def _modal_part(lam, v, bz, cz, xi0, u, h, d0, d1, slope, out, rows):
     the ``r u`` part joins the road feedthrough. The outputs of a time block are
     one batched product of ``[coef | d0' | d1]`` with ``[Re zeta, Im zeta, u, slope]``
     written straight into the output (no full-size temporaries); before ``out.start``
-    the product has only the rows ``out.whole``.
+    the product has only the rows ``out.whole``. ``u`` and ``slope`` are (T,), one road
+    for every design, or (N, T), a road per design (the same operations on each
+    design's samples).
     """
+    two = u.ndim == 2
     vinv = np.linalg.inv(v)
     beta = np.einsum("nij,nj->ni", vinv, bz)
     eta = np.einsum("nij,nj->ni", vinv, xi0.astype(complex))
@@ -138,7 +143,7 @@ def _modal_part(lam, v, bz, cz, xi0, u, h, d0, d1, slope, out, rows):
     phi, g1, g2 = _foh_gains(lam, h)
     p, r = beta * (g1 - g2), beta * g2
     q = phi * r + p
-    zeta = eta - r * u[0]
+    zeta = eta - r * (u[:, :1] if two else u[0])
     extra = 1 if d1 is None else 2
     ny = cz.shape[1]
     coef = np.empty((nd, ny, 2 * ns + extra))
@@ -147,9 +152,12 @@ def _modal_part(lam, v, bz, cz, xi0, u, h, d0, d1, slope, out, rows):
     coef[:, :, 2 * ns] = d0 + np.einsum("nys,ns->ny", cvw, r).real
     if d1 is not None:
         coef[:, :, 2 * ns + 1] = d1
-    nt = u.size
+    nt = u.shape[-1]
     blk = BLOCK
-    up = np.concatenate([u, np.full(blk, u[-1])])  # padded: the last block may overrun
+    if two:  # padded: the last block may overrun; time first for the force products
+        up = np.concatenate([u, np.repeat(u[:, -1:], blk, axis=1)], axis=1).T[:, :, None]
+    else:
+        up = np.concatenate([u, np.full(blk, u[-1])])[:, None, None]
     # the modal history of a block, laid out (design, coefficient, step) as the batched product
     # reads it: contiguous, so each design's product is one BLAS call on packed operands
     hist = np.empty((nd, 2 * ns + extra, blk))
@@ -161,15 +169,15 @@ def _modal_part(lam, v, bz, cz, xi0, u, h, d0, d1, slope, out, rows):
     k0 = 0
     while k0 < nt:
         nb = min(blk, nt - k0)
-        np.multiply(up[k0:k0 + blk, None, None], q, out=force)
+        np.multiply(up[k0:k0 + blk], q, out=force)
         zc[0] = zeta
         for j in range(nb):
             np.multiply(phi, zc[j], out=zc[j + 1])
             zc[j + 1] += force[j]
         hist[:, :2 * ns, :nb] = zc[:nb].view(float).reshape(nb, nd, 2 * ns).transpose(1, 2, 0)
-        hist[:, 2 * ns, :nb] = u[k0:k0 + nb]
+        hist[:, 2 * ns, :nb] = u[..., k0:k0 + nb]
         if d1 is not None:
-            hist[:, 2 * ns + 1, :nb] = slope[k0:k0 + nb]
+            hist[:, 2 * ns + 1, :nb] = slope[..., k0:k0 + nb]
         hb = hist[:, :, :nb]
         if k0 + nb <= out.start:  # wholly before ``start``: the rows of the history only
             out.put(at, k0, part, hb, history=True)
@@ -267,10 +275,12 @@ def _dense(a, bz, cz, xi0, u, h):
     e = expm(m)
     phi, g1, g2 = e[:, :n, :n], e[:, :n, n], e[:, :n, n + 1]
     x = xi0.copy()
-    hist = np.empty((u.size, nd, n))
+    nt = u.shape[-1]
+    uk = u.T[:, :, None] if u.ndim == 2 else u  # (T, N, 1): a road per design
+    hist = np.empty((nt, nd, n))
     hist[0] = x
-    for k in range(u.size - 1):
-        x = np.einsum("nij,nj->ni", phi, x) + g1 * u[k] + g2 * (u[k + 1] - u[k])
+    for k in range(nt - 1):
+        x = np.einsum("nij,nj->ni", phi, x) + g1 * uk[k] + g2 * (uk[k + 1] - uk[k])
         hist[k + 1] = x
     return np.einsum("nij,tnj->nit", cz, hist)
 
@@ -282,8 +292,9 @@ def propagate(ss: StateSpace, u: np.ndarray, dt: float, x0: np.ndarray) -> np.nd
     ----------
     ss : StateSpace
         Batched model matrices.
-    u : ndarray, shape (T,)
-        Road height (m) at each sample, linear in between.
+    u : ndarray, shape (T,) or (N, T)
+        Road height (m) at each sample, linear in between: one road for every
+        design, or a road per design.
     dt : float
         Sample step (s).
     x0 : ndarray, shape (N, n)
@@ -316,16 +327,18 @@ def propagate_from(ss: StateSpace, u: np.ndarray, dt: float, x0: np.ndarray, sta
         Outputs ``whole`` at samples ``.. start - 1``.
     """
     nd, ny = ss.A.shape[0], ss.C.shape[1]
-    out = _Out(nd, ny, u.size, start, whole, workspace)
-    slope = np.gradient(u, dt) if np.any(ss.D1) else None
+    two = u.ndim == 2  # a road per design
+    out = _Out(nd, ny, u.shape[-1], start, whole, workspace)
+    slope = np.gradient(u, dt, axis=-1) if np.any(ss.D1) else None
     for lo in range(0, nd, CHUNK):
         sl = slice(lo, lo + CHUNK)
         a, b1, c = ss.A[sl], ss.B1[sl], ss.C[sl]
         rows = np.arange(lo, lo + a.shape[0])
+        uc, sc = (u[sl], None if slope is None else slope[sl]) if two else (u, slope)
         with np.errstate(all="ignore"):
             bz = np.einsum("nij,nj->ni", a, b1) + ss.B0[sl]
             d0 = np.einsum("nij,nj->ni", c, b1) + ss.D0[sl]
-        xi0 = x0[sl] - b1 * u[0]
+        xi0 = x0[sl] - b1 * (uc[:, :1] if two else u[0])
         d1 = ss.D1[sl] if slope is not None else None
         # a design whose matrices overflowed (mu = 1e-320: 1/mu is inf) has no response: NaN
         # outputs, which the callers report as a metric that is not finite (exit 1)
@@ -339,13 +352,17 @@ def propagate_from(ss: StateSpace, u: np.ndarray, dt: float, x0: np.ndarray, sta
                 continue
             a, bz, c, xi0, d0, rows = a[fin], bz[fin], c[fin], xi0[fin], d0[fin], rows[fin]
             d1 = None if d1 is None else d1[fin]
-        ok = _modal(a, bz, c, xi0, u, dt, d0, d1, slope, out, rows)
+            if two:
+                uc, sc = uc[fin], None if sc is None else sc[fin]
+        ok = _modal(a, bz, c, xi0, uc, dt, d0, d1, sc, out, rows)
         if not ok.all():
             bad = ~ok
-            yb = _dense(a[bad], bz[bad], c[bad], xi0[bad], u, dt)
-            yb += d0[bad][:, :, None] * u
-            if slope is not None:
-                yb += d1[bad][:, :, None] * slope
+            ub = uc[bad] if two else uc
+            yb = _dense(a[bad], bz[bad], c[bad], xi0[bad], ub, dt)
+            yb += d0[bad][:, :, None] * (ub[:, None, :] if two else ub)
+            if sc is not None:
+                sb = sc[bad] if two else sc
+                yb += d1[bad][:, :, None] * (sb[:, None, :] if two else sb)
             out.values(rows[bad], 0, yb)
     return out.tail, out.history
 
@@ -440,3 +457,57 @@ def simulate(model: VehicleModel, params: Mapping[str, Any] | None = None,
     t = scenario.grid()[lead:]
     return Simulation(t=t, road=u[lead:], signals=sig, params=p, model=model, scenario=scenario,
                       static_load=np.broadcast_to(model.static_wheel_load(p), (nd,)).astype(float))
+
+
+def simulate_seeds(model: VehicleModel, params: Mapping[str, Any] | None, scenario: Scenario,
+                   seeds: list[int], outputs: tuple[str, ...] = OUTPUTS) -> Simulation:
+    """Every design of ``params`` on the road of each of ``seeds``, in one batch.
+
+    The same numbers as one :func:`simulate` per seed (each design's samples go
+    through the same operations), with one time loop instead of one per seed.
+
+    Parameters
+    ----------
+    model : VehicleModel
+        The vehicle.
+    params : mapping, optional
+        As :func:`simulate`: N designs (arrays of N values) or one.
+    scenario : Scenario
+        The scenario; its seed is replaced by each of ``seeds``.
+    seeds : list of int
+        The road seeds (S of them).
+    outputs : tuple of str
+        Which signals to compute.
+
+    Returns
+    -------
+    Simulation
+        ``S N`` rows, seed-major: design ``j`` on ``seeds[i]`` is row ``i N + j``;
+        ``road`` is (S N, T), each row's own road; ``scenario`` the first seed's.
+    """
+    from dataclasses import replace
+
+    p = model.params(params)
+    nd = max([np.size(v) for v in p.values() if np.ndim(v)], default=1)
+    cases = [replace(scenario, seed=s) for s in seeds]
+    roads = np.repeat(np.stack([c.road_samples() for c in cases]), nd, axis=0)  # (S N, T)
+    starts = np.repeat(np.array([c.start_road() for c in cases]), nd, axis=0)  # (S N, 2)
+    tiled = {k: np.tile(np.broadcast_to(np.asarray(v, float), (nd,)), len(seeds)) if np.ndim(v) else v
+             for k, v in p.items()}
+    want = tuple(dict.fromkeys(outputs + ("seat_acc", "body_acc")))
+    ss = model.matrices(tiled, want)
+    n = model.ndof
+    x0 = np.zeros((ss.A.shape[0], model.nstates))
+    x0[:, :n] = starts[:, :1]  # every mass at its road's height, moving with it
+    x0[:, n:] = starts[:, 1:]
+    lead = scenario.lead_steps
+    weighted = (ss.row("seat_acc"),) + ((ss.row("body_acc"),) if "body_acc" in outputs else ())
+    tail, history = propagate_from(ss, roads, scenario.dt, x0, lead, weighted)
+    sig = {name: tail[:, i] for i, name in enumerate(want) if name in outputs}
+    hist = lead * scenario.dt
+    for j, name in enumerate(("seat_wacc", "body_wacc")[:len(weighted)]):
+        record = np.concatenate([history[:, j], tail[:, weighted[j]]], axis=1)
+        sig[name] = weighting.apply(record, scenario.dt, "wk", hist)[:, lead:]
+    return Simulation(t=scenario.grid()[lead:], road=roads[:, lead:], signals=sig, params=tiled, model=model,
+                      scenario=cases[0], static_load=np.broadcast_to(model.static_wheel_load(tiled),
+                                                                    (ss.A.shape[0],)).astype(float))

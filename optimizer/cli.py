@@ -18,6 +18,8 @@ process.install()  # before any heavy import: Ctrl-C during them is "interrupted
 import argparse  # noqa: E402
 import importlib  # noqa: E402
 
+from .outputs import figureworker  # noqa: E402  (light: os, sys, pathlib)
+
 #: Exit status when stdout is closed early (128 + SIGPIPE).
 EXIT_BROKEN_PIPE = 141
 
@@ -92,10 +94,14 @@ def main(argv: list[str] | None = None) -> int:
     process.arm(prog)
     try:
         try:
+            if argv is None:  # a process of its own: its figures are drawn by a worker, started
+                # now so that its start-up (interpreter, matplotlib, fonts) overlaps the imports
+                figureworker.start()
             return _main(argv, prog)
         except KeyboardInterrupt:  # landed between _main's own handlers and here
             return _interrupted()
     finally:
+        figureworker.shutdown()  # one that no command took
         process.committed()  # the status is decided: a later SIGINT changes nothing
         process.disarm()
         if argv is None:

@@ -192,6 +192,7 @@ def run(args: argparse.Namespace) -> int:
     from ..optimization.bound import is_bound
     from ..optimization.bound import solve as solve_bound
     from ..optimization.driver import optimize
+    from ..outputs import figureworker
     from ..outputs.output import OutputDir, default_out, versions
     from ..outputs.writers import improvement_table, optimum_document, write_optimize_files
     from ..solvers.methods import grid_of
@@ -205,25 +206,29 @@ def run(args: argparse.Namespace) -> int:
     out_dir = args.out if args.out is not None else default_out("optimize")
     inputs = input_files(args, curve_file(cfg))
     with OutputDir(out_dir, args.overwrite, inputs=inputs) as out:  # checked and locked first
-        line, report = progress.bar(f"qcar optimize ({method})", args.quiet)
-        try:
-            if bound:
-                res = solve_bound(prob, grid=grid_of(spec.grid), progress=report)
-            else:
-                res = optimize(prob, method=method, grid=grid_of(spec.grid), validate=spec.validation_seeds,
-                               start=start, progress=report, global_phase=spec.global_phase,
-                               starts=spec.starts)
+        drawer = figureworker.renderer()
+        try:  # the workers end before the folder is discarded (an interrupt, an error)
+            line, report = progress.bar(f"qcar optimize ({method})", args.quiet)
+            try:
+                if bound:
+                    res = solve_bound(prob, grid=grid_of(spec.grid), progress=report)
+                else:
+                    res = optimize(prob, method=method, grid=grid_of(spec.grid),
+                                   validate=spec.validation_seeds, start=start, progress=report,
+                                   global_phase=spec.global_phase, starts=spec.starts)
+            finally:
+                line.close()
+            doc = optimum_document(res, versions())
+            if start:
+                doc["start"] = {"file": spec.start_file, "values": start, **(res.start or {})}
+            shown = res.problem  # with load cases, the worst case
+            found = findings(shown, doc, spec.rattle)
+            doc["warnings"] = validity.records(found)
+            for wline in validity.lines(found):
+                sys.stderr.write(f"qcar optimize: {wline}\n")
+            write_optimize_files(out, res, doc, drawer)
         finally:
-            line.close()
-        doc = optimum_document(res, versions())
-        if start:
-            doc["start"] = {"file": spec.start_file, "values": start, **(res.start or {})}
-        shown = res.problem  # with load cases, the worst case
-        found = findings(shown, doc, spec.rattle)
-        doc["warnings"] = validity.records(found)
-        for wline in validity.lines(found):
-            sys.stderr.write(f"qcar optimize: {wline}\n")
-        write_optimize_files(out, res, doc)
+            drawer.close()
         target = out.commit()
     what = (f"the best force on this record, {prob.spec.control}" if bound else ", ".join(prob.design))
     print(f"{prob.model.title}: minimise {prob.objective_spec} over {what} "

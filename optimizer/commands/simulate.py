@@ -31,52 +31,71 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_out(p)
 
 
-def write_plots(out, sim, label_suffix: str = "") -> None:
+def write_plots(out, sim, label_suffix: str = "", share: tuple[int, int] | None = None) -> None:
     """Road against distance, seat (body) displacement and acceleration, tyre deflection with the
-    lift-off line, transmissibility, road PSD against its ISO 8608 class, acceleration PSD; for a
-    car with a damper curve or a dual-rate damper, the damper force against velocity."""
+    lift-off line, transmissibility, road PSD against its ISO 8608 class, acceleration PSD (and a
+    controlled car's force); for a car with a damper curve or a dual-rate damper, the damper
+    force against velocity.
+
+    ``share = (k, n)`` draws figures ``k, k + n, ...`` only (a figure worker's share);
+    None draws them all.
+    """
     from qcar.models.nonlinear import compression_rates, is_nonlinear
 
     from ..outputs import figures, plots
+    from ..outputs.figureworker import shared
 
     t, i = sim.t, 0
     word = figures.seat_word(sim.model)
     title = "Passenger seat" if word == "seat" else "Body (the occupant rides on it)"
-    figures.road_profile(out.path("road_profile.png"), sim.scenario)
-    plots.time_series(out.path("seat_displacement.png"), t,
-                      [(word, sim.signals["seat_disp"][i] * 1e3)],
-                      f"{word} displacement (mm)", f"{title} displacement")
-    weighted = figures.aw_label("Wk-weighted", sim)
-    plots.stacked(out.path("seat_response.png"), t, [
-        (f"{word} acceleration (m/s²)", [("unweighted", sim.signals["seat_acc"][i]),
-                                         (weighted, sim.signals["seat_wacc"][i])]),
-        (f"{word} displacement (mm)", [(word, sim.signals["seat_disp"][i] * 1e3)]),
-    ], f"{title} response")
     kt = float(_one(sim.params["kt"]))
     # the unloading side: kt (x3 - xr) = +W lifts the tyre off (the road pushes with W - f)
     lift = float(sim.static_load[i]) / kt * 1e3 if not _one(sim.params.get("bt", 0.0)) else None
-    figures.with_limits(out.path("tire_deflection.png"), t, [("tyre", sim.signals["tire_defl"][i] * 1e3)],
-                        "tyre deflection x3 - xr (mm)", "Tyre deflection", lift_off=lift,
-                        lift_label="lift-off (x3 - xr = +static load / kt)")
     control = getattr(sim, "control", None)
     controlled = control is not None and not control.passive
-    if is_nonlinear(sim.params) or controlled:  # the frequency response of the car linearised, named so
-        lin = compression_rates(sim.model, {k: _one(v) for k, v in sim.params.items()})
-        label = ("passive elements (the control law not included)" if controlled
-                 else "linearised, compression rates")
-        figures.transmissibility(out.path("transmissibility.png"), sim.model, [(label, lin)])
-    else:
-        figures.transmissibility(out.path("transmissibility.png"), sim.model,
-                                 [("design", {k: float(v) for k, v in sim.params.items()})])
+
+    def response() -> None:
+        weighted = figures.aw_label("Wk-weighted", sim)
+        plots.stacked(out.path("seat_response.png"), t, [
+            (f"{word} acceleration (m/s²)", [("unweighted", sim.signals["seat_acc"][i]),
+                                             (weighted, sim.signals["seat_wacc"][i])]),
+            (f"{word} displacement (mm)", [(word, sim.signals["seat_disp"][i] * 1e3)]),
+        ], f"{title} response")
+
+    def transmissibility() -> None:
+        if is_nonlinear(sim.params) or controlled:  # the frequency response of the car linearised, named so
+            lin = compression_rates(sim.model, {k: _one(v) for k, v in sim.params.items()})
+            label = ("passive elements (the control law not included)" if controlled
+                     else "linearised, compression rates")
+            figures.transmissibility(out.path("transmissibility.png"), sim.model, [(label, lin)])
+        else:
+            figures.transmissibility(out.path("transmissibility.png"), sim.model,
+                                     [("design", {k: float(v) for k, v in sim.params.items()})])
+
+    drawings = [
+        lambda: figures.road_profile(out.path("road_profile.png"), sim.scenario),
+        lambda: plots.time_series(out.path("seat_displacement.png"), t,
+                                  [(word, sim.signals["seat_disp"][i] * 1e3)],
+                                  f"{word} displacement (mm)", f"{title} displacement"),
+        response,
+        lambda: figures.with_limits(out.path("tire_deflection.png"), t,
+                                    [("tyre", sim.signals["tire_defl"][i] * 1e3)],
+                                    "tyre deflection x3 - xr (mm)", "Tyre deflection", lift_off=lift,
+                                    lift_label="lift-off (x3 - xr = +static load / kt)"),
+        transmissibility,
+        lambda: figures.road_psd(out.path("road_psd.png"), sim.scenario, sim.road),
+        lambda: figures.acceleration_psd(out.path("seat_acceleration_psd.png"), sim.model,
+                                         [("design", sim)]),
+    ]
     if controlled:
-        figures.control_force(out.path("control_force.png"), sim)
+        drawings.append(lambda: figures.control_force(out.path("control_force.png"), sim))
     one = {k: _one(v) for k, v in sim.params.items()}
     if "damper_curve" in one or "b2_rebound" in one:  # the damper law and where the run used it
-        figures.damper_curve(out.path("damper_curve.png"), one,
-                             sim.signals["body_vel"][i] - sim.signals["wheel_vel"][i],
-                             sim.signals["damper_force"][i])
-    figures.road_psd(out.path("road_psd.png"), sim.scenario, sim.road)
-    figures.acceleration_psd(out.path("seat_acceleration_psd.png"), sim.model, [("design", sim)])
+        drawings.append(lambda: figures.damper_curve(out.path("damper_curve.png"), one,
+                                                     sim.signals["body_vel"][i] - sim.signals["wheel_vel"][i],
+                                                     sim.signals["damper_force"][i]))
+    for draw in shared(drawings, share):
+        draw()
 
 
 def _one(v):
@@ -214,15 +233,25 @@ def document(sim, params, rattle=None, index: int = 0) -> tuple[dict, list]:
     return doc, findings
 
 
-def write_files(out, sim, doc: dict) -> None:
+def write_files(out, sim, doc: dict, figures=None) -> None:
     """``timeseries.csv``, ``metrics.json`` (``doc``) and the plots of a simulation into
-    ``out``, an open :class:`optimizer.outputs.output.OutputDir` (the caller commits it)."""
+    ``out``, an open :class:`optimizer.outputs.output.OutputDir` (the caller commits it).
+
+    ``figures`` (:mod:`optimizer.outputs.figureworker`: a worker, or None to draw here)
+    draws the plots while the files are written; they are all in place on return.
+    """
+    from ..outputs.figureworker import Folder, Inline
     from ..outputs.output import write_json
     from ..outputs.writers import timeseries_columns, write_csv
 
+    figures = figures or Inline()
+    if isinstance(figures, Inline):
+        figures.share(write_plots, out, sim)
+    else:  # the workers get the staging folder's path and the simulation's plain values
+        figures.share(write_plots, Folder(out.path("")), sim)
     write_csv(timeseries_columns(sim), out.path("timeseries.csv"))
     write_json(out.path("metrics.json"), doc)
-    write_plots(out, sim)
+    figures.wait()
 
 
 def run(args: argparse.Namespace) -> int:
@@ -235,6 +264,7 @@ def run(args: argparse.Namespace) -> int:
 
     from ..formulation.dampercurve import source
     from ..formulation.options import model_and_params, rattle_from, scenario_from
+    from ..outputs import figureworker
     from ..outputs.output import OutputDir, default_out
 
     scenario = scenario_from(args)
@@ -245,9 +275,13 @@ def run(args: argparse.Namespace) -> int:
     out_dir = args.out if args.out is not None else default_out("simulate")
     inputs = input_files(args, args.design, source(base))
     with OutputDir(out_dir, args.overwrite, inputs=inputs) as out:
-        sim = simulate(model, params, scenario, control=control)
-        doc, findings = document(sim, params, rattle)
-        write_files(out, sim, doc)
+        drawer = figureworker.renderer()
+        try:  # the workers end before the folder is discarded (an interrupt, an error)
+            sim = simulate(model, params, scenario, control=control)
+            doc, findings = document(sim, params, rattle)
+            write_files(out, sim, doc, drawer)
+        finally:
+            drawer.close()
         target = out.commit()
     print(f"{model.title}, {scenario.road} at {scenario.speed_kmh:g} km/h for {scenario.duration_s:g} s")
     print(summary_table(doc))

@@ -38,6 +38,8 @@ def bar(desc: str, quiet: bool):
     """
     import sys
 
+    if not on_terminal(quiet):  # nothing to draw: tqdm's import (20-80 ms) is not needed
+        return _Silent(), lambda it, objective, infeasibility: None
     from tqdm import tqdm
 
     line = tqdm(desc=desc, unit="it", file=sys.stderr, disable=not on_terminal(quiet), dynamic_ncols=True,
@@ -49,6 +51,15 @@ def bar(desc: str, quiet: bool):
         line.update(it - line.n)
 
     return line, report
+
+
+class _Silent:
+    """The bar of a run that shows none (``close`` only)."""
+
+    n = 0
+
+    def close(self) -> None:
+        """Nothing to close."""
 
 
 def violation(g: np.ndarray, lbg: np.ndarray, ubg: np.ndarray) -> float:

@@ -58,16 +58,22 @@ def validate(problem, values: Mapping[str, float], count: int,
         ``seeds_raising_a_constraint`` and ``warning`` (None, or a plain sentence).
     """
     import numpy as np
-    from qcar.models.nonlinear import simulate
+    from qcar.models.linear import simulate_seeds
+    from qcar.models.nonlinear import is_nonlinear, simulate
 
     seeds = unseen_seeds([problem.scenario.seed], count)
     names = sorted({n for n, _ in problem.objective} | set(problem.limits))
     arrays = problem.batch_params([{}, values])
     signals = ("seat_acc", "seat_defl", "susp_defl", "tire_force")
+    if is_nonlinear(arrays):  # the event-located stepper: a run per seed
+        sims = [(simulate(problem.model, arrays, replace(problem.scenario, seed=s), outputs=signals), 0)
+                for s in seeds]
+    else:  # one batch: nominal and optimum on every seed (rows 2 i, 2 i + 1), a run per seed's numbers
+        batch = simulate_seeds(problem.model, arrays, problem.scenario, seeds, outputs=signals)
+        sims = [(batch, 2 * i) for i in range(len(seeds))]
     per_seed, gains = [], []
-    for seed in seeds:
-        sim = simulate(problem.model, arrays, replace(problem.scenario, seed=seed), outputs=signals)
-        nom, opt = (measure_simulation(sim, names, index=i) for i in (0, 1))
+    for seed, (sim, row) in zip(seeds, sims):
+        nom, opt = (measure_simulation(sim, names, index=row + j) for j in (0, 1))
         f_nom, f_opt = objective_value(problem.objective, nom), objective_value(problem.objective, opt)
         gain = 100.0 * (1.0 - f_opt / f_nom) if f_nom else 0.0
         gains.append(gain)

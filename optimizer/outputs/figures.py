@@ -64,6 +64,7 @@ def road_profile(path: Path, scenario) -> None:
     ax.set_ylabel("road height z (mm)")
     ax.set_title(f"Road profile: {scenario.road}")
     ax.grid(True, alpha=0.3)
+    plots.fixed_margins(fig)
     plots.save(fig, path)
 
 
@@ -89,6 +90,7 @@ def with_limits(path: Path, t: np.ndarray, series: Sequence[tuple[str, np.ndarra
     ax.set_title(title)
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize=8)
+    plots.fixed_margins(fig)
     plots.save(fig, path)
 
 
@@ -150,6 +152,7 @@ def _finish_spectrum(fig, ax, path: Path, xlabel: str, ylabel: str, title: str) 
     ax.set_title(title)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
+    plots.fixed_margins(fig)
     plots.save(fig, path)
 
 

@@ -13,6 +13,10 @@ Fast and deterministic by construction:
   pixel columns is drawn through each column's minimum and maximum sample
   (:func:`decimate`), so every peak that a reader can see stays exactly
   where it is.
+- **Fixed margins.** The report figures set their margins in inches
+  (:func:`fixed_margins`, the widest that ``tight_layout`` chose for any of
+  them) instead of calling ``tight_layout``, which draws every figure once
+  more to measure its text: measured, a quarter of the figures' CPU time.
 - **Deterministic bytes.** PNG metadata (software name) is stripped; the same
   data give the same file.
 """
@@ -55,10 +59,29 @@ def subplots(nrows: int = 1, ncols: int = 1, figsize: tuple[float, float] = (7.0
     return fig, fig.subplots(nrows, ncols, **kwargs)
 
 
+#: Margins of the report figures (inches): left (tick labels and the y label; the widest
+#: tight_layout chose, tyre force in N, was 0.92), right, bottom (tick labels and the x
+#: label), top (the title); and the gap between stacked panels (inches).
+MARGINS = {"left": 0.95, "right": 0.15, "bottom": 0.62, "top": 0.37, "gap": 0.25}
+
+
+def fixed_margins(fig: Figure) -> None:
+    """Set :data:`MARGINS` (inches) on ``fig``, which :func:`save` then keeps (no tight_layout)."""
+    fig._qcar_fixed_margins = True
+    w, h = fig.get_size_inches()
+    rows = max(len(fig.get_axes()), 1)
+    body = h - MARGINS["bottom"] - MARGINS["top"]
+    gap = MARGINS["gap"] if rows > 1 else 0.0
+    fig.subplots_adjust(left=MARGINS["left"] / w, right=1.0 - MARGINS["right"] / w,
+                        bottom=MARGINS["bottom"] / h, top=1.0 - MARGINS["top"] / h,
+                        hspace=gap / ((body - gap * (rows - 1)) / rows) if rows > 1 else 0.2)
+
+
 def release(fig: Figure) -> None:
     """Clear ``fig`` and return it to the pool for the next :func:`figure` call."""
     fig.clear()  # also resets the subplot margins
     fig.set_layout_engine(None)  # tight_layout leaves a placeholder engine behind
+    fig._qcar_fixed_margins = False
     key = tuple(float(v) for v in fig.get_size_inches())
     free = _POOL.setdefault(key, [])
     if len(free) < 2:  # a few per size is all a command needs
@@ -68,12 +91,12 @@ def release(fig: Figure) -> None:
 def save(fig: Figure, path: Path, tight: bool = True, dpi: int = DPI) -> None:
     """Save ``fig`` as PNG at ``path`` (deterministic bytes), then release it.
 
-    ``tight`` applies :meth:`~matplotlib.figure.Figure.tight_layout` first;
-    a caller that sets fixed margins passes ``tight=False`` (tight_layout
-    draws the figure once more, ~0.5 s for a many-panel figure). ``dpi`` is
-    the PNG's resolution (dots per inch).
+    ``tight`` applies :meth:`~matplotlib.figure.Figure.tight_layout` first,
+    unless the figure has :func:`fixed_margins`; a caller that sets its own
+    margins passes ``tight=False`` (tight_layout draws the figure once more,
+    ~0.5 s for a many-panel figure). ``dpi`` is the PNG's resolution (dots per inch).
     """
-    if tight:
+    if tight and not getattr(fig, "_qcar_fixed_margins", False):
         import warnings
 
         with warnings.catch_warnings():  # huge tick labels (a 1e300 m road): keep the layout, say nothing
@@ -149,6 +172,7 @@ def time_series(path: Path, t: np.ndarray, series: Sequence[tuple[str, np.ndarra
     ax.grid(True, alpha=0.3)
     if len(series) > 1:
         ax.legend(loc="best", fontsize=8)
+    fixed_margins(fig)
     save(fig, path)
 
 
@@ -166,4 +190,5 @@ def stacked(path: Path, t: np.ndarray, panels: Sequence[tuple[str, Sequence[tupl
             ax.legend(loc="best", fontsize=8)
     axes[-1].set_xlabel("time t (s)")
     axes[0].set_title(title)
+    fixed_margins(fig)
     save(fig, path)

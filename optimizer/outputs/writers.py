@@ -267,33 +267,17 @@ FIGURES = (("seat_acceleration.png", "seat acceleration, nominal and optimal"),
            ("road_psd.png", "road PSD against its ISO 8608 class"))
 
 
-def write_comparison_plots(out, nominal, optimal, problem) -> None:
+def write_comparison_plots(out, nominal, optimal, problem, drawer=None) -> None:
     """Seat acceleration, transmissibility, suspension deflection and tyre force with their limits
-    (and the lift-off line), seat acceleration and road PSDs; every legend carries a_w."""
-    from . import figures, plots
+    (and the lift-off line), seat acceleration and road PSDs; every legend carries a_w.
 
-    t = nominal.t
-    word = figures.seat_word(problem.model)
-    ln, lo = figures.aw_label("nominal", nominal), figures.aw_label("optimal", optimal)
-    plots.stacked(out.path("seat_acceleration.png"), t, [
-        (f"{word} acceleration (m/s²)", [(ln, nominal.signals["seat_acc"][0]),
-                                         (lo, optimal.signals["seat_acc"][0])]),
-        ("Wk-weighted (m/s²)", [(ln, nominal.signals["seat_wacc"][0]),
-                                (lo, optimal.signals["seat_wacc"][0])]),
-    ], f"{word.capitalize()} acceleration: nominal vs optimal")
-    lim = problem.limits.get("susp_defl")
-    figures.with_limits(out.path("suspension_deflection.png"), t,
-                        [(ln, nominal.signals["susp_defl"][0] * 1e3),
-                         (lo, optimal.signals["susp_defl"][0] * 1e3)],
-                        "suspension deflection x2 - x3 (mm)", "Suspension deflection",
-                        None if lim is None else lim * 1e3, "limit susp_defl")
+    ``drawer`` (:mod:`.figureworker`; None: draw here) gets the problem's plain values
+    (model, limits, static wheel load, scenario, the transmissibility's designs), not the problem.
+    """
+    from .figureworker import Folder, Inline
+
+    drawer = drawer or Inline()
     static = float(problem.model.static_wheel_load(problem.base))
-    lim = problem.limits.get("tire_load")
-    figures.with_limits(out.path("tire_force.png"), t,
-                        [(ln, nominal.signals["tire_force"][0]), (lo, optimal.signals["tire_force"][0])],
-                        "dynamic tyre force (N)", "Dynamic tyre force",
-                        None if lim is None else lim * static, "limit tire_load x static load",
-                        lift_off=static)  # unloading side: the road pushes with W - f
     if problem.nonlinear:  # the frequency response of the car linearised, named so
         from qcar.models.nonlinear import compression_rates
 
@@ -305,13 +289,51 @@ def write_comparison_plots(out, nominal, optimal, problem) -> None:
                          for name, sim in (("nominal", nominal), ("optimal", optimal))]
     else:
         shown_designs = [("nominal", nominal.params), ("optimal", optimal.params)]
-    figures.transmissibility(out.path("weighted_transmissibility.png"), problem.model, shown_designs)
-    figures.acceleration_psd(out.path("seat_acceleration_psd.png"), problem.model,
-                             [("nominal", nominal), ("optimal", optimal)])
-    figures.road_psd(out.path("road_psd.png"), problem.scenario, nominal.road)
+    where = out if isinstance(drawer, Inline) else Folder(out.path(""))
+    drawer.share(comparison_plots, where, nominal, optimal, problem.model, dict(problem.limits), static,
+                 problem.scenario, shown_designs)
 
 
-def write_optimize_files(out, res: OptimizationRun, doc: dict[str, Any]) -> None:
+def comparison_plots(out, nominal, optimal, model, limits, static: float, scenario, designs,
+                     share: tuple[int, int] | None = None) -> None:
+    """The figures of :func:`write_comparison_plots` from plain values: ``limits`` by name,
+    ``static`` the static wheel load (N), ``designs`` the transmissibility's (label, parameters);
+    ``share = (k, n)`` draws figures ``k, k + n, ...`` only (a figure worker's share), None all."""
+    from . import figures, plots
+    from .figureworker import shared
+
+    t = nominal.t
+    word = figures.seat_word(model)
+    ln, lo = figures.aw_label("nominal", nominal), figures.aw_label("optimal", optimal)
+    susp, tire = limits.get("susp_defl"), limits.get("tire_load")
+    drawings = [
+        lambda: plots.stacked(out.path("seat_acceleration.png"), t, [
+            (f"{word} acceleration (m/s²)", [(ln, nominal.signals["seat_acc"][0]),
+                                             (lo, optimal.signals["seat_acc"][0])]),
+            ("Wk-weighted (m/s²)", [(ln, nominal.signals["seat_wacc"][0]),
+                                    (lo, optimal.signals["seat_wacc"][0])]),
+        ], f"{word.capitalize()} acceleration: nominal vs optimal"),
+        lambda: figures.with_limits(out.path("suspension_deflection.png"), t,
+                                    [(ln, nominal.signals["susp_defl"][0] * 1e3),
+                                     (lo, optimal.signals["susp_defl"][0] * 1e3)],
+                                    "suspension deflection x2 - x3 (mm)", "Suspension deflection",
+                                    None if susp is None else susp * 1e3, "limit susp_defl"),
+        lambda: figures.with_limits(out.path("tire_force.png"), t,
+                                    [(ln, nominal.signals["tire_force"][0]),
+                                     (lo, optimal.signals["tire_force"][0])],
+                                    "dynamic tyre force (N)", "Dynamic tyre force",
+                                    None if tire is None else tire * static, "limit tire_load x static load",
+                                    lift_off=static),  # unloading side: the road pushes with W - f
+        lambda: figures.transmissibility(out.path("weighted_transmissibility.png"), model, designs),
+        lambda: figures.acceleration_psd(out.path("seat_acceleration_psd.png"), model,
+                                         [("nominal", nominal), ("optimal", optimal)]),
+        lambda: figures.road_psd(out.path("road_psd.png"), scenario, nominal.road),
+    ]
+    for draw in shared(drawings, share):
+        draw()
+
+
+def write_optimize_files(out, res: OptimizationRun, doc: dict[str, Any], drawer=None) -> None:
     """Write a result into ``out``, an open :class:`optimizer.outputs.output.OutputDir` (the
     caller commits it): ``optimum.json``, ``timings.json``, ``nominal.csv`` and, for
     an optimum, ``design.toml``, ``optimal.csv`` and the comparison plots; then
@@ -319,14 +341,23 @@ def write_optimize_files(out, res: OptimizationRun, doc: dict[str, Any]) -> None
 
     The CSVs and plots come from the simulations the problem and the verification
     already ran: nothing is simulated again. With load cases they show the
-    worst case (``res.problem``).
+    worst case (``res.problem``). ``drawer`` (:mod:`.figureworker`; None: here) draws
+    the plots while the data files are written; the report, which embeds them,
+    waits for them.
     """
     from ..formulation import designfile
     from . import runreport
+    from .figureworker import Folder, Inline
     from .output import write_json, write_text
 
+    drawer = drawer or Inline()
     shown = res.problem
     nominal = shown.nominal_simulation
+    if res.ok:  # first: the workers draw while the files below are written
+        write_comparison_plots(out, nominal, res.simulation, shown, drawer)
+        if res.control is not None:
+            drawer.submit(write_control_plots, out if isinstance(drawer, Inline) else Folder(out.path("")),
+                          res.simulation, res.control)
     write_json(out.path("optimum.json"), doc)
     write_json(out.path("timings.json"), timings(res))
     write_csv(timeseries_columns(nominal), out.path("nominal.csv"))
@@ -337,13 +368,12 @@ def write_optimize_files(out, res: OptimizationRun, doc: dict[str, Any]) -> None
             f"({doc['objective']['unit']}), on {shown.scenario.road} at {shown.scenario.speed_kmh:g} km/h"))
     if res.ok:
         write_csv(timeseries_columns(res.simulation), out.path("optimal.csv"))
-        write_comparison_plots(out, nominal, res.simulation, shown)
         if res.control is not None:
             # the force over the whole grid, lead-in included: what drives the exact re-simulation
             write_csv({"t": shown.scenario.grid(), "actuator_force": res.actuator_force},
                       out.path("actuator_force.csv"))
-            write_control_plots(out, res.simulation, res.control)
     figures_ = FIGURES + (CONTROL_FIGURES if res.control is not None else ())
+    drawer.wait()
     runreport.write(out, f"qcar optimize: {shown.model.title}, minimise {shown.objective_spec}",
                     runreport.optimize_blocks(doc, out, figures_))
 

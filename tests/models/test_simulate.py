@@ -141,6 +141,30 @@ def test_batched_designs_equal_single_runs():
             assert np.abs(batch.signals[name][i] - y[0]).max() <= 1e-12 * scale, (i, name)
 
 
+def test_designs_on_many_seeds_in_one_batch_are_the_runs_per_seed_bit_for_bit():
+    """simulate_seeds (the validation's one batch): every design on every seed's own road,
+    the numbers of one simulate per seed exactly (the same bytes in optimum.json)."""
+    from dataclasses import replace
+
+    from qcar.models.linear import simulate_seeds
+
+    sc = Scenario(road="iso8608:C", speed_kmh=60.0, duration_s=1.0, dt=0.001, lead_in_s=0.5, seed=4)
+    designs = {"b2": np.array([1550.0, 3000.0, 1200.0]), "bt": np.array([0.0, 150.0, 0.0]),
+               # the 3rd design: no seat spring or damper, the expm fallback path
+               "k1": np.array([8550.0, 5000.0, 0.0]), "b1": np.array([850.0, 400.0, 0.0])}
+    seeds = [5, 9, 12]
+    batch = simulate_seeds(SEAT3, designs, sc, seeds)
+    assert batch.n_designs == 9 and batch.road.shape[0] == 9
+    for i, seed in enumerate(seeds):
+        one = simulate(SEAT3, designs, replace(sc, seed=seed))
+        assert not np.array_equal(one.road, simulate(SEAT3, designs, sc).road)  # another road indeed
+        for j in range(3):
+            assert np.array_equal(batch.road[3 * i + j], one.road)
+            assert batch.static_load[3 * i + j] == one.static_load[j]
+            for name, y in one.signals.items():
+                assert np.array_equal(batch.signals[name][3 * i + j], y[j]), (seed, j, name)
+
+
 def test_defective_design_still_matches_solve_ivp():
     # k1 = b1 = 0: the seat is a free mass (double eigenvalue 0, no eigenbasis)
     over = {"k1": 0.0, "b1": 0.0}

@@ -197,9 +197,12 @@ def test_bad_input_exit_2_one_line_nothing_written(tmp_path, args, needle):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.parametrize("front", ["shooting", pytest.param("collocation", marks=pytest.mark.slow)],
+                         indirect=True)
 def test_same_inputs_same_files_in_one_process_or_two(front, tmp_path):
     """The fixture ran the solves in two processes (collocation: its two chains; shooting:
-    half the polishes each, in lockstep); --jobs 1 runs them in one."""
+    half the polishes each, in lockstep); --jobs 1 runs them in one. The default run checks
+    the default method (7 s); collocation's second front (26 s under load) is slow."""
     out0, _, doc = front
     out = tmp_path / "again"
     r = qcar("pareto", "--tradeoff", "susp_defl", "--points", "5", *SHORT, "--quiet", "--jobs", "1",

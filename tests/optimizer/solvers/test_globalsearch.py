@@ -75,18 +75,30 @@ def two_basins():
     from conftest import problem_of
 
     prob = problem_of(**TWO_BASINS)
-    # brute force: 1,601 designs over the bounds in one batch of the exact simulator
+    # brute force in two stages of the exact simulator: 201 designs over the bounds (54 N/m
+    # apart: every feasible window is about 1,400 N/m wide), then 201 designs between the
+    # best one's neighbours (0.54 N/m apart, finer than one grid of 1,601 at a quarter of its cost)
     from qcar.models.linear import simulate
     from qcar.optimizer.objectives import measure_simulation
 
-    k2 = np.linspace(10800.0, 21600.0, 1601)
-    sim = simulate(prob.model, {**prob.base, "k2": k2}, prob.scenario,
-                   outputs=("seat_acc", "seat_defl", "susp_defl", "tire_force"))
     names = ("wrms", *prob.limits)
-    m = np.array([[measure_simulation(sim, names, i)[n] for n in names] for i in range(k2.size)])
-    feasible = np.all(m[:, 1:] <= np.array([prob.limits[c] for c in names[1:]]), axis=1)
-    best = int(np.argmin(np.where(feasible, m[:, 0], np.inf)))
-    return prob, k2[best], m[best, 0]
+    limits = np.array([prob.limits[c] for c in names[1:]])
+
+    def best_of(k2):
+        sim = simulate(prob.model, {**prob.base, "k2": k2}, prob.scenario,
+                       outputs=("seat_acc", "seat_defl", "susp_defl", "tire_force"))
+        m = np.array([[measure_simulation(sim, names, i)[n] for n in names] for i in range(k2.size)])
+        f = np.where(np.all(m[:, 1:] <= limits, axis=1), m[:, 0], np.inf)
+        i = int(np.argmin(f))
+        assert np.isfinite(f[i])
+        return i, float(k2[i]), float(f[i])
+
+    coarse = np.linspace(10800.0, 21600.0, 201)
+    i, k2_best, f_best = best_of(coarse)
+    _, k2_fine, f_fine = best_of(np.linspace(coarse[max(i - 1, 0)], coarse[min(i + 1, 200)], 201))
+    if f_fine < f_best:
+        k2_best, f_best = k2_fine, f_fine
+    return prob, k2_best, f_best
 
 
 def test_global_phase_finds_the_better_basin(two_basins):
@@ -97,7 +109,7 @@ def test_global_phase_finds_the_better_basin(two_basins):
     glob = search(prob, starts=2).best       # plus the best of a Sobol screen
     # the problem really has two basins: the local solve lands > 5 % worse
     assert local.objective > f_best * 1.05, (local.objective, f_best)
-    # the global phase reaches the brute-force optimum (grid spacing 6.75 N/m)
+    # the global phase reaches the brute-force optimum (found to 0.54 N/m)
     assert glob.excess <= 1e-6
     assert abs(glob.solution.values["k2"] - k2_best) < 20.0
     assert glob.objective <= f_best * (1 + 1e-6)
