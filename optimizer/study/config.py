@@ -193,12 +193,36 @@ def _control(ctx: _Ctx, value: Any, where: str) -> str:
 
 
 def load_study(path: str | Path) -> Study:
-    """Read, validate and expand a study file into its cases."""
+    """Read, validate and expand a study file into its cases.
+
+    The steps: the top level (:func:`_header`: kind, name, description, model, batch), the
+    fields a study may set or vary (:func:`_known_fields`) and its control law, the base case
+    (:func:`_base`: ``[scenario]``, ``[parameters]`` and ``[damper]``), the kind's own tables
+    (:func:`_tables`: ``[[vary]]``, the sample, ``[optimize]``, ``[pareto]``, ``reference``),
+    and the expansion into cases, each checked (:func:`_cases`).
+    """
     path = Path(path)
     raw = read_toml(path)
     ctx = _Ctx(path)
-    ctx.keys(raw, TOP_KEYS, "the top level")
+    kind, name, description, model, batch = _header(ctx, raw)
+    vehicle, known_fields = _known_fields(model, kind)
+    control = _control(ctx, raw.get("control", "passive"), "control")
+    base = _base(ctx, raw, model, vehicle, known_fields, control)
+    tables = _tables(ctx, raw, kind, model, known_fields, base)
+    fields = (tuple(v["name"] for v in tables.vary) if tables.sample is None
+              else tuple(tables.sample["ranges"]))
+    cases = _cases(ctx, kind, model, tables, fields, base, control)
+    return Study(path=path, name=name, kind=kind, model=model.name, description=description,
+                 scenario=base.scenario, parameters=base.parameters, overrides=base.overrides,
+                 vary=tables.vary, sample=tables.sample, optimize=tables.optimize, batch=batch,
+                 reference=tables.reference, fields=fields, cases=cases, pareto=tables.pareto,
+                 spec=tables.spec, curve_file=base.curve_file, control=control)
 
+
+def _header(ctx: _Ctx, raw: dict) -> tuple[str, str, str, Any, int]:
+    """The top level: every key known and valid for the kind; ``(kind, name, description,
+    model, batch)``."""
+    ctx.keys(raw, TOP_KEYS, "the top level")
     if "kind" not in raw:
         raise ctx.fail(f"missing key 'kind' ({' | '.join(KINDS)})")
     kind = ctx.string(raw["kind"], "kind")
@@ -208,96 +232,135 @@ def load_study(path: str | Path) -> Study:
         if k in raw and kinds is not None and kind not in kinds:
             raise ctx.fail(f"key '{k}' is not valid for kind = \"{kind}\" "
                            f"(only for {', '.join(kinds)})")
-
-    name = ctx.string(raw.get("name", path.stem), "name")
+    name = ctx.string(raw.get("name", ctx.path.stem), "name")
     if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9._-]*", name):
         raise ctx.fail(f"name '{name}' must be letters, digits, '.', '_' or '-' (it names a folder)")
     description = ctx.string(raw.get("description", ""), "description")
     model_name = ctx.string(raw.get("model", DEFAULT_MODEL), "model")
     if model_name not in MODELS:
         raise ctx.fail(f"unknown model '{model_name}'{_suggest(model_name, MODELS)}")
-    model = MODELS[model_name]
     batch = ctx.integer(raw.get("batch", DEFAULT_BATCH), "batch", lo=1)
-    # the model's parameters and the nonlinear elements' numbers (the damper table is [damper]'s)
+    return kind, name, description, MODELS[model_name], batch
+
+
+def _known_fields(model, kind: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """``(the parameters [parameters] may set, the fields a study may vary)``: the model's
+    parameters and the nonlinear elements' numbers (the damper table is ``[damper]``'s), the
+    scenario's fields and, for a variation or grid study, the control law."""
     vehicle = tuple(model.parameters) + tuple(n for n in NONLINEAR_UNITS if n != "damper_curve" and
                                               (model.seat_elements or n != "b1_rebound"))
     # tire_lift_off says which elements the car has: one value for the study, never varied
     known_fields = tuple(n for n in vehicle if n != "tire_lift_off") + SCENARIO_FIELDS
     if kind in ("variation", "grid"):  # a varied control law: each value a spec
         known_fields += ("control",)
-    control = _control(ctx, raw.get("control", "passive"), "control")
+    return vehicle, known_fields
 
-    # [scenario]
+
+@dataclass
+class _Base:
+    """The base case of a study (:func:`_base`): its scenario fields, its parameter
+    overrides as given (the damper table included), every parameter, the damper curve's
+    file, and every field's base value (``values``: parameters, elements, scenario, law)."""
+
+    scenario: dict[str, Any]
+    overrides: dict[str, Any]
+    parameters: dict[str, Any]
+    curve_file: str | None
+    values: dict[str, Any]
+
+
+def _base(ctx: _Ctx, raw: dict, model, vehicle: tuple[str, ...], known_fields: tuple[str, ...],
+          control: str) -> _Base:
+    """The base case: ``[scenario]`` (its road parsed), ``[parameters]`` (the model's and the
+    elements' numbers) and ``[damper]`` (the measured table, from its CSV relative to the
+    study file)."""
     sc_raw = ctx.table(raw.get("scenario", {}), "[scenario]")
     ctx.keys(sc_raw, SCENARIO_FIELDS, "[scenario]")
     sc_fields = {k: _field_value(ctx, k, v, f"scenario.{k}") for k, v in sc_raw.items()}
     base_scenario = _scenario(ctx, sc_fields, "[scenario]").to_dict()
-
-    # [parameters]
     p_raw = ctx.table(raw.get("parameters", {}), "[parameters]")
     for k in p_raw:
         if k not in vehicle:
             hint = " (a damper table is [damper] curve = \"FILE.csv\")" if k == "damper_curve" else ""
-            raise ctx.fail(f"unknown key '{k}' in [parameters]: not a {model_name} vehicle parameter"
+            raise ctx.fail(f"unknown key '{k}' in [parameters]: not a {model.name} vehicle parameter"
                            f"{hint or _suggest(k, vehicle)}")
     overrides: dict[str, Any] = {k: ctx.number(v, f"parameters.{k}") for k, v in p_raw.items()}
     curve_file = None
-    if "damper" in raw:  # the measured table, from its CSV (relative to the study file)
+    if "damper" in raw:
         from ..formulation.dampercurve import from_table
 
-        table = from_table(raw["damper"], path.parent, str(path))
+        table = from_table(raw["damper"], ctx.path.parent, str(ctx.path))
         overrides["damper_curve"] = [[v, f] for v, f in zip(*table)]
         curve_file = str(table.path)
     base_params = _params(ctx, model, overrides, "[parameters]")
-
     # an element's field absent from [parameters]: its neutral value (b2_rebound = b2, scales 1),
     # else not fitted (an empty cell)
     neutral = {"b2_rebound": base_params.get("b2"), "b1_rebound": base_params.get("b1"),
                "curve_rebound_scale": 1.0, "curve_compression_scale": 1.0}
     absent = {k: neutral.get(k) for k in known_fields if k in NONLINEAR_UNITS}
-    base = {**absent, **base_params, **base_scenario, "control": control}
-    vary: list[dict[str, Any]] = []
-    sample = None
-    optimize = None
+    return _Base(base_scenario, overrides, base_params, curve_file,
+                 {**absent, **base_params, **base_scenario, "control": control})
 
+
+@dataclass
+class _Tables:
+    """A study's tables of its kind, checked (:func:`_tables`)."""
+
+    vary: list[dict[str, Any]]
+    sample: dict[str, Any] | None
+    spec: ProblemSpec | None
+    optimize: dict[str, Any] | None
+    pareto: dict[str, Any] | None
+    reference: str | None
+
+
+def _tables(ctx: _Ctx, raw: dict, kind: str, model, known_fields: tuple[str, ...], base: _Base) -> _Tables:
+    """The tables of the study's kind: ``[[vary]]``, the sample (``n``, ``method``, ``seed``,
+    ``[ranges]``), ``[optimize]`` (its :class:`ProblemSpec`), ``[pareto]`` and ``reference``."""
+    vary: list[dict[str, Any]] = []
+    sample = optimize = pareto = spec = reference = None
     if kind in ("variation", "grid", "optimize"):
         # an optimize study may also vary its design variables (each value a list of names)
         vary = _vary(ctx, raw.get("vary"), known_fields + (("design",) if kind == "optimize" else ()),
                      model, kind)
     if kind == "sample":
         sample = _sample(ctx, raw, known_fields, model)
-    pareto = None
-    spec = None
     if kind in ("optimize", "pareto"):
         designs_varied = next((v["values"] for v in vary if v["name"] == "design"), None)
-        spec, optimize = _optimize(ctx, raw.get("optimize", {}), model, base_scenario, overrides,
+        spec, optimize = _optimize(ctx, raw.get("optimize", {}), model, base.scenario, base.overrides,
                                    designs_varied)
     if kind == "pareto":
         pareto = _pareto(ctx, raw.get("pareto"), model, optimize)
-    reference = None
     if "reference" in raw:
         reference = ctx.string(raw["reference"], "reference")
         if reference not in REFERENCES:
             raise ctx.fail(f"unknown reference '{reference}'{_suggest(reference, REFERENCES)}")
+    return _Tables(vary, sample, spec, optimize, pareto, reference)
 
-    fields = tuple(v["name"] for v in vary) if sample is None else tuple(sample["ranges"])
+
+def _cases(ctx: _Ctx, kind: str, model, tables: _Tables, fields: tuple[str, ...], base: _Base,
+           control: str) -> list[Case]:
+    """The study's cases, at most :data:`MAX_CASES`: each distinct scenario built and its road
+    parsed (for a stationary ``[optimize]``, checked to be stationary) once, each nonlinear or
+    controlled car checked under its law."""
+    vary, sample, optimize = tables.vary, tables.sample, tables.optimize
+    base_params, base_scenario, overrides = base.parameters, base.scenario, base.overrides
     count = (1 + sum(len(v["values"]) for v in vary) if kind == "variation"
              else math.prod(len(v["values"]) for v in vary))
     if kind != "sample" and count > MAX_CASES:
         raise ctx.fail(f"the [[vary]] tables make {count:.3g} cases (the product of their value "
                        f"counts); at most {MAX_CASES:,}, as for n of a sample study")
     if kind == "variation":
-        designs = _variation_designs(vary, base)
+        designs = _variation_designs(vary, base.values)
     elif kind == "sample":
         designs = _sample_designs(sample)
     else:
         designs = _grid_designs(vary)
-
     cases = []
     checked: set = set()
     nonlinear = any(k in NONLINEAR_UNITS for k in (*base_params, *fields))
     # a varied element's neutral value in the cases that do not vary it (b2_rebound = b2, scale 1)
-    filled = {k: base[k] for k in fields if k in NONLINEAR_UNITS and base.get(k) is not None}
+    filled = {k: base.values[k] for k in fields if k in NONLINEAR_UNITS and base.values.get(k) is not None}
     for i, (label, values) in enumerate(designs):
         params = {**base_params, **filled}
         scenario = dict(base_scenario)
@@ -323,12 +386,9 @@ def load_study(path: str | Path) -> Study:
                       law, f"case {i} ({_show(values)})")
         if law != "passive" or "control" in fields:
             params["control"] = law  # the case's law (cases.py simulates each law's cases together)
-        full = {k: (values[k] if k in values else base[k]) for k in fields}
+        full = {k: (values[k] if k in values else base.values[k]) for k in fields}
         cases.append(Case(i, full, params, scenario, label))
-    return Study(path=path, name=name, kind=kind, model=model_name, description=description,
-                 scenario=base_scenario, parameters=base_params, overrides=overrides, vary=vary,
-                 sample=sample, optimize=optimize, batch=batch, reference=reference,
-                 fields=fields, cases=cases, pareto=pareto, spec=spec, curve_file=curve_file, control=control)
+    return cases
 
 
 def _show(values: dict) -> str:
