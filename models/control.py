@@ -56,6 +56,10 @@ UNITS: dict[str, str] = {
 #: semi-active car carries all four, the gain a law does not use being 0.
 SEMI_ACTIVE_PARAMETERS = ("c_sky", "c_ground", "c_min", "c_max")
 
+#: Each semi-active law's gains, the design variables ``qcar optimize --control LAW`` may tune
+#: (``--design c_sky,c_min,c_max``); by default it tunes them all.
+GAINS: dict[str, tuple[str, ...]] = {law: tuple(LAWS[law]) for law in SEMI_ACTIVE}
+
 #: Parameters that must be > 0 (the others >= 0).
 _POSITIVE = ("w_force", "force_max", "rate_max")
 

@@ -134,7 +134,10 @@ def spec_from_args(args: argparse.Namespace, cfg: dict | None = None, run: bool 
     spec = spec_of(cfg, str(getattr(args, "config", "") or ""))
     start_file = getattr(args, "start", None) if run else None
     # the file's own errors first (its values are checked against the problem by validate())
-    start = designfile.read(start_file, model_name(args, cfg))[1] if start_file else None
+    start = None
+    if start_file:  # a controlled design's gains (its control's) are start values too
+        _, start, file_control = designfile.load(start_file, model_name(args, cfg))
+        start = {**start, **file_control.vehicle_parameters()}
     phase = getattr(args, "global_phase", None) if run else None
     grid = {k: v for k, v in (("intervals_per_s", args.grid_rate), ("degree", args.degree)) if v is not None}
     arg_sigma = None if args.sigma is None else parse_float(args.sigma, "--sigma")
@@ -284,9 +287,14 @@ def run(args: argparse.Namespace) -> int:
     # every parameter that differs from the model's nominal: the design from a plain command line
     changed = tuple(n for n in prob.model.parameters if best[n] != prob.model.nominal[n])
     # and the nonlinear elements' numbers (a damper table is given by --damper-curve, not --set)
-    changed = (changed + tuple(n for n, v in best.items()
-                               if n not in prob.model.parameters and n != "damper_curve")) or prob.design
-    print(f"as options: {designfile.set_line(best, changed)}")
+    gains = () if shown.control.passive else tuple(shown.control.vehicle_parameters())
+    changed = changed + tuple(n for n, v in best.items() if n not in prob.model.parameters
+                              and n != "damper_curve" and n not in gains)
+    if gains:  # the tuned law's gains are its spec's
+        options = [designfile.set_line(best, changed)] if changed else []
+        print("as options: " + " ".join([*options, f"--control {shown.control_for(res.values)}"]))
+    else:
+        print(f"as options: {designfile.set_line(best, changed or prob.design)}")
     print(f"status: optimal; wrote {target}/optimum.json, {designfile.NAME}, nominal.csv, optimal.csv, "
           "report.html, report.md and plots")
     return 0

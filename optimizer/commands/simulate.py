@@ -177,12 +177,17 @@ def design_params(args: argparse.Namespace) -> tuple[dict[str, float], str | Non
 
     Without ``--model`` the file's model is used; with it, they must agree.
     """
-    if not getattr(args, "design", None):
-        return {}, None
-    from ..formulation.designfile import read
+    return design_file(args)[:2]
 
-    name, params = read(args.design, args.model)
-    return params, name
+
+def design_file(args: argparse.Namespace):
+    """``(parameters, model, control)`` of ``--design FILE`` (``({}, None, None)`` without one)."""
+    if not getattr(args, "design", None):
+        return {}, None, None
+    from ..formulation.designfile import load
+
+    name, params, control = load(args.design, args.model)
+    return params, name, control
 
 
 def document(sim, params, rattle=None, index: int = 0) -> tuple[dict, list]:
@@ -263,13 +268,19 @@ def run(args: argparse.Namespace) -> int:
     from qcar.models.nonlinear import simulate
 
     from ..formulation.dampercurve import source
+    from ..formulation.errors import UsageError
     from ..formulation.options import model_and_params, rattle_from, scenario_from
     from ..outputs import figureworker
     from ..outputs.output import OutputDir, default_out
 
     scenario = scenario_from(args)
     control = check_simulable(parse(args.control or "passive"))
-    base, base_model = design_params(args)
+    base, base_model, file_control = design_file(args)
+    if file_control is not None and not file_control.passive:
+        if args.control is not None and control != file_control:
+            raise UsageError(f"--control {control} differs from the design file's control "
+                             f"{file_control}; leave --control out to replay the design")
+        control = file_control
     model, params = model_and_params(args, base, base_model)
     rattle = rattle_from(args)
     out_dir = args.out if args.out is not None else default_out("simulate")

@@ -8,7 +8,8 @@ optimize ``--config`` read. ``qcar simulate --design FILE`` simulates it and
 round-trips exactly. A car with nonlinear elements lists them after the model's
 parameters; its measured damper table is written inline as ``damper_curve =
 [[v, F], ...]`` (m/s, N), or read from ``[damper] curve = "FILE.csv"`` (relative to the
-design file).
+design file). A controlled car names its law in ``control = "LAW:NAME=VALUE,..."`` (the spec of
+``--control``, its gains exact), so that ``qcar simulate --design FILE`` replays the same car.
 """
 from __future__ import annotations
 
@@ -25,13 +26,17 @@ from .errors import UsageError
 NAME = "design.toml"
 
 
-def text(model: str, params: Mapping[str, float], header: str = "") -> str:
-    """The TOML text of a design (deterministic: the model's parameter order)."""
+def text(model: str, params: Mapping[str, float], header: str = "", control: Any = None) -> str:
+    """The TOML text of a design (deterministic: the model's parameter order); ``control``, a
+    :class:`models.control.ControlSpec` other than passive, is written as its spec."""
     mdl = get_model(model)
     lines = [f"# {line}" for line in header.splitlines()] if header else []
     lines += ["# SI units. Use: qcar simulate --design FILE, qcar optimize --start FILE,",
               "# or copy the parameters table below into a study.",
-              f'model = "{mdl.name}"', "", "[parameters]"]
+              f'model = "{mdl.name}"']
+    if control is not None and not control.passive:
+        lines.append(f'control = "{control}"  # the control law and its gains (SI)')
+    lines += ["", "[parameters]"]
     table = params.get("damper_curve")
     if table is not None:
         table = curve_arrays(table)
@@ -56,7 +61,13 @@ def set_line(params: Mapping[str, float], names: tuple[str, ...] | None = None) 
 
 
 def read(path: str | Path, model: str | None = None) -> tuple[str, dict[str, Any]]:
-    """Read a design file: ``(model name, {parameter: value})``.
+    """Read a design file: ``(model name, {parameter: value})`` (:func:`load` without its control)."""
+    return load(path, model)[:2]
+
+
+def load(path: str | Path, model: str | None = None) -> tuple[str, dict[str, Any], Any]:
+    """Read a design file: ``(model name, {parameter: value}, control)``, the control a
+    :class:`models.control.ControlSpec` (passive when the file names none).
 
     Parameters
     ----------
@@ -76,8 +87,15 @@ def read(path: str | Path, model: str | None = None) -> tuple[str, dict[str, Any
     p = Path(path)
     data = read_toml(p, "design file")
     for k in data:
-        if k not in ("model", "parameters", "damper"):
-            raise UsageError(f"{p}: unknown key '{k}' in a design file (model, [parameters], [damper])")
+        if k not in ("model", "control", "parameters", "damper"):
+            raise UsageError(f"{p}: unknown key '{k}' in a design file (model, control, [parameters], "
+                             "[damper])")
+    from qcar.models import control as control_laws
+
+    try:
+        control = control_laws.check_simulable(control_laws.parse(data.get("control", "passive")))
+    except UsageError as exc:
+        raise UsageError(f"{p}: {exc}") from None
     name = data.get("model", model or DEFAULT_MODEL)
     if not isinstance(name, str):
         raise UsageError(f"{p}: model must be a string")
@@ -108,4 +126,4 @@ def read(path: str | Path, model: str | None = None) -> tuple[str, dict[str, Any
             raise UsageError(f"{p}: the damper table is given twice ([damper] curve and "
                              "[parameters] damper_curve)")
         out["damper_curve"] = dampercurve.from_table(data["damper"], p.parent, str(p))
-    return mdl.name, out
+    return mdl.name, out, control

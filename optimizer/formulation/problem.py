@@ -14,6 +14,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
+from qcar.models.control import PASSIVE, SEMI_ACTIVE_PARAMETERS, ControlSpec
 from qcar.models.linear import Simulation
 from qcar.models.nonlinear import SHARED_PARAMETERS, is_nonlinear, simulate
 from qcar.models.road import Road
@@ -87,6 +88,9 @@ class DesignProblem:
         fields above are those of the first case.
     aggregate : {"mean", "max"}
         How the cases' objectives combine.
+    control : ControlSpec
+        The control law (passive by default); a semi-active law's gains are parameters of
+        :attr:`base` (``c_sky``, ``c_ground``, ``c_min``, ``c_max``), so they may be tuned.
     """
 
     model: VehicleModel
@@ -106,6 +110,7 @@ class DesignProblem:
     sigma: float = DEFAULT_SIGMA
     cases: tuple = ()
     aggregate: str = "mean"
+    control: ControlSpec = PASSIVE
 
     @property
     def measures(self) -> tuple[str, ...]:
@@ -134,8 +139,14 @@ class DesignProblem:
     def nonlinear(self) -> bool:
         """Whether the car has a nonlinear element (then every simulation is the event-located
         exact stepper's, :mod:`models.nonlinear`)."""
-        return is_nonlinear({k: v for k, v in self.base.items()
-                             if k != "arm_length" and not (k == "tire_lift_off" and not v)})
+        return self.control.semi_active or is_nonlinear(
+            {k: v for k, v in self.base.items()
+             if k != "arm_length" and not (k == "tire_lift_off" and not v)})
+
+    def control_for(self, values: Mapping[str, float]) -> ControlSpec:
+        """The control law with the tuned gains among ``values`` (scalars, SI) put in."""
+        gains = {k: float(v) for k, v in values.items() if k in SEMI_ACTIVE_PARAMETERS}
+        return self.control.replace(**{k: v for k, v in gains.items() if k in self.control.parameters})
 
     def batch_params(self, designs) -> dict[str, Any]:
         """The parameters of many designs (tuned values, SI) as one batch: an array (N,) per
@@ -150,6 +161,10 @@ class DesignProblem:
         kw = {} if outputs is None else {"outputs": outputs}
         p = dict(self.base)
         p.update(values or {})
+        if self.control.semi_active:
+            one = all(np.ndim(v) == 0 for v in (values or {}).values())
+            # one design: its law records its own gains
+            kw["control"] = self.control_for(values or {}) if one else self.control
         return simulate(self.model, p, self.scenario, **kw)
 
     def evaluate(self, values: Mapping[str, float]) -> dict[str, float]:
@@ -193,7 +208,8 @@ def resolve(spec: ProblemSpec, default_constraints: tuple[str, ...] = DEFAULT_CO
     own value on the same scenario; user limits are absolute.
 
     ``bound``: the caller solves ``--control active-bound`` (:mod:`optimizer.optimization.bound`:
-    ``qcar optimize`` and :func:`qcar.optimize`); elsewhere (fronts, studies) it is refused.
+    ``qcar optimize`` and :func:`qcar.optimize`), or tunes a semi-active law's gains; elsewhere
+    (fronts, studies) both are refused.
 
     Raises
     ------
@@ -204,25 +220,33 @@ def resolve(spec: ProblemSpec, default_constraints: tuple[str, ...] = DEFAULT_CO
     if spec.control.law == "active-bound" and not bound:
         raise UsageError("--control active-bound: qcar pareto and studies do not sweep the bound in this "
                          "version; run qcar optimize --control active-bound:force_max=N for each force")
-    if not spec.control.passive and spec.control.law != "active-bound":
-        raise UsageError(f"--control {spec.control.law}: qcar optimize and qcar pareto tune passive cars "
-                         "only in this version; simulate a controlled car with qcar simulate --control")
+    if spec.control.semi_active and not bound:
+        raise UsageError(f"--control {spec.control.law}: qcar pareto and studies do not tune a semi-active "
+                         f"law in this version; tune the law with qcar optimize --control {spec.control.law}")
+    if not (spec.control.passive or spec.control.semi_active or spec.control.law == "active-bound"):
+        # the bound: optimization.bound; a semi-active law's gains: tuned by shooting
+        raise UsageError(f"--control {spec.control.law}: qcar optimize tunes passive cars, semi-active "
+                         "laws and the active bound in this version; simulate a controlled car with "
+                         "qcar simulate --control")
     if spec.scenarios is not None:
         return _with_cases(spec, default_constraints)
     mdl = spec.vehicle()
     base = with_starts(mdl.car_params(spec.parameters), spec.design)
+    base.update(spec.control.vehicle_parameters())  # a semi-active law's gains: parameters too
     scenario = spec.make_scenario()
     road = scenario.make_road()
     terms = parse_objective(spec.objective)
     active = [c for c in default_constraints if applies(c, mdl)]
     if spec.statistic == "stationary":  # its road is checked by validate()
         check_measures([n for n, _ in terms] + [*active, *spec.limits], mdl, base)
-    nominal_sim = simulate(mdl, base, scenario)
+    law = {"control": spec.control} if spec.control.semi_active else {}
+    nominal_sim = simulate(mdl, base, scenario, **law)
     prob = DesignProblem(model=mdl, base=base, scenario=scenario, road=road,
                          objective_spec=spec.objective, objective=terms,
                          design=spec.design, bounds=dict(spec.bounds), limits={}, limit_source={},
                          nominal_simulation=nominal_sim, spec=spec, statistic=spec.statistic,
-                         sigma=spec.sigma)
+                         sigma=spec.sigma,
+                         control=spec.control if spec.control.semi_active else PASSIVE)
     if spec.statistic == "stationary":
         nominal = prob.evaluate({})
     else:
@@ -233,13 +257,19 @@ def resolve(spec: ProblemSpec, default_constraints: tuple[str, ...] = DEFAULT_CO
 
         raise NonFiniteResult(f"the starting design's {bad[0]} is not finite (the response "
                               "overflowed or is undefined for these inputs); nothing written")
+    own = nominal
+    if spec.control.semi_active:
+        # a law is held to the passive nominal car's peaks (b2 as given), like a passive optimum
+        # of the same car: the designs compare under the same limits
+        passive = {k: v for k, v in base.items() if k not in spec.control.vehicle_parameters()}
+        own = measure_simulation(simulate(mdl, passive, scenario, MEASURED_SIGNALS), prob.measure_names)
     limits: dict[str, float] = {}
     source: dict[str, str] = {}
     for c in dict.fromkeys([*active, *spec.limits]):
         if c in spec.limits:
             limits[c], source[c] = spec.limits[c], "user"
         else:
-            limits[c], source[c] = nominal[c], "nominal"
+            limits[c], source[c] = own[c], "nominal"
     return replace(prob, nominal=nominal, limits=limits, limit_source=source)
 
 

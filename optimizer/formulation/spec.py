@@ -54,6 +54,8 @@ else:  # pragma: no cover
 #: Methods of the record statistic (``--method``), the first the default. Classes in
 #: :mod:`optimizer.solvers.methods`; a new method adds its name here.
 RECORD_METHODS = ("collocation", "shooting")
+#: Default box (N s/m) of a semi-active law's gains as design variables.
+GAIN_BOX = (0.0, 10_000.0)
 #: The stationary statistic's one method, its Lyapunov NLP.
 STATIONARY_METHOD = "lyapunov"
 #: Every solution method by name.
@@ -268,18 +270,21 @@ class ProblemSpec:
         base = car_parameters(model, params)  # ParameterError names the parameter
         scenario = self.make_scenario()
         parse_objective(self.objective)
-        design = self._design(model)
-        if self.design is None:
-            design = default_design(model, base)
-        check_design(model, base, design)
-        bounds = self._bounds(model, base, design)
-        limits = _limits(self.limits, model, base)
         statistic = check_statistic(self.statistic)
+        control = self._control(statistic)
+        design = self._design(model, control)
+        if self.design is None:  # a semi-active law: its gains (the car's elements as they are)
+            design = control_laws.GAINS.get(control.law) or default_design(model, base)
+        check_design(model, base, design)
+        bounds = self._bounds(model, base, design, control)
+        limits = _limits(self.limits, model, base)
         if statistic == "stationary" and (is_nonlinear_car(base) or any(map(is_nonlinear_design, design))):
             raise UsageError("--statistic stationary needs a linear car: the Lyapunov covariance holds "
                              "for linear dynamics only, and this car has nonlinear elements; use "
                              "--statistic record")
         method = solving_method(self.method, statistic, self.scenarios is not None)
+        if control.semi_active:  # its switches: SLSQP over the exact simulator (see _control)
+            method = RECORD_METHODS[1]
         if statistic == "stationary" and self.scenarios is None:  # load cases: each case's road
             stationary_road(scenario)
         # None: the default K under the stationary statistic; a K given with the record one is an error
@@ -302,7 +307,6 @@ class ProblemSpec:
         if self.grid and method != RECORD_METHODS[0]:  # shooting solves on the exact simulator
             raise UsageError("--grid-rate, --degree and [grid] set the collocation grid: they apply to "
                              f"--method {RECORD_METHODS[0]}, not {method}")
-        control = self._control(statistic)
         # the run: the global phase and the start (one rule, global_plan), the unseen seeds
         global_plan(self.global_phase, self.starts, self.start is not None, statistic, scenarios is not None)
         if control.law == "active-bound":  # the force trajectory is the only unknown
@@ -315,7 +319,8 @@ class ProblemSpec:
                 raise UsageError(f"{given[0]} with --control active-bound: the bound tunes no design and "
                                  "is convex (one solve); its clairvoyant force belongs to this record")
         seeds = 0 if control.law == "active-bound" else seed_count(self.validation_seeds, statistic)
-        start = None if self.start is None else self._start(model, base, design, bounds)
+        start = None if self.start is None else self._start(
+            model, {**base, **control.vehicle_parameters()}, design, bounds)
         out = replace(self, parameters=params, scenario=scenario, design=design, method=method,
                       bounds=bounds, limits=limits, grid=grid, statistic=statistic, sigma=sigma,
                       scenarios=scenarios, aggregate=aggregate, control=control, rattle=rattle,
@@ -339,6 +344,12 @@ class ProblemSpec:
                 str(n).strip() for n in names]:
             raise UsageError(f"--design b2 with {flag}: the controlled damper replaces b2 (its force is "
                              "c(t) v, c in [c_min, c_max])")
+        if control.semi_active and self.method == RECORD_METHODS[0]:
+            raise UsageError(f"--method collocation with {flag}: the law's switches are tuned over the "
+                             "exact simulator; use --method shooting (the default with this law)")
+        if control.semi_active and self.scenarios is not None:
+            raise UsageError(f"[[scenarios]] with {flag}: a semi-active law is tuned on one scenario "
+                             "(--method shooting)")
         if control.law == "active-bound" and self.design is not None:
             raise UsageError(f"--design with {flag}: the bound keeps the scenario's passive elements "
                              "(set them with --set); the force trajectory is the only unknown")
@@ -376,8 +387,9 @@ class ProblemSpec:
             raise UsageError(f"[scenario]: {exc}") from None
         return sc
 
-    def _design(self, model: VehicleModel) -> tuple[str, ...]:
-        tunable = design_names(model)
+    def _design(self, model: VehicleModel,
+                control: control_laws.ControlSpec = control_laws.PASSIVE) -> tuple[str, ...]:
+        tunable = design_names(model) + control_laws.GAINS.get(control.law, ())
         d = self.design
         if d is None:
             return model.tunable
@@ -391,6 +403,11 @@ class ProblemSpec:
         for n in names:
             if not_design_reason(n):
                 raise UsageError(f"{n} is not a design variable: {not_design_reason(n)}")
+            if n in control_laws.SEMI_ACTIVE_PARAMETERS and n not in tunable:
+                laws = [law for law, g in control_laws.GAINS.items() if n in g]
+                raise UsageError(f"design variable {n} is a semi-active law's gain: it needs --control "
+                                 f"{' or '.join(laws)}" + (f" (not {control.law})" if not control.passive
+                                                           else ""))
             if n not in tunable:
                 raise UsageError(f"unknown design variable '{n}' for {model.name}{suggest(n, tunable)}")
         if len(set(names)) != len(names):
@@ -448,17 +465,30 @@ class ProblemSpec:
             out.append(dict(e))  # as given (the record keeps it): checked, each case is built from it
         return out
 
-    def _bounds(self, model: VehicleModel, base: Mapping[str, float],
-                design: tuple[str, ...]) -> dict[str, tuple[float, float]]:
-        out = {n: (default_box(model, base, n, BOUND_FACTORS) if is_nonlinear_design(n)
+    def _bounds(self, model: VehicleModel, base: Mapping[str, float], design: tuple[str, ...],
+                control: control_laws.ControlSpec = control_laws.PASSIVE
+                ) -> dict[str, tuple[float, float]]:
+        gains = control_laws.GAINS.get(control.law, ())
+        out = {n: (GAIN_BOX if n in gains else
+                   default_box(model, base, n, BOUND_FACTORS) if is_nonlinear_design(n)
                    else default_bounds(model, n, base[n])) for n in design}
-        names = design_names(model)
+        names = design_names(model) + gains
         for n, v in self.bounds.items():
             if n not in names:
                 raise UsageError(f"unknown design variable '{n}' in bounds{suggest(n, names)}")
             if n not in design:
                 raise UsageError(f"bounds given for '{n}', which is not a design variable")
             out[n] = parse_pair(v, f"bounds for {n}", lo_min=0.0)
+        # c_min <= c_max: one tuned against the other fixed keeps to its side of it
+        fixed = control.parameters
+        for n, other, side in (("c_min", "c_max", 1), ("c_max", "c_min", 0)):
+            if n in out and other in gains and other not in out:
+                lo, hi = out[n]
+                lo, hi = (lo, min(hi, fixed[other])) if side else (max(lo, fixed[other]), hi)
+                if lo > hi:
+                    raise UsageError(f"bounds for {n} {out[n][0]:g}:{out[n][1]:g} lie beyond {other} = "
+                                     f"{fixed[other]:g} N s/m (c_min <= c_max); tune {other} too")
+                out[n] = (lo, hi)
         return out
 
     def validate_grid(self) -> dict[str, Any]:

@@ -119,7 +119,8 @@ def _simulate_batch(problem: DesignProblem, designs: Sequence[Mapping[str, float
     """(the batch's simulation, every design's exact measures, its metrics rows)."""
     arrays = problem.batch_params(designs)
     outputs = tuple(dict.fromkeys(METRIC_SIGNALS + ("seat_acc", "seat_defl", "susp_defl", "tire_force")))
-    sim = simulate(problem.model, arrays, problem.scenario, outputs=outputs)
+    law = {} if problem.control.passive else {"control": problem.control}
+    sim = simulate(problem.model, arrays, problem.scenario, outputs=outputs, **law)
     metrics = metric_rows(batch_metrics(sim), sim.static_load)
     for row in metrics:
         row["tire_load_rms_ratio"] = row["tire_load_rms"] / row["tire_static_load"]
@@ -482,6 +483,10 @@ def optimize(problem: DesignProblem, method: str | None = None, grid: Grid | Non
         record["validation"] = _validation(problem, sol, res, validate)
     fields_ = {k: getattr(res, k) for k in VerifiedResult.__dataclass_fields__}
     fields_.update(status=status, message=msg)
+    if problem.control.semi_active:  # the tuned law (its spec with the tuned gains) and its force
+        from qcar.models.metrics import control_document
+
+        record["control"] = control_document(res.simulation)
     return OptimizationRun(**fields_, method=method, wall_s=time.perf_counter() - t0,
                               build_s=m.build_s, nlp_variables=m.nlp_variables, **record)
 

@@ -65,9 +65,10 @@ def validate(problem, values: Mapping[str, float], count: int,
     names = sorted({n for n, _ in problem.objective} | set(problem.limits))
     arrays = problem.batch_params([{}, values])
     signals = ("seat_acc", "seat_defl", "susp_defl", "tire_force")
-    if is_nonlinear(arrays):  # the event-located stepper: a run per seed
-        sims = [(simulate(problem.model, arrays, replace(problem.scenario, seed=s), outputs=signals), 0)
-                for s in seeds]
+    if is_nonlinear(arrays) or not problem.control.passive:  # the event-located stepper: a run per seed
+        law = {} if problem.control.passive else {"control": problem.control}
+        sims = [(simulate(problem.model, arrays, replace(problem.scenario, seed=s), outputs=signals,
+                          **law), 0) for s in seeds]
     else:  # one batch: nominal and optimum on every seed (rows 2 i, 2 i + 1), a run per seed's numbers
         batch = simulate_seeds(problem.model, arrays, problem.scenario, seeds, outputs=signals)
         sims = [(batch, 2 * i) for i in range(len(seeds))]

@@ -37,7 +37,8 @@ UNITS = {"b1": "N s/m", "b2": "N s/m", "bt": "N s/m", "k1": "N/m", "k2": "N/m", 
          "mp": "kg", "ms": "kg", "mu": "kg",
          "b1_rebound": "N s/m", "b2_rebound": "N s/m", "stop_gap_compression": "m",
          "stop_gap_rebound": "m", "stop_k": "N/m", "curve_rebound_scale": "-",
-         "curve_compression_scale": "-"}
+         "curve_compression_scale": "-",
+         "c_sky": "N s/m", "c_ground": "N s/m", "c_min": "N s/m", "c_max": "N s/m"}
 
 
 @dataclass(frozen=True)

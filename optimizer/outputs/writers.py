@@ -10,6 +10,8 @@ import math
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from qcar.models.control import SEMI_ACTIVE_PARAMETERS
+from qcar.models.control import UNITS as CONTROL_UNITS
 from qcar.models.parameters import NONLINEAR_UNITS, curve_arrays
 from qcar.models.parameters import UNITS as _LINEAR_UNITS
 from qcar.models.vehicle import ARM_OUTPUTS, NONLINEAR_OUTPUTS
@@ -108,7 +110,8 @@ def simulator_text(dt: float) -> str:
 
 
 #: Units of every parameter, the nonlinear elements' included.
-UNITS = {**_LINEAR_UNITS, **NONLINEAR_UNITS}
+UNITS = {**_LINEAR_UNITS, **NONLINEAR_UNITS,
+         **{k: CONTROL_UNITS[k] for k in SEMI_ACTIVE_PARAMETERS}}  # a semi-active law's tuned gains
 
 
 def nonlinear_simulator_text(dt: float) -> str:
@@ -353,26 +356,28 @@ def write_optimize_files(out, res: OptimizationRun, doc: dict[str, Any], drawer=
     drawer = drawer or Inline()
     shown = res.problem
     nominal = shown.nominal_simulation
+    bound = res.actuator_force is not None  # the active bound: its force, not a car, is the answer
     if res.ok:  # first: the workers draw while the files below are written
         write_comparison_plots(out, nominal, res.simulation, shown, drawer)
-        if res.control is not None:
+        if bound:
             drawer.submit(write_control_plots, out if isinstance(drawer, Inline) else Folder(out.path("")),
                           res.simulation, res.control)
     write_json(out.path("optimum.json"), doc)
     write_json(out.path("timings.json"), timings(res))
     write_csv(timeseries_columns(nominal), out.path("nominal.csv"))
-    if res.ok and res.control is None:  # a bound tunes nothing: its passive car is the scenario's
+    if res.ok and not bound:  # a bound tunes nothing: its passive car is the scenario's
         write_text(out.path(designfile.NAME), designfile.text(
             shown.model.name, shown.params_for(res.values),
             f"qcar optimize: the optimal design, {shown.objective_spec} {res.objective_resim:.6g} "
-            f"({doc['objective']['unit']}), on {shown.scenario.road} at {shown.scenario.speed_kmh:g} km/h"))
+            f"({doc['objective']['unit']}), on {shown.scenario.road} at {shown.scenario.speed_kmh:g} km/h",
+            control=shown.control_for(res.values) if shown.control.semi_active else None))
     if res.ok:
         write_csv(timeseries_columns(res.simulation), out.path("optimal.csv"))
-        if res.control is not None:
+        if bound:
             # the force over the whole grid, lead-in included: what drives the exact re-simulation
             write_csv({"t": shown.scenario.grid(), "actuator_force": res.actuator_force},
                       out.path("actuator_force.csv"))
-    figures_ = FIGURES + (CONTROL_FIGURES if res.control is not None else ())
+    figures_ = FIGURES + (CONTROL_FIGURES if bound else ())
     drawer.wait()
     runreport.write(out, f"qcar optimize: {shown.model.title}, minimise {shown.objective_spec}",
                     runreport.optimize_blocks(doc, out, figures_))

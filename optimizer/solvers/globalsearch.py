@@ -199,6 +199,12 @@ def screen_cloud(problem: DesignProblem, n: int, seed: int = SEED, shooting: Sho
     hi = np.array([problem.bounds[c][1] for c in names])
     m = max(1, int(np.ceil(np.log2(max(n, 2)))))
     pts = lo + scrambled_sobol(len(names), m, seed) * (hi - lo)
+    if "c_min" in names and "c_max" in names:
+        # a sample with c_min > c_max is repaired by swapping the two: the same clipped law
+        # (its force range is symmetric in them), named c_min <= c_max
+        i, j = names.index("c_min"), names.index("c_max")
+        pts[:, [i, j]] = np.sort(pts[:, [i, j]], axis=1)
+        pts = np.clip(pts, lo, hi)
     meas = sh._measures(pts / sh.scale)
     return Cloud(tuple(names), pts, {c: meas[:, j] for j, c in enumerate(sh.names)})
 

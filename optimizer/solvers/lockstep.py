@@ -45,6 +45,7 @@ class _Request:
     outputs: tuple[str, ...]
     road_samples: np.ndarray | None
     rows: int
+    control: Any = None  # a control law every design of the request has (None: passive)
     result: Any = None
     ready: bool = False
 
@@ -147,8 +148,9 @@ def _same_road(a: np.ndarray | None, b: np.ndarray | None) -> bool:
 def _simulate_many(simulate: Callable, reqs: Sequence[_Request]):
     """One simulation of every request's designs (parameters stacked in order)."""
     first = reqs[0]
+    kw = {} if first.control is None else {"control": first.control}
     if len(reqs) == 1:
-        return simulate(first.model, first.params, first.scenario, first.outputs, first.road_samples)
+        return simulate(first.model, first.params, first.scenario, first.outputs, first.road_samples, **kw)
     from qcar.models.nonlinear import SHARED_PARAMETERS
 
     keys = dict.fromkeys(k for r in reqs for k in r.params)
@@ -156,7 +158,7 @@ def _simulate_many(simulate: Callable, reqs: Sequence[_Request]):
     params = {k: (first.params[k] if k in SHARED_PARAMETERS else
                   np.concatenate([np.broadcast_to(np.asarray(r.params[k], float), (r.rows,))
                                   for r in reqs])) for k in keys}
-    return simulate(first.model, params, first.scenario, first.outputs, first.road_samples)
+    return simulate(first.model, params, first.scenario, first.outputs, first.road_samples, **kw)
 
 
 def _rows(sim, lo: int, hi: int):
@@ -167,21 +169,26 @@ def _rows(sim, lo: int, hi: int):
 
 
 def simulate(model, params: Mapping[str, Any], scenario, outputs: tuple[str, ...],
-             road_samples: np.ndarray | None = None):
+             road_samples: np.ndarray | None = None, control=None):
     """:func:`models.linear.simulate` of a batch, shared with the round when called
-    from a solve that :func:`run` started (else simulated here, at once)."""
+    from a solve that :func:`run` started (else simulated here, at once); ``control``: a
+    control law (:mod:`models.control`) every design of the batch has (requests of different
+    laws are never batched together)."""
     from qcar.models.nonlinear import simulate as direct
 
     state = getattr(_LOCAL, "state", None)
     if state is None:
+        if control is not None:
+            return direct(model, params, scenario, outputs, road_samples, control=control)
         return direct(model, params, scenario, outputs, road_samples)
+
     rounds, index = state
     from qcar.models.nonlinear import SHARED_PARAMETERS
 
     # designs in the request (a damper table every design shares is not one per design)
     rows = max([np.size(v) for k, v in params.items() if k not in SHARED_PARAMETERS] + [1])
-    key = (id(model), id(scenario), tuple(outputs))
-    req = _Request(key, model, dict(params), scenario, tuple(outputs), road_samples, rows)
+    key = (id(model), id(scenario), tuple(outputs), None if control is None else str(control))
+    req = _Request(key, model, dict(params), scenario, tuple(outputs), road_samples, rows, control)
     return rounds.request(index, req)
 
 

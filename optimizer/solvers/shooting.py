@@ -96,7 +96,27 @@ class Shooting:
         for i, n in enumerate(self.problem.design):
             p[n] = thetas[:, i] * self.scale[i]
         self.evaluations += thetas.shape[0]
-        return lockstep.simulate(self.problem.model, p, self.problem.scenario, _SIGNALS, self.u)
+        control = self.problem.control
+        if control.passive:
+            return lockstep.simulate(self.problem.model, p, self.problem.scenario, _SIGNALS, self.u)
+        # the clipped law's force range [min(c_min v, c_max v), max(...)] is symmetric in c_min and
+        # c_max: a difference step or an iterate across c_min = c_max is the same car with the two
+        # swapped (the SLSQP constraint c_min <= c_max names the optimum's)
+        lo, hi = np.minimum(p["c_min"], p["c_max"]), np.maximum(p["c_min"], p["c_max"])
+        p["c_min"], p["c_max"] = lo, hi
+        return lockstep.simulate(self.problem.model, p, self.problem.scenario, _SIGNALS, self.u,
+                                 control=control)
+
+    def _order(self) -> list[dict[str, Any]]:
+        """SLSQP's linear constraint ``c_max - c_min >= 0`` (scaled by the box) when both are tuned."""
+        d = self.problem.design
+        if not ("c_min" in d and "c_max" in d):
+            return []
+        i, j = d.index("c_min"), d.index("c_max")
+        span = max(self.problem.bounds["c_max"][1], 1.0)
+        row = np.zeros(len(d))
+        row[j], row[i] = self.scale[j] / span, -self.scale[i] / span
+        return [{"type": "ineq", "fun": lambda x: np.array([row @ x]), "jac": lambda x: row[None, :]}]
 
     def measures_of(self, designs: np.ndarray) -> np.ndarray:
         """The exact measures (columns :attr:`names`) of a batch of designs, one row each:
@@ -175,10 +195,10 @@ class Shooting:
         ub = np.array([self.problem.bounds[n][1] for n in self.problem.design]) / self.scale
         first = {**self.problem.base, **(start or {})}
         x0 = np.clip(np.array([first[n] for n in self.problem.design]) / self.scale, lb, ub)
-        cons = []
+        cons = self._order()
         if self.limits:
-            cons = [{"type": "ineq", "fun": lambda x: self._evaluate(x)[2],
-                     "jac": lambda x: self._evaluate(x)[3]}]
+            cons += [{"type": "ineq", "fun": lambda x: self._evaluate(x)[2],
+                      "jac": lambda x: self._evaluate(x)[3]}]
         # deferred: scipy.optimize costs 0.4 s to import, and collocation runs never need it
         from scipy.optimize import minimize
         done = [0]
@@ -200,9 +220,14 @@ class Shooting:
 
         res, ok, nit = slsqp(run, x0, merit)
         theta = np.clip(res.x, lb, ub)
+        values = {n: float(theta[i] * self.scale[i]) for i, n in enumerate(self.problem.design)}
+        if "c_min" in values and "c_max" in values and values["c_min"] > values["c_max"]:
+            # SLSQP holds a linear constraint to its tolerance: the same car, named c_min <= c_max
+            values["c_min"] = values["c_max"]
+            theta[self.problem.design.index("c_min")] = values["c_min"] / self.scale[
+                self.problem.design.index("c_min")]
         vals = self._measures(theta[None, :])[0]
         measures = dict(zip(self.names, vals.tolist()))
-        values = {n: float(theta[i] * self.scale[i]) for i, n in enumerate(self.problem.design)}
         return Solution(success=ok, status=str(res.message), values=values, measures=measures,
                         objective=self.problem.objective_value(measures),
                         iterations=nit, wall_s=time.perf_counter() - t0,
