@@ -16,7 +16,8 @@ Every row is a whole ``python -m qcar`` process, timed by wall clock and by CPU
 time (user + system of the process and its children). The rows are interleaved
 run by run and the baseline and this checkout alternate within each row, so a
 change in the machine's load hits both alike; each figure is the median of its
-runs, and the load average is printed with every run and in the table's header.
+runs, and the load average is printed with every run and in the table's header; the
+last column is the median of each run's own ratio (baseline and checkout back to back).
 On a loaded machine read the ratios, not the seconds.
 
 Rows: ``qcar --help``; ``qcar simulate`` (the default scenario: simulation,
@@ -216,7 +217,7 @@ def main(argv: list[str] | None = None) -> int:
         cols += ["speed-up (wall)", f"{base_label} CPU (s)"]
     cols += ["CPU (s)"]
     if base_label:
-        cols += ["speed-up (CPU)"]
+        cols += ["speed-up (CPU)", "per-run speed-up (wall)"]
     cols += ["result"]
     print("| " + " | ".join(cols) + " |")
     print("|---" * len(cols) + "|")
@@ -233,7 +234,10 @@ def main(argv: list[str] | None = None) -> int:
             row += [f"{med[base] / med[now]:.2f}x" if has else "", f"{cpu[base]:.2f}" if has else ""]
         row += [f"{cpu[now]:.2f}"]
         if base_label:
-            row += [f"{cpu[base] / cpu[now]:.2f}x" if has else ""]
+            # each run's pair ran back to back: their ratio carries the least of the load's drift
+            pairs = [b / n for b, n in zip(walls.get(base, []), walls[now])]
+            row += [f"{cpu[base] / cpu[now]:.2f}x" if has else "",
+                    f"{statistics.median(pairs):.2f}x" if has else ""]
         same = "" if not has or found[base] == found[now] else f" (baseline: {found[base]})"
         row += [found[now] + same]
         print("| " + " | ".join(row) + " |")

@@ -18,8 +18,6 @@ process.install()  # before any heavy import: Ctrl-C during them is "interrupted
 import argparse  # noqa: E402
 import importlib  # noqa: E402
 
-from .outputs import figureworker  # noqa: E402  (light: os, sys, pathlib)
-
 #: Exit status when stdout is closed early (128 + SIGPIPE).
 EXIT_BROKEN_PIPE = 141
 
@@ -94,14 +92,18 @@ def main(argv: list[str] | None = None) -> int:
     process.arm(prog)
     try:
         try:
-            if argv is None:  # a process of its own: its figures are drawn by a worker, started
-                # now so that its start-up (interpreter, matplotlib, fonts) overlaps the imports
+            if argv is None and sys.argv[1:2] in (["simulate"], ["optimize"]):
+                # a process of its own: its figures are drawn by a worker, started now so that its
+                # start-up (interpreter, matplotlib, fonts) overlaps the imports (--help: not started)
+                from .outputs import figureworker
+
                 figureworker.start()
             return _main(argv, prog)
         except KeyboardInterrupt:  # landed between _main's own handlers and here
             return _interrupted()
     finally:
-        figureworker.shutdown()  # one that no command took
+        if "qcar.optimizer.outputs.figureworker" in sys.modules:  # one that no command took
+            sys.modules["qcar.optimizer.outputs.figureworker"].shutdown()
         process.committed()  # the status is decided: a later SIGINT changes nothing
         process.disarm()
         if argv is None:
