@@ -63,13 +63,14 @@ def settings(args: argparse.Namespace, cfg: dict):
     return front.validate(model_name(args, cfg), limits)
 
 
-def global_options(args: argparse.Namespace) -> dict:
+def global_options(args: argparse.Namespace, statistic: str = "record") -> dict:
     """``--global`` and ``--starts`` of the front's solves, checked and resolved by the one rule
-    (:func:`optimizer.formulation.spec.global_plan`, with one record scenario's defaults)."""
+    (:func:`optimizer.formulation.spec.global_plan`): under ``statistic`` ``stationary`` either
+    option is an error (that front has no global phase), never silently ignored."""
     from ..formulation.spec import global_plan
 
     phase = args.global_phase
-    run, starts = global_plan(None if phase is None else phase == "on", args.starts)
+    run, starts = global_plan(None if phase is None else phase == "on", args.starts, statistic=statistic)
     return {"starts": starts, "global_phase": run}
 
 
@@ -90,8 +91,8 @@ def run(args: argparse.Namespace) -> int:
     front_spec = settings(args, cfg)
     tradeoff, points, rng = front_spec.tradeoff, front_spec.points, front_spec.range
     check_jobs(args.jobs)
-    gopts = global_options(args)
     spec = spec_from_args(args, cfg, run=False).validate()
+    gopts = global_options(args, spec.statistic)
     prob, grid = resolve(spec), grid_of(spec.grid)
     grid_given = args.grid_rate is not None or args.degree is not None or bool(cfg.get("grid"))
     method = pareto.front_method(front_spec.method, prob, grid_given)
