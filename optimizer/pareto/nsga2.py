@@ -111,6 +111,7 @@ def compute(problem, tradeoff: str, points: int = DEFAULT_POINTS,
                       "them or widen --bounds") for k, ok in enumerate(found) if not ok}
     return assemble(problem, tradeoff, pts, measures, metrics, others, tol, range_=(lo, hi),
                     range_source=info["source"], range_info=info, timing=timing, started=(t0, t_all),
+                    optimum="NSGA-II",
                     found=(f"the best of the {n_eval} designs NSGA-II evaluated within these limits "
                            "(not a local optimum)"), none_found=none_found,
                     grid=None, nlp_variables=len(problem.design), nlp_constraints=len(others),
