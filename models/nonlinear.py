@@ -43,6 +43,7 @@ import numpy as np
 
 from . import control as control_laws
 from . import weighting
+from .errors import ParameterError
 from .linear import Simulation
 from .linear import simulate as _linear_simulate
 from .parameters import NONLINEAR_UNITS
@@ -64,6 +65,11 @@ PREBUILD_REGIONS = 16  # at most this many regions per design: all built at once
 GRID = 8  # points per (remaining) step at which a flagged step's switch polynomials are sampled
 MAX_TERMS = 40  # Taylor terms before the width is halved
 MAX_EVENTS = 64  # events within one sample interval before it is finished without further switching
+#: A stiff region (its series at one step does not converge) is stepped in sub-widths, halved
+#: until the series converges; at most this many halvings of one step (2**12 sub-widths a step,
+#: a region rate x dt of ~4e4), beyond which its fastest mode is unresolvable at this dt. A
+#: plausible car's regions are near 10 (the nominal car's at the default dt: 9.6).
+MAX_HALVINGS = 12
 _S = (np.arange(1, GRID + 1) / GRID)[:, None] ** np.arange(MAX_TERMS + 1)  # grid powers
 
 
@@ -268,7 +274,9 @@ class _Regions:
         key = (i, bits)
         hit = self.cache.get(key)
         if hit is None:
-            hit = self.cache[key] = _Region(self.augmented(i, bits), self.W[i], self.h, self.n2)
+            m = self.augmented(i, bits)
+            _check_resolvable(m, self.h)
+            hit = self.cache[key] = _Region(m, self.W[i], self.h, self.n2)
         return hit
 
 
@@ -329,10 +337,12 @@ def _shared(name: str, value) -> bool:
     return name in SHARED_PARAMETERS
 
 
-def _taylor(m: np.ndarray, z: np.ndarray, width: float) -> tuple[np.ndarray, float]:
+def _taylor(m: np.ndarray, z: np.ndarray, width: float, h: float) -> tuple[np.ndarray, float]:
     """``(K, w)``: ``z(s w) = sum_j K[j] s^j`` for 0 <= s <= 1, the exact solution of
-    ``z' = m z`` from ``z``, with ``w <= width`` (halved until the series converges)."""
+    ``z' = m z`` from ``z``, with ``w <= width`` (halved until the series converges, never below
+    ``h / 2**MAX_HALVINGS`` of the step ``h``: :func:`_check_resolvable` otherwise)."""
     scale = np.abs(z).max()
+    floor = h / 2.0 ** MAX_HALVINGS
     while True:
         terms = [z]
         k = z
@@ -341,7 +351,31 @@ def _taylor(m: np.ndarray, z: np.ndarray, width: float) -> tuple[np.ndarray, flo
             terms.append(k)
             if np.abs(k).max() <= 1e-18 * scale and j >= 3:
                 return np.array(terms), width
+        if not np.isfinite(k).all() or width / 2 < floor:
+            _check_resolvable(m, h, force=True)
         width /= 2
+
+
+def _check_resolvable(m: np.ndarray, h: float, force: bool = False) -> None:
+    """Refuse a region whose fastest mode the stepper cannot resolve at the step ``h`` (s):
+    non-finite equations, or a rate x dt (the row-sum norm of ``m h``) beyond what
+    :data:`MAX_HALVINGS` halvings of a step resolve; ``force``: the series already failed.
+
+    Raises
+    ------
+    ParameterError
+        Naming the fastest mode (Hz) and the step: parameters such as a near-zero mass.
+    """
+    norm = float(np.abs(m).sum(axis=1).max()) * h if np.isfinite(m).all() else np.inf
+    if not force and norm <= 2.0 ** MAX_HALVINGS * 10.0:
+        return
+    if not np.isfinite(norm):
+        raise ParameterError("the nonlinear car's equations are not finite for these parameters "
+                             "(a near-zero or overflowing mass, stiffness or damping?); check --set values")
+    rate = float(np.abs(np.linalg.eigvals(m)).max())
+    raise ParameterError(f"the nonlinear car's fastest mode ({rate / (2 * np.pi):.3g} Hz, rate x dt "
+                         f"{rate * h:.3g}) cannot be resolved at dt = {h:.3g} s; check the --set "
+                         "values (a near-zero mass?) or use a smaller --dt")
 
 
 def _horner(c, s: float) -> float:
@@ -393,7 +427,7 @@ class _Stepper:
         while h - tau > 1e-15 * h:
             region = reg.get(i, tuple(bits))
             if region.T is None:  # a stiff region: the series of the remaining width, halved as needed
-                k, width = _taylor(region.M, z, h - tau)
+                k, width = _taylor(region.M, z, h - tau, h)
                 c = k @ reg.W[i].T
             else:
                 width = h - tau

@@ -212,3 +212,25 @@ def test_the_study_report_shows_the_elements_of_its_car(cli, tmp_path):
     md = (tmp_path / "r" / "report.md").read_text()
     assert "## Nonlinear elements" in md
     assert "| stop_gap_rebound | 0.03 | m |" in md and "| stop_k | 200000 | N/m |" in md
+
+
+@pytest.mark.parametrize("mu", ["1e-300", "1e-3"])
+def test_an_unresolvable_fastest_mode_is_exit_2_not_a_hang(tmp_path, mu):
+    """An absurd unsprung mass puts the wheel-hop mode far beyond what the nonlinear stepper can
+    resolve at dt (its stiff-region sub-steps once halved forever): one line on stderr naming the
+    fastest mode and dt, exit 2, nothing written, within seconds (its own process, a timeout)."""
+    from conftest import qcar
+
+    out = tmp_path / "sim"
+    r = qcar("simulate", "--set", "b2_rebound=3000", "--set", f"mu={mu}", "--duration", "1",
+             "--out", out, timeout=60)
+    assert r.returncode == 2, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and "fastest mode" in r.stderr and "dt" in r.stderr
+    assert "Traceback" not in r.stderr and not out.exists()
+
+
+def test_a_light_but_plausible_wheel_still_simulates(cli, tmp_path):
+    """The check refuses only what the stepper cannot resolve: a 5 kg wheel runs."""
+    code, _, err = cli("simulate", "--set", "b2_rebound=3000", "--set", "mu=5", "--duration", "1",
+                       "--out", tmp_path / "sim")
+    assert code == 0, err
