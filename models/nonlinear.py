@@ -717,6 +717,9 @@ def _finish(model, p, scenario, u, hist, regions, names, stepper, outputs) -> No
     counts = _counts(names, stepper, gs[:, :, lead] > 0, nd, scenario)
     t = scenario.grid()[lead:]
     lin = {k: v for k, v in p.items() if k in model.parameters}
+    # + 0.0 turns -0.0 into 0.0 and changes no other value: an element's force is a product with a
+    # zero factor where it is idle (a stop not engaged), -0 when the other factor is negative
+    sig = {k: v + 0.0 for k, v in sig.items()}
     return NonlinearSimulation(t=t, road=u[lead:], signals=sig, params=p, model=model, scenario=scenario,
                                static_load=np.broadcast_to(model.static_wheel_load(lin), (nd,)).astype(float),
                                counts=counts)

@@ -234,3 +234,23 @@ def test_a_light_but_plausible_wheel_still_simulates(cli, tmp_path):
     code, _, err = cli("simulate", "--set", "b2_rebound=3000", "--set", "mu=5", "--duration", "1",
                        "--out", tmp_path / "sim")
     assert code == 0, err
+
+
+def test_no_column_of_a_nonlinear_car_prints_negative_zero(cli, tmp_path):
+    """An idle element's force is a product with a zero factor (a stop not engaged: its gap times
+    0), -0.0 when the other factor is negative; the files say 0, never -0."""
+    import re
+    from pathlib import Path
+
+    curve = Path(__file__).resolve().parents[2] / "studies" / "curves" / "synthetic_damper.csv"
+    out = tmp_path / "sim"
+    code, _, err = cli("simulate", "--set", "arm_length=0.4", "--damper-curve", curve,
+                       "--duration", "1", "--out", out)
+    assert code == 0, err
+    rows = (out / "timeseries.csv").read_text().splitlines()
+    header = rows[0].split(",")
+    negative_zero = {header[j] for r in rows[1:] for j, f in enumerate(r.split(",")) if f == "-0"}
+    assert negative_zero == set(), sorted(negative_zero)
+    first = dict(zip(header, rows[1].split(",")))
+    assert float(first["t"]) == 0.0 and first["stop_force"] == "0"
+    assert not re.search(r"-0\.0(?![0-9e])", (out / "metrics.json").read_text())
