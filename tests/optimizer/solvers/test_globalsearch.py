@@ -177,8 +177,11 @@ def test_backoff_makes_a_coarse_grid_optimum_strictly_feasible(tmp_path, capsys)
     assert s["backoff_rounds"] <= 4
     rows = np.genfromtxt(out / "optimal.csv", delimiter=",", names=True)
     v = doc["vehicle"]
+    load = (v["mp"] + v["ms"] + v["mu"]) * G0
     peaks = {"susp_defl": np.abs(rows["susp_defl"]).max(), "seat_defl": np.abs(rows["seat_defl"]).max(),
-             "tire_load": np.abs(rows["tire_force"]).max() / ((v["mp"] + v["ms"] + v["mu"]) * G0)}
+             "tire_load": np.abs(rows["tire_force"]).max() / load,
+             "lift_off": rows["tire_force"].max() / load}   # one-sided: the unloading side
+    assert {c["name"] for c in doc["constraints"]} == set(peaks)
     for c in doc["constraints"]:
         assert peaks[c["name"]] <= c["limit"] * (1 + 1e-3), c
         assert s["nlp_limits"][c["name"]] <= c["limit"]
