@@ -73,15 +73,14 @@ def actuator_metrics(force: np.ndarray, rel_vel: np.ndarray, dt: float) -> dict[
     """
     d = np.asarray(force, dtype=float)
     p = -d * np.asarray(rel_vel, dtype=float)
-
-    def integral(y):
-        return float(dt * (y.sum() - 0.5 * (y[0] + y[-1])))
-
+    if d.size < 2:  # one sample: no interval to integrate over
+        return {"force_rms": float(np.abs(d).max()), "force_peak": float(np.abs(d).max()),
+                "power_mean": float(p.mean()), "energy_supplied_J": 0.0, "energy_net_J": 0.0}
     duration = dt * (d.size - 1)
-    net = integral(p)
-    return {"force_rms": float(np.sqrt(integral(d ** 2) / duration)), "force_peak": float(np.abs(d).max()),
-            "power_mean": net / duration, "energy_supplied_J": integral(np.maximum(p, 0.0)),
-            "energy_net_J": net}
+    net = float(comfort._integral(p, dt))  # the trapezoid rule of every record metric
+    supplied = float(comfort._integral(np.maximum(p, 0.0), dt))
+    return {"force_rms": float(comfort.rms(d, dt)), "force_peak": float(np.abs(d).max()),
+            "power_mean": net / duration, "energy_supplied_J": supplied, "energy_net_J": net}
 
 
 #: Metrics of the nonlinear elements (flattened), each only for a car with the element:
@@ -307,8 +306,6 @@ def control_document(sim: Simulation, index: int = 0) -> dict:
     s = {k: v[index] for k, v in sim.signals.items()}
     v = s["body_vel"] - s["wheel_vel"]
     force = s["actuator_force"] if control.active else s["damper_force"]
-    power = -force * v
-    t = sim.t
     dt = sim.scenario.dt
     if control.active:
         fmax = control.get("force_max")
@@ -319,10 +316,7 @@ def control_document(sim: Simulation, index: int = 0) -> dict:
         sat = float(np.mean((c <= lo * (1 + SATURATION_RTOL)) | (c >= hi * (1 - SATURATION_RTOL))))
     doc: dict[str, Any] = {
         "spec": str(control), "law": control.law, "parameters": control.parameters,
-        "force_rms": _f(comfort.rms(force, dt)), "force_peak": _f(np.abs(force).max()),
-        "power_mean": _f(np.trapezoid(power, t) / (t[-1] - t[0]) if t.size > 1 else power.mean()),
-        "energy_supplied_J": _f(np.trapezoid(np.maximum(power, 0.0), t)),
-        "energy_net_J": _f(np.trapezoid(power, t)),
+        **{k: _f(x) for k, x in actuator_metrics(force, v, dt).items()},  # the bound's figures too
         "saturation_fraction": sat,
     }
     if control.active and sim.lqr:
