@@ -204,6 +204,8 @@ def control_force(path: Path, sim, index: int = 0) -> None:
     """The control force over time with its limit (``force_max`` of an active law; a semi-active
     damper's reach ``c_min v`` .. ``c_max v`` as a band), and against the relative velocity
     ``v = v2 - v3`` (a semi-active damper stays in quadrants I and III), in one figure."""
+    from qcar.models.metrics import actuator_metrics
+
     control = sim.control
     t = sim.t
     v = sim.signals["body_vel"][index] - sim.signals["wheel_vel"][index]
@@ -222,7 +224,9 @@ def control_force(path: Path, sim, index: int = 0) -> None:
         ax.axhline(-fmax, **LIMIT_STYLE)
     ax.set_xlabel("time t (s)")
     ax.set_ylabel(f"{name} (N)")
-    ax.set_title(f"{control.law}: force over time")
+    figs = actuator_metrics(force, v, sim.scenario.dt)  # the numbers of metrics.json's control section
+    ax.set_title(f"{control.law}: force over time (r.m.s. {figs['force_rms']:.4g} N, "
+                 f"peak {figs['force_peak']:.4g} N)")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize=8)
     bx.plot(v, force, ".", ms=1.5, alpha=0.5, label=name)
@@ -237,7 +241,7 @@ def control_force(path: Path, sim, index: int = 0) -> None:
     bx.axvline(0.0, color="0.5", lw=0.6)
     bx.set_xlabel("relative velocity v = v2 - v3 (m/s), extension positive")
     bx.set_ylabel(f"{name} (N)")
-    bx.set_title("force against relative velocity (P = -F v delivered)")
+    bx.set_title(f"force against relative velocity (P = -F v: mean {figs['power_mean']:.4g} W)")
     bx.grid(True, alpha=0.3)
     bx.legend(loc="best", fontsize=8)
     plots.save(fig, path)
